@@ -3,7 +3,7 @@ baselines on the seeded test suite. ``python train.py --help`` lists the options
 
 import sys
 
-from baselines.train.run import main
+from training.run import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,7 +13,7 @@ import numpy as np
 from baselines.configs import passive_config
 from baselines.evaluate import passive_rollouts, policy_rollouts
 from baselines.suites import load_suite
-from nes_env.envs.config import EnvConfig
+from nes_env.tasks.config import EnvConfig
 
 
 def best_of(fn, repeat=3):

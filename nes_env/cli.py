@@ -15,7 +15,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .analysis.continuation import ShootingError
-from .params import MODELS, WING_PRESETS, NESParams, ParameterError, System, wing_preset
+from .params import (
+    MODELS,
+    NES_KEYWORDS,
+    WING_PRESETS,
+    NESParams,
+    ParameterError,
+    System,
+    wing_preset,
+)
 
 __all__ = ["build_parser", "main", "system_from_args"]
 
@@ -67,8 +75,7 @@ def add_figure_options(parser: argparse.ArgumentParser, out_help: str) -> None:
 
 def system_from_args(args: argparse.Namespace) -> System:
     overrides = {n: getattr(args, n) for n in _WING_OVERRIDES if getattr(args, n) is not None}
-    nes = NESParams(mass_ratio=args.nes_mass_ratio, location=args.nes_location,
-                    k_n2=args.nes_stiffness, C_y2=args.nes_damping, k_n0=args.nes_linear_stiffness)
+    nes = NESParams.from_keywords(**{k: getattr(args, k) for k in NES_KEYWORDS.values()})
     return System(wing_preset(args.wing, **overrides), nes, args.model)
 
 

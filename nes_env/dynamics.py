@@ -33,10 +33,15 @@ from .params import P, System
 
 __all__ = [
     "accelerations",
+    "accelerations_and_loads",
     "derivative",
     "energies",
+    "energies_one",
     "linear_matrices",
+    "nes_potential",
     "nes_power",
+    "nes_power_one",
+    "power_terms",
 ]
 
 _M1, _IE, _B, _A, _E = P["m1"], P["I_e"], P["b"], P["a"], P["e"]
@@ -71,9 +76,17 @@ def nes_spring_force(y2, y2_dot, p):
     return p[_KN0] * y2 + p[_KN2] * y2 * y2 * y2 + p[_CY2] * y2_dot
 
 
+@njit(cache=True, inline="always")
+def nes_potential(y2, k_n0, k_n2):
+    """Potential energy of the NES spring [J/m]: ½ k_n0 y2² + ¼ k_n2 y2⁴."""
+    y2sq = y2 * y2
+    return 0.5 * k_n0 * y2sq + 0.25 * k_n2 * y2sq * y2sq
+
+
 @njit(cache=True)
-def accelerations(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
-    """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²]) from Eqs. 1–3 (or 10–12 with p[exact] = 0)."""
+def accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
+    """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²], L [N/m], M [N m/m]) from Eqs. 1–3 (or 10–12
+    with p[exact] = 0): the accelerations and the aerodynamic loads they come from."""
     m1 = p[_M1]
     e = p[_E]
     m2 = p[_M2]
@@ -100,7 +113,25 @@ def accelerations(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
     y2_ddot = 0.0
     if m2 > 0.0:
         y2_ddot = f3 / m2 - h_ddot - d * c * theta_ddot
-    return h_ddot, theta_ddot, y2_ddot
+    return h_ddot, theta_ddot, y2_ddot, lift, moment
+
+
+@njit(cache=True)
+def accelerations(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
+    """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²]) from Eqs. 1–3 (or 10–12 with p[exact] = 0)."""
+    a = accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust)
+    return a[0], a[1], a[2]
+
+
+@njit(cache=True, inline="always")
+def power_terms(h_dot, theta_dot, y2_dot, lift, moment, p):
+    """(aerodynamic power on the wing [W/m], structural damping dissipation [W/m], NES
+    damper dissipation [W/m]) at one state: −L ḣ + M θ̇ (h positive down, lift up;
+    the gust acts through L), C_h ḣ² + C_θ θ̇², C_y2 ẏ2². With the actuator work these
+    are every flow into or out of E_wing + E_nes."""
+    return (moment * theta_dot - lift * h_dot,
+            p[_CH] * h_dot * h_dot + p[_CT] * theta_dot * theta_dot,
+            p[_CY2] * y2_dot * y2_dot)
 
 
 @njit(cache=True)
@@ -116,7 +147,8 @@ def derivative(y, p, w_gust, out):
 
 
 @njit(cache=True)
-def _energies_one(y, p):
+def energies_one(y, p):
+    """(E_wing, E_nes) [J/m] of one state; see :func:`energies`."""
     h, theta, y2, hd, td, yd = y[0], y[1], y[2], y[3], y[4], y[5]
     c, _ = _trig(theta, p)
     m1, e, m2, d = p[_M1], p[_E], p[_M2], p[_D]
@@ -135,11 +167,12 @@ def _energies_one(y, p):
 @njit(cache=True)
 def _energies_many(Y, Pm, out):
     for i in range(Y.shape[0]):
-        out[i, 0], out[i, 1] = _energies_one(Y[i], Pm[i])
+        out[i, 0], out[i, 1] = energies_one(Y[i], Pm[i])
 
 
 @njit(cache=True)
-def _nes_power_one(y, p, w_gust):
+def nes_power_one(y, p, w_gust):
+    """Power from the wing into the NES [W/m] at one state; see :func:`nes_power`."""
     theta, y2, hd, td, yd = y[1], y[2], y[3], y[4], y[5]
     m2, d = p[_M2], p[_D]
     if m2 <= 0.0:
@@ -155,7 +188,7 @@ def _nes_power_one(y, p, w_gust):
 @njit(cache=True)
 def _nes_power_many(Y, Pm, w_gust, out):
     for i in range(Y.shape[0]):
-        out[i] = _nes_power_one(Y[i], Pm[i], w_gust[i])
+        out[i] = nes_power_one(Y[i], Pm[i], w_gust[i])
 
 
 def _param_rows(p: np.ndarray, n: int) -> np.ndarray:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .params import _check
+from .params import check_value
 
 __all__ = ["TURBULENCE_MODELS", "DrydenTurbulence", "GustSchedule", "OneMinusCosineGust",
            "Turbulence", "TurbulenceStream", "VonKarmanTurbulence"]
@@ -25,10 +25,10 @@ class OneMinusCosineGust:
     """
 
     def __init__(self, amplitude: float, length: float, speed: float, start: float = 0.0):
-        _check("gust_amplitude", amplitude, unit="m/s")
-        _check("gust_length", length, low=0.0, low_open=True, unit="m")
-        _check("speed", speed, low=0.0, low_open=True, unit="m/s")
-        _check("gust_start", start, low=0.0, unit="s")
+        check_value("gust_amplitude", amplitude, unit="m/s")
+        check_value("gust_length", length, low=0.0, low_open=True, unit="m")
+        check_value("speed", speed, low=0.0, low_open=True, unit="m/s")
+        check_value("gust_start", start, low=0.0, unit="s")
         self.amplitude = float(amplitude)
         self.length = float(length)
         self.speed = float(speed)
@@ -105,9 +105,9 @@ class Turbulence:
     name = "turbulence"
 
     def __init__(self, intensity: float, scale: float, speed: float):
-        _check("turbulence_intensity", intensity, low=0.0, unit="m/s")
-        _check("turbulence_scale", scale, low=0.0, low_open=True, unit="m")
-        _check("speed", speed, low=0.0, low_open=True, unit="m/s")
+        check_value("turbulence_intensity", intensity, low=0.0, unit="m/s")
+        check_value("turbulence_scale", scale, low=0.0, low_open=True, unit="m")
+        check_value("speed", speed, low=0.0, low_open=True, unit="m/s")
         self.sigma, self.scale, self.speed = float(intensity), float(scale), float(speed)
         zeros, poles = self._corners()
         self._zeros, self._poles = np.asarray(zeros), np.asarray(poles)

@@ -19,10 +19,14 @@ import numpy as np
 from numba import njit, prange
 from scipy.integrate import solve_ivp
 
-from .dynamics import accelerations, derivative
-from .params import N_PARAMS, DivergenceBounds, ParameterError, System, _check
+from .dynamics import accelerations_and_loads, derivative, power_terms
+from .params import N_PARAMS, DivergenceBounds, ParameterError, System, check_value
 
 __all__ = [
+    "LEDGER_AERO_WORK",
+    "LEDGER_NES_DISSIPATION",
+    "LEDGER_SIZE",
+    "LEDGER_STRUCTURAL_DISSIPATION",
     "NON_FINITE",
     "OUT_OF_BOUNDS",
     "BatchResult",
@@ -31,6 +35,7 @@ __all__ = [
     "advance_batch",
     "gust_samples",
     "initial_state",
+    "rk4_advance",
     "simulate",
     "simulate_batch",
 ]
@@ -45,36 +50,60 @@ NON_FINITE = 2
 
 
 @njit(cache=True, inline="always")
-def _rk4_step(y, p, dt, w0, wm, w1):
+def _rk4_step_ledger(y, p, dt, w0, wm, w1):
+    """One classical RK4 step; also the step's aerodynamic work and damper dissipations
+    [J/m], integrated with the same stages (RK4 on the augmented system, fourth order)."""
     h, th, y2, hd, td, yd = y
-    a1 = accelerations(h, th, y2, hd, td, yd, p, w0)
+    a1 = accelerations_and_loads(h, th, y2, hd, td, yd, p, w0)
     hdt = 0.5 * dt
     b = (h + hdt * hd, th + hdt * td, y2 + hdt * yd,
          hd + hdt * a1[0], td + hdt * a1[1], yd + hdt * a1[2])
-    a2 = accelerations(b[0], b[1], b[2], b[3], b[4], b[5], p, wm)
+    a2 = accelerations_and_loads(b[0], b[1], b[2], b[3], b[4], b[5], p, wm)
     c = (h + hdt * b[3], th + hdt * b[4], y2 + hdt * b[5],
          hd + hdt * a2[0], td + hdt * a2[1], yd + hdt * a2[2])
-    a3 = accelerations(c[0], c[1], c[2], c[3], c[4], c[5], p, wm)
+    a3 = accelerations_and_loads(c[0], c[1], c[2], c[3], c[4], c[5], p, wm)
     e = (h + dt * c[3], th + dt * c[4], y2 + dt * c[5],
          hd + dt * a3[0], td + dt * a3[1], yd + dt * a3[2])
-    a4 = accelerations(e[0], e[1], e[2], e[3], e[4], e[5], p, w1)
+    a4 = accelerations_and_loads(e[0], e[1], e[2], e[3], e[4], e[5], p, w1)
     k = dt / 6.0
-    return (h + k * (hd + 2.0 * b[3] + 2.0 * c[3] + e[3]),
-            th + k * (td + 2.0 * b[4] + 2.0 * c[4] + e[4]),
-            y2 + k * (yd + 2.0 * b[5] + 2.0 * c[5] + e[5]),
-            hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-            td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-            yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+    new = (h + k * (hd + 2.0 * b[3] + 2.0 * c[3] + e[3]),
+           th + k * (td + 2.0 * b[4] + 2.0 * c[4] + e[4]),
+           y2 + k * (yd + 2.0 * b[5] + 2.0 * c[5] + e[5]),
+           hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+           td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+           yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+    p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
+    p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
+    p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
+    p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
+    work = (k * (p1[0] + 2.0 * p2[0] + 2.0 * p3[0] + p4[0]),
+            k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
+            k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
+    return new, work
+
+
+@njit(cache=True, inline="always")
+def _rk4_step(y, p, dt, w0, wm, w1):
+    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt)."""
+    return _rk4_step_ledger(y, p, dt, w0, wm, w1)[0]
+
+
+# Entries of the energy ledger that :func:`rk4_advance` can accumulate [J/m].
+LEDGER_AERO_WORK, LEDGER_STRUCTURAL_DISSIPATION, LEDGER_NES_DISSIPATION = 0, 1, 2
+LEDGER_SIZE = 3
 
 
 @njit(cache=True)
-def _advance(y, p, dt, n_steps, gust, bounds, record, record_every):
-    """Advance state ``y`` (6,) in place by up to ``n_steps`` RK4 steps.
+def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
+    """Advance state ``y`` (6,) in place by up to ``n_steps`` RK4 steps: the compiled kernel
+    every integrator, env and analysis calls.
 
     ``gust``: empty, or 2 n_steps + 1 half-step samples of w_g. ``record``: rows receive the
     state every ``record_every`` steps (row 0 = initial state; rows after a divergence hold
-    the last valid state). Returns (steps taken, status): status 0 = ran all steps,
-    OUT_OF_BOUNDS or NON_FINITE = stopped before the step that would have been so.
+    the last valid state). ``ledger``: empty, or (LEDGER_SIZE,) to which the aerodynamic
+    work and the structural and NES damper dissipation of the accepted steps are added.
+    Returns (steps taken, status): status 0 = ran all steps, OUT_OF_BOUNDS or NON_FINITE =
+    stopped before the step that would have been so.
     """
     state = (y[0], y[1], y[2], y[3], y[4], y[5])
     n_rec = record.shape[0]
@@ -82,15 +111,20 @@ def _advance(y, p, dt, n_steps, gust, bounds, record, record_every):
         for j in range(6):
             record[0, j] = state[j]
     has_gust = gust.shape[0] > 0
+    has_ledger = ledger.shape[0] > 0
     w0 = wm = w1 = 0.0
     done = 0
     status = 0
+    work = (0.0, 0.0, 0.0)
     for step in range(n_steps):
         if has_gust:
             w0 = gust[2 * step]
             wm = gust[2 * step + 1]
             w1 = gust[2 * step + 2]
-        new = _rk4_step(state, p, dt, w0, wm, w1)
+        if has_ledger:
+            new, work = _rk4_step_ledger(state, p, dt, w0, wm, w1)
+        else:
+            new = _rk4_step(state, p, dt, w0, wm, w1)
         for j in range(6):
             v = new[j]
             if not math.isfinite(v):
@@ -101,6 +135,9 @@ def _advance(y, p, dt, n_steps, gust, bounds, record, record_every):
         if status != 0:
             break
         state = new
+        if has_ledger:
+            for j in range(LEDGER_SIZE):
+                ledger[j] += work[j]
         if abs(state[0]) < _TINY and abs(state[1]) < _TINY and abs(state[3]) < _TINY \
                 and abs(state[4]) < _TINY:
             state = (0.0, 0.0, state[2], 0.0, 0.0, state[5])
@@ -124,10 +161,11 @@ def _advance(y, p, dt, n_steps, gust, bounds, record, record_every):
 def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every, done,
                    status):
     """Advance every active row of ``Y`` in parallel; clears ``active`` where it diverges."""
+    no_ledger = np.empty(0)  # a global array would be frozen read-only by numba
     for i in prange(Y.shape[0]):
         if active[i]:
-            n, st = _advance(Y[i], Pm[i], dt, n_steps, gust[i], bounds[i], records[i],
-                             record_every)
+            n, st = rk4_advance(Y[i], Pm[i], dt, n_steps, gust[i], bounds[i], records[i],
+                                record_every, no_ledger)
             done[i] = n
             status[i] = st
             if st != 0:
@@ -139,6 +177,7 @@ def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_eve
 
 _NO_RECORD = np.empty((0, 6))
 _NO_GUST = np.empty(0)
+_NO_LEDGER = np.empty(0)
 _DEFAULT_BOUNDS = DivergenceBounds().as_array()
 
 
@@ -150,8 +189,8 @@ def advance(y: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
     (``p`` from :meth:`System.pack`, ``gust`` as 2 n_steps + 1 half-step samples).
     Returns (steps taken, status): 0, OUT_OF_BOUNDS or NON_FINITE.
     """
-    return _advance(y, p, dt, n_steps, _NO_GUST if gust is None else gust,
-                    _DEFAULT_BOUNDS if bounds is None else bounds, _NO_RECORD, 0)
+    return rk4_advance(y, p, dt, n_steps, _NO_GUST if gust is None else gust,
+                       _DEFAULT_BOUNDS if bounds is None else bounds, _NO_RECORD, 0, _NO_LEDGER)
 
 
 def initial_state(h0: float = 0.0, theta0: float = 0.0, y20: float = 0.0, h_dot0: float = 0.0,
@@ -159,7 +198,7 @@ def initial_state(h0: float = 0.0, theta0: float = 0.0, y20: float = 0.0, h_dot0
     """State vector (h [m], θ [rad], y2 [m], ḣ [m/s], θ̇ [rad/s], ẏ2 [m/s])."""
     y = np.array([h0, theta0, y20, h_dot0, theta_dot0, y2_dot0], dtype=np.float64)
     for name, v in zip(("h0", "theta0", "y20", "h_dot0", "theta_dot0", "y2_dot0"), y, strict=True):
-        _check(name, v)
+        check_value(name, v)
     return y
 
 
@@ -215,8 +254,8 @@ class Trajectory:
 
 
 def _steps(duration: float, dt: float) -> int:
-    _check("duration", duration, low=0.0, low_open=True, unit="s")
-    _check("dt", dt, low=0.0, low_open=True, high=0.05, unit="s")
+    check_value("duration", duration, low=0.0, low_open=True, unit="s")
+    check_value("dt", dt, low=0.0, low_open=True, high=0.05, unit="s")
     n = round(duration / dt)
     if n < 1:
         raise ParameterError("duration", duration, f"at least one step of dt = {dt:g}", "s")
@@ -250,8 +289,8 @@ def simulate(system: System, speed: float, y0: np.ndarray, duration: float, *,
     if integrator == "rk4":
         n_rec = n_steps // record_every + 1
         record = np.empty((n_rec, 6))
-        done, status = _advance(y, p, dt, n_steps, gust_samples(gust, n_steps, dt), bnd,
-                                record, record_every)
+        done, status = rk4_advance(y, p, dt, n_steps, gust_samples(gust, n_steps, dt), bnd,
+                                   record, record_every, _NO_LEDGER)
         n_valid = done // record_every + 1
         t = np.arange(n_valid) * dt * record_every
         return Trajectory(t, record[:n_valid].copy(), status != 0, float(speed))

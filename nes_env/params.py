@@ -13,16 +13,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import lru_cache
 
 import numpy as np
 
 __all__ = [
+    "NES_KEYWORDS",
     "NES_TABLE2",
     "NO_NES",
     "WING_PRESETS",
     "DivergenceBounds",
     "NESParams",
     "ParameterError",
+    "check_value",
+    "interval_text",
     "System",
     "WingParams",
     "wing_preset",
@@ -40,20 +44,31 @@ class ParameterError(ValueError):
         super().__init__(f"{name} = {value!r}{unit} is invalid: valid range {valid}")
 
 
-def _check(name: str, value: float, *, low: float = -math.inf, high: float = math.inf,
-           low_open: bool = False, high_open: bool = False, unit: str = "") -> None:
-    """Raise ParameterError unless ``value`` is a finite real in the given interval."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "a real number", unit) from None
+def interval_text(low: float = -math.inf, high: float = math.inf, low_open: bool = False,
+                  high_open: bool = False) -> str:
+    """The interval as an error message writes it: ``[0, 1]``, ``(0, ∞)``."""
     lo = "(" if low_open or math.isinf(low) else "["
     hi = ")" if high_open or math.isinf(high) else "]"
-    valid = f"{lo}{low:g}, {high:g}{hi}".replace("inf", "∞")
-    if not math.isfinite(x):
-        raise ParameterError(name, value, "finite " + valid, unit)
-    if x < low or x > high or (low_open and x == low) or (high_open and x == high):
-        raise ParameterError(name, value, valid, unit)
+    return f"{lo}{low:g}, {high:g}{hi}".replace("inf", "∞")
+
+
+def check_value(name: str, value: object, *, low: float = -math.inf, high: float = math.inf,
+                low_open: bool = False, high_open: bool = False, unit: str = "") -> float:
+    """``value`` as a float, or ParameterError unless it is a finite real number (not a
+    string or a bool) in the given interval."""
+    if isinstance(value, str | bytes | bool | np.bool_) or not isinstance(
+            value, int | float | np.integer | np.floating):
+        raise ParameterError(name, value, "a real number " + interval_text(
+            low, high, low_open, high_open), unit)
+    x = float(value)
+    if not (low < x < high or (x == low and not low_open) or (x == high and not high_open)):
+        valid = interval_text(low, high, low_open, high_open)
+        raise ParameterError(name, value, ("finite " if not math.isfinite(x) else "") + valid,
+                             unit)
+    if not math.isfinite(x):  # an infinite bound admits it: still refused
+        raise ParameterError(name, value, "finite " + interval_text(low, high, low_open,
+                                                                    high_open), unit)
+    return x
 
 
 @dataclass(frozen=True)
@@ -83,18 +98,18 @@ class WingParams:
     cl_alpha: float = 2.0 * math.pi  # lift-curve slope C_lα [1/rad]
 
     def __post_init__(self) -> None:
-        _check("m1", self.m1, low=0.0, low_open=True, unit="kg")
-        _check("b", self.b, low=0.0, low_open=True, unit="m")
-        _check("I_e", self.I_e, low=0.0, low_open=True, unit="kg m²")
-        _check("a", self.a, low=-1.0, high=1.0, unit="semichords")
-        _check("e", self.e, unit="m")
-        _check("k_h0", self.k_h0, low=0.0, low_open=True, unit="N/m")
-        _check("k_theta0", self.k_theta0, low=0.0, low_open=True, unit="N m/rad")
+        check_value("m1", self.m1, low=0.0, low_open=True, unit="kg")
+        check_value("b", self.b, low=0.0, low_open=True, unit="m")
+        check_value("I_e", self.I_e, low=0.0, low_open=True, unit="kg m²")
+        check_value("a", self.a, low=-1.0, high=1.0, unit="semichords")
+        check_value("e", self.e, unit="m")
+        check_value("k_h0", self.k_h0, low=0.0, low_open=True, unit="N/m")
+        check_value("k_theta0", self.k_theta0, low=0.0, low_open=True, unit="N m/rad")
         for name in ("k_h1", "k_h2", "k_theta1", "k_theta2", "cs", "cl_alpha"):
-            _check(name, getattr(self, name))
-        _check("C_h", self.C_h, low=0.0, unit="N s/m")
-        _check("C_theta", self.C_theta, low=0.0, unit="N m s/rad")
-        _check("rho", self.rho, low=0.0, unit="kg/m³")
+            check_value(name, getattr(self, name))
+        check_value("C_h", self.C_h, low=0.0, unit="N s/m")
+        check_value("C_theta", self.C_theta, low=0.0, unit="N m s/rad")
+        check_value("rho", self.rho, low=0.0, unit="kg/m³")
         if self.I_e <= self.m1 * self.e**2:
             # I_cg = I_e − m1 e² must be positive, or the mass matrix is not positive definite.
             raise ParameterError("I_e", self.I_e, f"({self.m1 * self.e**2:g}, ∞) (> m1 e²)",
@@ -147,16 +162,39 @@ class NESParams:
     k_n0: float = 0.0            # linear NES stiffness [N/m]
 
     def __post_init__(self) -> None:
-        _check("nes_mass_ratio", self.mass_ratio, low=0.0, high=1.0)
-        _check("nes_location", self.location, unit="semichords")
-        _check("nes_stiffness", self.k_n2, low=0.0, unit="N/m³")
-        _check("nes_damping", self.C_y2, low=0.0, unit="N s/m")
-        _check("nes_linear_stiffness", self.k_n0, low=0.0, unit="N/m")
+        check_value("mass_ratio", self.mass_ratio, low=0.0, high=1.0)
+        check_value("location", self.location, unit="semichords")
+        check_value("k_n2", self.k_n2, low=0.0, unit="N/m³")
+        check_value("C_y2", self.C_y2, low=0.0, unit="N s/m")
+        check_value("k_n0", self.k_n0, low=0.0, unit="N/m")
+
+    @classmethod
+    def from_keywords(cls, **keywords: float) -> NESParams:
+        """An NES from the env / command-line vocabulary (``nes_mass_ratio``,
+        ``nes_location``, ``nes_stiffness``, ``nes_damping``, ``nes_linear_stiffness``);
+        an error names the keyword the caller wrote."""
+        fields_of = {v: k for k, v in NES_KEYWORDS.items()}
+        unknown = sorted(set(keywords) - set(fields_of))
+        if unknown:
+            raise ParameterError(unknown[0], keywords[unknown[0]],
+                                 "one of " + ", ".join(NES_KEYWORDS.values()))
+        try:
+            return cls(**{fields_of[k]: v for k, v in keywords.items()})
+        except ParameterError as err:
+            raise ParameterError(NES_KEYWORDS[err.name], err.value, err.valid) from None
+
+    def keywords(self) -> dict[str, float]:
+        """The NES in the env / command-line vocabulary (inverse of :meth:`from_keywords`)."""
+        return {kw: getattr(self, name) for name, kw in NES_KEYWORDS.items()}
 
     @property
     def active(self) -> bool:
         return self.mass_ratio > 0.0
 
+
+# The env / command-line keyword of each NESParams field (the glossary's two vocabularies).
+NES_KEYWORDS = {"mass_ratio": "nes_mass_ratio", "location": "nes_location",
+                "k_n2": "nes_stiffness", "C_y2": "nes_damping", "k_n0": "nes_linear_stiffness"}
 
 NES_TABLE2 = NESParams()
 NO_NES = NESParams(mass_ratio=0.0)
@@ -180,7 +218,7 @@ class DivergenceBounds:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            _check(f"bound_{f.name}", getattr(self, f.name), low=0.0, low_open=True)
+            check_value(f"bound_{f.name}", getattr(self, f.name), low=0.0, low_open=True)
 
     def as_array(self) -> np.ndarray:
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
@@ -213,7 +251,10 @@ class System:
         if self.model not in MODELS:
             raise ParameterError("model", self.model, "one of " + ", ".join(MODELS))
         lo, hi = self.wing.nes_location_range
-        if self.nes.active and not lo <= self.nes.location <= hi:
+        # the chord ends are 1 ± a, so a location typed as the documented 1.6847 must pass
+        # although 1 − a rounds to 1.6846999999999999
+        tol = 1e-9
+        if self.nes.active and not lo - tol <= self.nes.location <= hi + tol:
             raise ParameterError(
                 "nes_location", self.nes.location,
                 f"[{lo:.4f}, {hi:.4f}] (the chord, from the elastic axis)", "semichords")
@@ -230,12 +271,22 @@ class System:
 
     def pack(self, speed: float) -> np.ndarray:
         """The float64 parameter vector the kernels read, at flight speed ``speed`` [m/s]."""
-        _check("speed", speed, low=0.0, low_open=True, unit="m/s")
-        values = asdict(self.wing)
-        values.update(U=float(speed), m2=self.m2, d=self.d, k_n0=self.nes.k_n0,
-                      k_n2=self.nes.k_n2, C_y2=self.nes.C_y2,
-                      exact=1.0 if self.model == "exact" else 0.0)
-        return np.array([values[name] for name in PARAM_NAMES], dtype=np.float64)
+        check_value("speed", speed, low=0.0, low_open=True, unit="m/s")
+        p = _packed(self).copy()
+        p[P["U"]] = float(speed)
+        return p
 
     def replace(self, **changes: object) -> System:
         return replace(self, **changes)
+
+
+@lru_cache(maxsize=1024)
+def _packed(system: System) -> np.ndarray:
+    """:meth:`System.pack` without the speed (cached: systems are frozen)."""
+    values = asdict(system.wing)
+    values.update(U=0.0, m2=system.m2, d=system.d, k_n0=system.nes.k_n0,
+                  k_n2=system.nes.k_n2, C_y2=system.nes.C_y2,
+                  exact=1.0 if system.model == "exact" else 0.0)
+    out = np.array([values[name] for name in PARAM_NAMES], dtype=np.float64)
+    out.flags.writeable = False
+    return out

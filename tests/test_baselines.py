@@ -18,7 +18,8 @@ from baselines.evaluate import evaluate, passive_rollouts, policy_rollouts
 from baselines.search import SuiteObjective, search_passive
 from baselines.suites import SuiteError, load_suite
 from nes_env.analysis.flutter import flutter_speed
-from nes_env.envs.config import EnvConfig
+from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.device import initial_settings
 from nes_env.params import NO_NES, NESParams, System, wing_preset
 
 
@@ -92,7 +93,7 @@ def test_passive_batch_matches_the_environment_episode():
     batch = passive_rollouts(nes, scenarios)
     env_kwargs = {"nes_mass_ratio": nes.mass_ratio, "nes_location": nes.location,
                   "nes_stiffness": nes.k_n2, "nes_damping": nes.C_y2, "change_weight": 0.0}
-    hold = EnvConfig(**env_kwargs).initial_settings().astype(np.float32)
+    hold = initial_settings(EnvConfig(**env_kwargs)).astype(np.float32)
     env = policy_rollouts(lambda obs: hold, scenarios, env_kwargs)
     exact = 0
     for b, e in zip(batch, env, strict=True):
@@ -185,7 +186,7 @@ def test_evaluate_a_saved_sb3_model(tmp_path):
 
     import nes_env  # noqa: F401
 
-    model = PPO("MlpPolicy", gym.make("nes_env/AirfoilNES-v0", max_episode_steps=50),
+    model = PPO("MlpPolicy", gym.make("nes_env/AirfoilNES-v1", max_episode_steps=50),
                 n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(64)
     path = tmp_path / "model.zip"
@@ -204,7 +205,7 @@ def test_turbulent_scenarios_score_the_same_both_ways(tmp_path):
     batch = passive_rollouts(nes, scenarios)
     env_kwargs = {"nes_mass_ratio": nes.mass_ratio, "nes_location": nes.location,
                   "nes_stiffness": nes.k_n2, "nes_damping": nes.C_y2, "change_weight": 0.0}
-    hold = EnvConfig(**env_kwargs).initial_settings().astype(np.float32)
+    hold = initial_settings(EnvConfig(**env_kwargs)).astype(np.float32)
     env = policy_rollouts(lambda obs: hold, scenarios, env_kwargs)
     assert batch[0].status == env[0].status
     np.testing.assert_allclose(batch[0].states, env[0].states, rtol=1e-4, atol=1e-7)

@@ -15,6 +15,7 @@ import nes_env
 from nes_env.analysis.flutter import flutter_speed
 from nes_env.dynamics import energies, nes_power
 from nes_env.envs.airfoil_nes import AirfoilNESEnv
+from nes_env.tasks.observation import observation_layout
 from nes_env.params import NESParams, System, wing_preset
 from nes_env.envs import register_envs
 
@@ -32,22 +33,25 @@ def test_registration_is_idempotent():
     register_envs()
     register_envs()
     assert all(i in gym.registry for i in IDS)
-    assert gym.spec("nes_env/AirfoilNES-v0").max_episode_steps == 1000
+    assert gym.spec("nes_env/AirfoilNES-v1").max_episode_steps == 1000
 
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_check_env(env_id):
+    env = gym.make(env_id, render_mode="rgb_array").unwrapped  # (v0: Gymnasium's "out of
+    # date" notice comes from gym.make, not from the checker)
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
-        gym_check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)
+        gym_check_env(env)
     assert no_unexpected_warnings(record) == []
 
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_sb3_check_env(env_id):
+    env = gym.make(env_id)
     with warnings.catch_warnings(record=True) as record:
         warnings.simplefilter("always")
-        sb3_check_env(gym.make(env_id), warn=True)
+        sb3_check_env(env, warn=True)
     assert no_unexpected_warnings(record) == []
 
 
@@ -118,30 +122,30 @@ def test_render_human_headless(env_id, monkeypatch):
 def test_render_human_without_pygame_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "pygame", None)  # import pygame → ImportError
     with pytest.raises(gym.error.DependencyNotInstalled, match=r"nes-env\[render\]"):
-        gym.make("nes_env/AirfoilNES-v0", render_mode="human")
+        gym.make("nes_env/AirfoilNES-v1", render_mode="human")
 
 
 def test_spawned_process_with_module_prefixed_id():
     code = ("import gymnasium as gym\n"
-            "env = gym.make('nes_env:nes_env/AirfoilNES-v0')\n"
+            "env = gym.make('nes_env:nes_env/AirfoilNES-v1')\n"
             "obs, info = env.reset(seed=1)\n"
             "print(env.step(env.action_space.sample())[1])\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr
     float(proc.stdout.strip().splitlines()[-1])
-    venv = gym.make_vec("nes_env:nes_env/AirfoilNES-v0", num_envs=2, vectorization_mode="async",
+    venv = gym.make_vec("nes_env:nes_env/AirfoilNES-v1", num_envs=2, vectorization_mode="async",
                         vector_kwargs={"context": "spawn"})
     try:
         obs, _ = venv.reset(seed=1)
-        single = gym.make("nes_env/AirfoilNES-v0")
+        single = gym.make("nes_env/AirfoilNES-v1")
         np.testing.assert_array_equal(obs[1], single.reset(seed=2)[0])
     finally:
         venv.close()
 
 
 def test_reset_info_and_options():
-    env = gym.make("nes_env/AirfoilNES-v0")
+    env = gym.make("nes_env/AirfoilNES-v1")
     obs, info = env.reset(seed=0, options={"speed": 18.0, "gust_amplitude": 2.0,
                                            "gust_length": 1.5, "nes_mass_ratio": 0.03,
                                            "nes_location": 0.3})
@@ -151,7 +155,8 @@ def test_reset_info_and_options():
                                     NESParams(mass_ratio=0.03, location=0.3))).speed
     assert info["flutter_speed"] == pytest.approx(expected, rel=1e-12)
     assert info["gust_duration"] == pytest.approx(2 * 1.5 / 18.0)
-    assert obs[-3] == pytest.approx(18.0 / info["flutter_speed"])
+    names = [e.name for e in observation_layout(env.unwrapped.config)]
+    assert obs[names.index("speed_ratio")] == pytest.approx(18.0 / info["flutter_speed"])
     # the same options give the same episode whatever the seed
     obs2, _ = env.reset(seed=99, options={"speed": 18.0, "gust_amplitude": 2.0,
                                           "gust_length": 1.5, "nes_mass_ratio": 0.03,
@@ -167,14 +172,14 @@ def test_reset_info_and_options():
 
 
 def test_gust_reset_is_physical():
-    env = gym.make("nes_env/AirfoilNES-v0").unwrapped
+    env = gym.make("nes_env/AirfoilNES-v1").unwrapped
     env.reset(seed=0, options={"gust_amplitude": 0.0})
     assert np.all(env.state == 0.0)  # no gust: the wing is still at rest
     _, info = env.reset(seed=0, options={"gust_amplitude": 2.0, "speed": 17.0})
     assert info["energy_wing"] > 0.0 and np.any(env.state != 0.0)
     _, info_big = env.reset(seed=0, options={"gust_amplitude": 4.0, "speed": 17.0})
     assert info_big["energy_wing"] > info["energy_wing"]
-    env_rs = gym.make("nes_env/AirfoilNES-v0", reset_mode="random_state",
+    env_rs = gym.make("nes_env/AirfoilNES-v1", reset_mode="random_state",
                       initial_pitch_range=0.05).unwrapped
     for seed in range(5):
         env_rs.reset(seed=seed)
@@ -183,7 +188,7 @@ def test_gust_reset_is_physical():
 
 
 def test_wing_overrides_follow_the_cli_names():
-    env = gym.make("nes_env/AirfoilNES-v0", wing="table1", k_theta2=50.0, cs=0.2).unwrapped
+    env = gym.make("nes_env/AirfoilNES-v1", wing="table1", k_theta2=50.0, cs=0.2).unwrapped
     wing = env.config.wing_params()
     assert (wing.k_theta2, wing.cs, wing.k_theta1) == (50.0, 0.2, 0.0)
     with pytest.raises(ValueError, match="k_theta1"):
@@ -191,7 +196,7 @@ def test_wing_overrides_follow_the_cli_names():
 
 
 def test_info_diagnostics_match_the_dynamics():
-    env = gym.make("nes_env/AirfoilNES-v0").unwrapped
+    env = gym.make("nes_env/AirfoilNES-v1", actuator_time_constant=0.0).unwrapped
     env.reset(seed=4)
     _, r, _, _, info = env.step(np.array([0.2, -0.4], dtype=np.float32))
     p = env._p
@@ -202,14 +207,14 @@ def test_info_diagnostics_match_the_dynamics():
     assert info["nes_stiffness"] == pytest.approx(10 ** (3 + 0.6 * 3))
     assert info["nes_damping"] == pytest.approx(0.01 + 0.3 * 1.99)
     terms = sum(info[k] for k in ("reward_pitch", "reward_plunge", "reward_change",
-                                  "reward_terminal"))
+                                  "reward_work", "reward_terminal"))
     assert r == pytest.approx(terms)
     assert info["reward_pitch"] == pytest.approx(-(env.state[1] / 1.0) ** 2)  # / pitch_limit
     assert info["reward_plunge"] == pytest.approx(-(env.state[0] / 0.2) ** 2)  # / plunge_limit
 
 
 def test_step_never_truncates_and_time_limit_does():
-    env = gym.make("nes_env/AirfoilNES-v0", speed_range=(12.0, 12.5),
+    env = gym.make("nes_env/AirfoilNES-v1", speed_range=(12.0, 12.5),
                    gust_amplitude_range=(0.1, 0.2))
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -223,7 +228,7 @@ def test_step_never_truncates_and_time_limit_does():
 
 
 def test_supercritical_wing_escaping_terminates_cleanly():
-    env = gym.make("nes_env/AirfoilNES-v0", wing="supercritical")
+    env = gym.make("nes_env/AirfoilNES-v1", wing="supercritical")
     obs, info = env.reset(seed=0, options={"gust_amplitude": -4.0, "speed": 18.5})
     env.action_space.seed(0)
     for step in range(1, 1001):  # noqa: B007 (used after the loop)
@@ -239,7 +244,7 @@ def test_supercritical_wing_escaping_terminates_cleanly():
 
 @pytest.mark.parametrize("action", [[np.nan, 0.0], [1.5, 0.0], [0.0], [[0.0, 0.0]], "a"])
 def test_invalid_actions_raise(action):
-    env = gym.make("nes_env/AirfoilNES-v0").unwrapped
+    env = gym.make("nes_env/AirfoilNES-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(np.array(action) if not isinstance(action, str) else action)
@@ -291,7 +296,7 @@ def test_fuzz_random_parameters_and_actions():
             "observe_nes": bool(trial % 2),
             "reset_mode": ["gust", "random_state"][trial % 2],
         }
-        env = gym.make("nes_env/AirfoilNES-v0", max_episode_steps=150, **kwargs)
+        env = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=150, **kwargs)
         env.action_space.seed(trial)
         for episode in range(3):
             obs, info = env.reset(seed=trial * 10 + episode)

@@ -11,7 +11,7 @@ from scipy.linalg import solve_continuous_lyapunov
 import nes_env  # noqa: F401
 from nes_env.analysis.flutter import state_matrix
 from nes_env.dynamics import derivative
-from nes_env.envs.disturbance import Disturbance, response_gust
+from nes_env.tasks.disturbance import Disturbance, response_gust
 from nes_env.gusts import (
     DrydenTurbulence,
     GustSchedule,
@@ -109,10 +109,10 @@ def test_linear_response_rms_matches_the_lyapunov_prediction():
 
 
 def test_env_turbulence_and_scheduled_gusts():
-    env = gym.make("nes_env/AirfoilNES-v0", turbulence="von_karman", turbulence_intensity=1.0,
+    env = gym.make("nes_env/AirfoilNES-v1", turbulence="von_karman", turbulence_intensity=1.0,
                    gust_schedule=[(0.5, 2.0, 1.5)], observe_gust=True, speed_range=(15.0, 15.5))
     obs, info = env.reset(seed=3)
-    assert env.observation_space.contains(obs) and obs.shape == (10,)
+    assert env.observation_space.contains(obs) and obs.shape == (11,)
     w = [info["gust_velocity"]]
     nominal_nes = np.zeros(2, dtype=np.float32)  # random actions may hit the NES stroke limit
     for _ in range(200):
@@ -124,7 +124,7 @@ def test_env_turbulence_and_scheduled_gusts():
                                        rel=1e-5)
     w = np.array(w)
     assert 0.05 < np.std(w) < 4.0
-    calm = gym.make("nes_env/AirfoilNES-v0", gust_schedule=[(0.5, 2.0, 1.5)])
+    calm = gym.make("nes_env/AirfoilNES-v1", gust_schedule=[(0.5, 2.0, 1.5)])
     _, info = calm.reset(seed=3)
     ws = []
     for _ in range(100):
@@ -142,7 +142,7 @@ def test_vector_env_with_turbulence_reproduces_single_envs():
 
 
 def test_response_gust_equals_the_env_samples():
-    env = gym.make("nes_env/AirfoilNES-v0", turbulence="dryden").unwrapped
+    env = gym.make("nes_env/AirfoilNES-v1", turbulence="dryden").unwrapped
     cfg = env.config
     d = Disturbance(cfg, 18.0, np.random.default_rng(4))
     full = response_gust(cfg, 18.0, np.random.default_rng(4), 5)

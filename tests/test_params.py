@@ -5,6 +5,7 @@ import pytest
 
 from baselines import PASSIVE_CONFIGS, passive_config
 from nes_env.params import (
+    NES_KEYWORDS,
     NES_TABLE2,
     NO_NES,
     PARAM_NAMES,
@@ -54,16 +55,27 @@ def test_inertia_about_cg_must_be_positive():
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "name"),
+    ("kwargs", "name", "keyword"),
     [
-        ({"mass_ratio": -0.01}, "nes_mass_ratio"), ({"C_y2": -0.5}, "nes_damping"),
-        ({"k_n2": -1.0}, "nes_stiffness"), ({"k_n0": math.nan}, "nes_linear_stiffness"),
-        ({"location": math.inf}, "nes_location"),
+        ({"mass_ratio": -0.01}, "mass_ratio", "nes_mass_ratio"),
+        ({"C_y2": -0.5}, "C_y2", "nes_damping"), ({"k_n2": -1.0}, "k_n2", "nes_stiffness"),
+        ({"k_n0": math.nan}, "k_n0", "nes_linear_stiffness"),
+        ({"location": math.inf}, "location", "nes_location"),
+        ({"k_n2": "1e5"}, "k_n2", "nes_stiffness"),
     ],
 )
-def test_bad_nes_parameters_are_named(kwargs, name):
-    with pytest.raises(ParameterError, match=name):
+def test_bad_nes_parameters_are_named_as_the_caller_wrote_them(kwargs, name, keyword):
+    """NESParams names its own fields (paper symbols); the env / CLI vocabulary names its
+    keywords: an error names what the caller wrote."""
+    with pytest.raises(ParameterError, match=rf"^{name} = ") as err:
         NESParams(**kwargs)
+    assert err.value.name == name
+    (field, value), = kwargs.items()
+    with pytest.raises(ParameterError, match=rf"^{keyword} = ") as err:
+        NESParams.from_keywords(**{NES_KEYWORDS[field]: value})
+    assert err.value.name == keyword
+    nes = NESParams(mass_ratio=0.03, location=0.2, k_n2=2e4, C_y2=0.7, k_n0=5.0)
+    assert NESParams.from_keywords(**nes.keywords()) == nes
 
 
 def test_nes_location_must_lie_on_the_chord():

@@ -15,6 +15,7 @@ import pytest
 
 import nes_env  # noqa: F401
 from nes_env.cli import main as cli_main
+from nes_env.recording.writer import INFO_SERIES
 from nes_env.recording import (
     RecordEpisodes,
     RecordVectorEpisodes,
@@ -25,7 +26,9 @@ from nes_env.recording import (
     summarize,
 )
 
-ENV_KW = {"max_episode_steps": 150, "speed_range": (18.0, 19.0), "gust_amplitude_range": (1.0, 5.0)}
+# ideal actuation: random switching pumps energy in, so some episodes terminate
+ENV_KW = {"max_episode_steps": 150, "speed_range": (18.0, 19.0), "gust_amplitude_range": (1.0, 5.0),
+          "actuation": "ideal"}
 
 
 def run(env, seeds, action_seed=0):
@@ -52,10 +55,10 @@ def run(env, seeds, action_seed=0):
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "episodes.rrd"
-    env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v0", **ENV_KW), path)
+    env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **ENV_KW), path)
     data = run(env, [3, 4, 5])
     env.close()
-    plain = run(gym.make("nes_env/AirfoilNES-v0", **ENV_KW), [3, 4, 5])
+    plain = run(gym.make("nes_env/AirfoilNES-v1", **ENV_KW), [3, 4, 5])
     return path, data, plain
 
 
@@ -84,10 +87,9 @@ def test_recorded_series_equal_the_trajectory(recorded):
         np.testing.assert_allclose(rewards[1:], d["reward"][1:], atol=1e-6, rtol=1e-9)
         np.testing.assert_allclose(ep["series"]["reward/return"][1][-1], sum(d["reward"]),
                                    rtol=1e-9)
-        for key, entity in (("energy_wing", "energy/wing"), ("power_nes", "energy/power_nes"),
-                            ("nes_stiffness", "nes/stiffness"), ("nes_damping", "nes/damping")):
+        for key, entity in INFO_SERIES.items():  # every info value, as the env computed it
             np.testing.assert_allclose(ep["series"][entity][1], [i[key] for i in d["info"]],
-                                       rtol=1e-9, atol=1e-9)
+                                       rtol=1e-12, atol=1e-15, err_msg=key)
         assert len(ep["series"]["action/0"][1]) == n - 1
         assert ep["meta"]["seed"] == 3 + k and ep["meta"]["length"] == n - 1
         assert ep["meta"]["speed"] == d["info"][0]["speed"]
@@ -146,7 +148,7 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
                                str(saved)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         _wait_for_port(port)
-        env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v0", **ENV_KW),
+        env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **ENV_KW),
                              connect=f"rerun+http://127.0.0.1:{port}/proxy")
         data = run(env, [3])
         env.close()
@@ -165,7 +167,7 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
 
 def test_vector_recording_one_per_finished_episode(tmp_path):
     path = tmp_path / "vec.rrd"
-    venv = RecordVectorEpisodes(gym.make_vec("nes_env/AirfoilNES-v0", num_envs=3,
+    venv = RecordVectorEpisodes(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3,
                                              **ENV_KW), path)
     venv.reset(seed=20)
     rng = np.random.default_rng(0)
@@ -178,7 +180,7 @@ def test_vector_recording_one_per_finished_episode(tmp_path):
     ids = list_recordings(path)
     assert len(ids) == finished >= 6
     # sub-env 1's first episode equals the single env seeded 21 with the same actions
-    env = gym.make("nes_env/AirfoilNES-v0", **ENV_KW)
+    env = gym.make("nes_env/AirfoilNES-v1", **ENV_KW)
     env.reset(seed=21)
     states = [env.unwrapped.state]
     for a in actions[:, 1]:

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from baselines.train.run import latest_checkpoint, main
+from training.run import latest_checkpoint, main
 
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
@@ -43,13 +43,13 @@ def test_saved_model_reloads_with_the_same_deterministic_actions(quick_run):
 
     from baselines.evaluate import evaluate
 
-    obs = np.random.default_rng(0).uniform(-1, 1, size=(16, 9)).astype(np.float32)
+    obs = np.random.default_rng(0).uniform(-1, 1, size=(16, 10)).astype(np.float32)
     a = PPO.load(quick_run / "best_model.zip", device="cpu").predict(obs, deterministic=True)[0]
     b = PPO.load(quick_run / "best_model.zip", device="cpu").predict(obs, deterministic=True)[0]
     np.testing.assert_array_equal(a, b)
     # the reloaded model scores exactly what the run reported (no observation normalisation)
     results = json.loads((quick_run / "results.json").read_text())
-    from baselines.train.config import resolve_env_kwargs
+    from training.config import resolve_env_kwargs
 
     env_kwargs = resolve_env_kwargs(results["config"]["env_kwargs"])
     ev = evaluate(str(quick_run / "best_model.zip"), "test", env_kwargs=env_kwargs)

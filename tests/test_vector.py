@@ -8,14 +8,15 @@ from gymnasium.vector import AutoresetMode
 import nes_env  # noqa: F401  (registers the ids)
 from nes_env.envs.sb3 import SB3VecEnv
 from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.tasks.device import initial_settings
 
 
 def compare_with_single_envs(n_envs, n_steps, seed, **kwargs):
     max_steps = kwargs.pop("max_episode_steps", 1000)
-    venv = gym.make_vec("nes_env/AirfoilNES-v0", num_envs=n_envs, max_episode_steps=max_steps,
+    venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=n_envs, max_episode_steps=max_steps,
                         **kwargs)
     assert isinstance(venv, AirfoilNESVectorEnv)
-    envs = [gym.make("nes_env/AirfoilNES-v0", max_episode_steps=max_steps, **kwargs)
+    envs = [gym.make("nes_env/AirfoilNES-v1", max_episode_steps=max_steps, **kwargs)
             for _ in range(n_envs)]
     obs, info = venv.reset(seed=seed)
     for i, env in enumerate(envs):
@@ -58,11 +59,11 @@ def test_vector_env_variants_match_too():
 
 
 def test_vector_env_metadata_spaces_and_errors():
-    venv = gym.make_vec("nes_env/AirfoilNES-v0", num_envs=4)
+    venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=4)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert venv.max_episode_steps == 1000  # the registered limit
     assert venv.single_observation_space.dtype == np.float32
-    assert venv.observation_space.shape == (4, 9) and venv.action_space.shape == (4, 2)
+    assert venv.observation_space.shape == (4, 10) and venv.action_space.shape == (4, 2)
     with pytest.raises(RuntimeError, match="reset"):
         venv.step(np.zeros((4, 2)))
     obs, _ = venv.reset(seed=0)
@@ -90,10 +91,10 @@ def test_vector_render():
 
 
 def test_sb3_adapter_conventions():
-    venv = SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v0", num_envs=3, max_episode_steps=20))
+    venv = SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3, max_episode_steps=20))
     venv.seed(4)
     obs = venv.reset()
-    single = gym.make("nes_env/AirfoilNES-v0", max_episode_steps=20)
+    single = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=20)
     np.testing.assert_array_equal(obs[2], single.reset(seed=6)[0])
     assert venv.reset_infos[0]["speed"] > 0
     for _ in range(20):
@@ -101,7 +102,7 @@ def test_sb3_adapter_conventions():
         assert rewards.dtype == np.float32 and len(infos) == 3
     assert dones.all()
     for info in infos:
-        assert info["terminal_observation"].shape == (9,)
+        assert info["terminal_observation"].shape == (10,)
         assert info["TimeLimit.truncated"] is True
     assert venv.get_attr("num_envs") == [3, 3, 3]
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
@@ -113,7 +114,7 @@ def test_sb3_trains_on_the_native_vector_env():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
 
-    venv = VecMonitor(SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v0", num_envs=4,
+    venv = VecMonitor(SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=4,
                                              max_episode_steps=50)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
     model.learn(256)
@@ -122,19 +123,19 @@ def test_sb3_trains_on_the_native_vector_env():
 
 
 def test_design_env_reward_equals_the_passive_semi_active_episode():
-    """One design step = a full passive episode of AirfoilNES-v0 with the same NES."""
+    """One design step = a full passive episode of AirfoilNES-v1 with the same NES."""
     design = gym.make("nes_env/AirfoilNESDesign-v0", response_duration=10.0).unwrapped
     _, cond = design.reset(seed=3)
     action = np.array([0.2, -0.6, 0.1, -0.3])
     nes = design.design_from_action(action)
     _, r_design, term, _, info = design.step(action)
     assert term
-    env = gym.make("nes_env/AirfoilNES-v0", nes_mass_ratio=nes.mass_ratio,
+    env = gym.make("nes_env/AirfoilNES-v1", nes_mass_ratio=nes.mass_ratio,
                    nes_location=nes.location, nes_stiffness=nes.k_n2, nes_damping=nes.C_y2,
                    tunable=("damping",), change_weight=0.0, max_episode_steps=1000)
     env.reset(options={k: cond[k] for k in ("speed", "gust_amplitude",
                                                        "gust_length")})
-    hold = np.array([env.unwrapped.config.initial_settings()[1]], dtype=np.float32)
+    hold = np.array([initial_settings(env.unwrapped.config)[1]], dtype=np.float32)
     total, steps = 0.0, 0
     for _ in range(1000):
         _, r, term, trunc, _ = env.step(hold)

@@ -1,4 +1,5 @@
-"""``nes_env/AirfoilNES-v0``: semi-active tuning of a nonlinear energy sink on a fluttering wing."""
+"""``nes_env/AirfoilNES-v1`` (and ``-v0``): semi-active tuning of a nonlinear energy sink on a
+fluttering wing. A thin Gymnasium shell over :mod:`nes_env.tasks`."""
 
 from __future__ import annotations
 
@@ -8,102 +9,29 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces, utils
 
-from ..integrate import NON_FINITE
-from . import kernels as K
-from .config import TUNABLE, EnvConfig, sample_episode
-from .disturbance import Disturbance
+from ..params import ParameterError
+from ..tasks.config import MR_TIME_CONSTANT, TUNABLE, EnvConfig
+from ..tasks.device import check_tunable_start
+from ..tasks.disturbance import Disturbance
+from ..tasks.episode import sample_episode, start_workspace
+from ..tasks.observation import observation_bounds
+from ..tasks.step import INFO, INVALID_ACTION, STATUS, WORKSPACE, env_start, env_step
+from .common import (
+    check_render_mode,
+    checked_action,
+    enclosing_time_limit,
+    human_window,
+    show_frame,
+    warn_no_render_mode,
+)
 
-__all__ = ["AirfoilNESEnv", "observation_bounds", "termination_reason"]
-
-
-def observation_bounds(observe_nes: bool, observe_gust: bool = False
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """Finite float32 (low, high) of the observation; see the env docstring for the layout."""
-    high = [1.0, 1.0, K.RATE_CLIP, K.RATE_CLIP]
-    if observe_nes:
-        high += [1.0, K.RATE_CLIP]
-    if observe_gust:
-        high += [1.0]
-    high = np.array([*high, K.SPEED_RATIO_MAX, 1.0, 1.0], dtype=np.float32)
-    low = -high
-    low[-3] = 0.0
-    return low, high
+__all__ = ["AirfoilNESEnv", "semi_active_spaces"]
 
 
-def termination_reason(status: int) -> str:
-    """'' (running), 'structural_limit' or 'diverged' (non-finite state) from a kernel status."""
-    if status == 0:
-        return ""
-    return "diverged" if status == NON_FINITE else "structural_limit"
-
-
-def check_render_mode(render_mode: str | None, modes: list[str]) -> str | None:
-    if render_mode is not None and render_mode not in modes:
-        raise ValueError(f"render_mode = {render_mode!r} is invalid: valid values {modes} "
-                         "or None")
-    return render_mode
-
-
-def human_window(env, title: str):
-    """The pygame window of ``render_mode="human"`` (pygame checked now, at construction),
-    or None."""
-    if env.render_mode != "human":
-        return None
-    from .rendering import HumanWindow
-
-    return HumanWindow(env.metadata["render_fps"], title)
-
-
-def show_frame(env, frame: np.ndarray):
-    """render()'s result: the frame ("rgb_array"), or None once shown ("human")."""
-    if env._window is None:
-        return frame
-    env._window.show(frame)
-    return None
-
-
-def warn_no_render_mode() -> None:
-    """What render() does without a render mode (Gymnasium's convention: warn, no frame)."""
-    gym.logger.warn('render() called without render_mode; pass render_mode="rgb_array" to '
-                    "gym.make")
-
-
-def checked_action(action, shape: tuple[int, ...], name: str = "action") -> np.ndarray:
-    """The action as float64, or a ValueError if it is non-finite, outside [-1, 1] or of the
-    wrong shape (checked by the compiled kernel: cheap on the hot path)."""
-    try:
-        a = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError):
-        a = np.full(shape, np.nan)
-    if a.shape != shape or not K.valid_action(a.reshape(-1)):
-        raise ValueError(f"{name} = {action!r} is invalid: valid range finite values in "
-                         f"[-1, 1] of shape {shape}")
-    return a
-
-
-def setup_semi_active(env, tunable, observe_nes: bool, observe_gust: bool,
-                      render_mode: str | None, kwargs: dict) -> tuple[spaces.Box, spaces.Box]:
-    """What the single and the vector env share: validated config, tunable settings, kernel
-    vectors and render settings; returns the single-env (action, observation) spaces."""
-    env.config = EnvConfig.from_kwargs(**kwargs)
-    env.tunable = validate_tunable(tunable)
-    env.config.check_tunable_start(env.tunable)
-    env.render_mode = check_render_mode(render_mode, env.metadata["render_modes"])
-    env.observe_nes, env.observe_gust = bool(observe_nes), bool(observe_gust)
-    env.metadata = {**env.metadata, "render_fps": round(1.0 / env.config.control_dt)}
-    env._const = env.config.const_array(env.tunable, env.observe_nes, env.observe_gust)
-    env._n_sub = env.config.substeps
-    return (spaces.Box(-1.0, 1.0, (len(env.tunable),), np.float32),
-            spaces.Box(*observation_bounds(env.observe_nes, env.observe_gust),
-                       dtype=np.float32))
-
-
-def validate_tunable(tunable) -> tuple[str, ...]:
-    tunable = tuple(tunable)
-    if not tunable or len(set(tunable)) != len(tunable) or any(t not in TUNABLE for t in tunable):
-        raise ValueError(f"tunable = {tunable!r} is invalid: valid values are non-empty, "
-                         f"distinct entries of {TUNABLE}")
-    return tuple(t for t in TUNABLE if t in tunable)
+def semi_active_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
+    """(action space, observation space) of one semi-active env."""
+    return (spaces.Box(-1.0, 1.0, (len(config.tunable),), np.float32),
+            spaces.Box(*observation_bounds(config), dtype=np.float32))
 
 
 class AirfoilNESEnv(gym.Env, utils.EzPickle):
@@ -117,6 +45,14 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
     throws it into a large limit-cycle oscillation. The agent retunes the NES every control
     interval (semi-active control): its cubic stiffness and/or damping.
 
+    The NES is a device with its own energy account: changing k_n2 while the NES is
+    deflected by y2 takes W = ¼ Δk_n2 y2⁴ [J/m] from it. In `v1` it is **self-powered**
+    (a regenerative device: it stores η = `storage_efficiency` of the work it absorbs when
+    it softens, and may stiffen only with stored energy) and responds to a command with
+    the time constant `actuator_time_constant`; in `v0` every change is instantaneous and
+    its work free (`actuation="ideal"`: an active-equivalent upper bound). Damping changes
+    are free in both (the damper only dissipates).
+
     ## Action Space
     `Box(-1, 1, (k,), float32)`, k = number of `tunable` settings, in this order:
 
@@ -125,8 +61,11 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
     | 0 | NES cubic stiffness k_n2 (if tunable) | 10^(log k_lo + (a+1)/2 (log k_hi − log k_lo)) N/m³ | 1e3 | 1e6 |
     | 1 | NES damping C_y2 (if tunable) | c_lo + (a+1)/2 (c_hi − c_lo) N s/m | 0.01 | 2 |
 
-    (bounds from `stiffness_range`, `damping_range`). A non-finite action, or one outside
-    [-1, 1] or of the wrong shape, raises `ValueError`.
+    (bounds from `stiffness_range`, `damping_range`). The action is the *command*; the
+    device follows it (first-order, `actuator_time_constant`) and, self-powered, stiffens
+    only as far as its store pays for. A setting that is not tunable stays exactly at its
+    keyword value. A non-finite action, one outside [-1, 1], of the wrong shape or not real
+    raises `ValueError`.
 
     ## Observation Space
     `Box(low, high, float32)` with finite bounds; L_h, L_θ, L_y = `plunge_limit`,
@@ -141,135 +80,195 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
     | 4 | y2 / L_y (NES relative displacement; omitted if `observe_nes=False`) | -1 | 1 | m |
     | 5 | ẏ2 / (L_y ω_r), clipped (omitted if `observe_nes=False`) | -5 | 5 | m/s |
     | (6) | w_g / U, the gust angle now, clipped (only if `observe_gust=True`) | -1 | 1 | rad |
-    | -3 | U / U_f (flight speed over this NES's linear flutter speed) | 0 | 3 | - |
-    | -2 | NES stiffness setting (normalised, as the action) | -1 | 1 | - |
-    | -1 | NES damping setting (normalised, as the action) | -1 | 1 | - |
+    | next | U / U_f (flight speed over this NES's linear flutter speed) | 0 | 3 | - |
+    | next | NES stiffness setting now (normalised as the action) | -1 | 1 | - |
+    | next | NES damping setting now (normalised as the action) | -1 | 1 | - |
+    | last | energy in the store / `storage_capacity` (only if self-powered) | 0 | 1 | J/m |
 
     ## Rewards
-    Computed in one place (:func:`nes_env.envs.kernels.reward_terms`), each term in `info`:
+    Computed in one place (:func:`nes_env.tasks.reward.reward_terms`), each term in `info`:
     `reward_pitch = −pitch_weight (θ/pitch_limit)²`, `reward_plunge = −plunge_weight
     (h/plunge_limit)²` (state at the end of the control interval; each within [−weight, 0]
-    while the wing is within its limits), `reward_change = −change_weight Σ (Δsetting/2)²`
-    (changes of the normalised NES settings), and on termination `reward_terminal =
-    −failure_cost · (horizon_steps − steps taken)`: the rest of the horizon is charged at the
-    failure cost, by default the largest motion cost pitch_weight + plunge_weight, so ending
-    early never pays. Defaults: weights 1, 1, 0.01; horizon_steps 1000 (the registered
-    `max_episode_steps`: keep them equal).
-    `info` also holds `energy_wing`, `energy_nes` [J/m], `power_nes` (wing → NES) [W/m],
-    `nes_stiffness` [N/m³], `nes_damping` [N s/m], `gust_velocity` [m/s] (w_g at the end of
-    the step), `time` [s], `speed`, `flutter_speed` [m/s] and `terminated_by`.
+    while the wing is within its limits), `reward_change = −change_weight Σ (Δcommand/2)²`,
+    `reward_work = −work_weight × actuator_work_injected` (default weight 0), and on
+    termination `reward_terminal = −failure_cost · (horizon − steps taken)`: the rest of the
+    episode is charged at the failure cost, by default the largest motion cost
+    pitch_weight + plunge_weight, so ending early never pays. The horizon is the episode's
+    time limit (the `TimeLimit` of `gym.make`, 1000 steps registered, or
+    `max_episode_steps=...`), or `horizon_steps` if given.
+
+    `info` also holds the device — `nes_stiffness` [N/m³], `nes_damping` [N s/m],
+    `actuator_work` (net work of this step's changes, > 0 injected), `actuator_work_injected`,
+    `actuator_work_absorbed`, `energy_store` [J/m] — and the energy flows — `energy_wing`,
+    `energy_nes` [J/m], `power_nes` (wing → NES) [W/m], `aero_work`,
+    `structural_dissipation`, `nes_dissipation` [J/m] over the step, `gust_velocity` [m/s]
+    — with `time` [s], `speed`, `flutter_speed` [m/s] and `terminated_by`. Over a step,
+    Δ(energy_wing + energy_nes) = aero_work − structural_dissipation − nes_dissipation +
+    actuator_work, to integration accuracy.
 
     ## Starting State
     `reset` draws (from `self.np_random` only) the speed U ~ U(speed_range), the gust peak
     U_ds ~ U(gust_amplitude_range) and gradient H ~ U(gust_length_range); the wing starts at
     rest and flies through the 1-cosine gust w = (U_ds/2)(1 − cos(π U t / H)), 0 ≤ U t ≤ 2H,
-    with the NES at its initial settings; the episode starts when the gust has passed.
-    `reset_mode="random_state"` instead draws h0 ~ U(±initial_plunge_range),
-    θ0 ~ U(±initial_pitch_range), the rest at rest. `options` may fix `speed`,
-    `gust_amplitude`, `gust_length`, `nes_mass_ratio`, `nes_location` for the episode.
-    During the episode (not during the reset gust) the wing flies through `turbulence`
-    ("dryden" or "von_karman", σ_w = `turbulence_intensity`, L = `turbulence_scale`; None by
-    default) and any `gust_schedule` of 1-cosine gusts [(start s, U_ds m/s, H m), ...]; the
-    turbulence is drawn from `self.np_random` after the reset draws.
+    with the NES at its initial settings; the episode starts when the gust has passed. The
+    device's store starts empty. `reset_mode="random_state"` instead draws
+    h0 ~ U(±initial_plunge_range), θ0 ~ U(±initial_pitch_range), the rest at rest.
+    `options` may fix `speed` [1, 100] m/s, `gust_amplitude` [−20, 20] m/s, `gust_length`
+    [0.05, 50] m, `nes_mass_ratio`, `nes_location` for the episode. During the episode (not
+    during the reset gust) the wing flies through `turbulence` ("dryden" or "von_karman",
+    σ_w = `turbulence_intensity`, L = `turbulence_scale`; None by default) and any
+    `gust_schedule` of 1-cosine gusts [(start s, U_ds m/s, H m), ...]; the turbulence is
+    drawn from `self.np_random` after the reset draws.
 
     ## Episode End
     Terminated when |h| > plunge_limit (0.2 m), |θ| > pitch_limit (1 rad), |y2| > nes_stroke
     (0.25 m) (`terminated_by="structural_limit"`) or the state becomes non-finite
     (`"diverged"`, e.g. the supercritical wing escaping its potential well); the state
-    returned is the last valid one, never NaN. Truncation only by the registered
-    `max_episode_steps` (1000 steps = 10 s).
+    returned is the last valid one, never NaN. Stepping a terminated episode raises
+    `RuntimeError` until `reset`. Truncation only by the registered `max_episode_steps`
+    (1000 steps = 10 s).
 
     ## Arguments
-    `gym.make("nes_env/AirfoilNES-v0", **kwargs)` (after `import nes_env`, or with the id
-    `"nes_env:nes_env/AirfoilNES-v0"`). Every :class:`~nes_env.envs.config.EnvConfig` field
-    is a keyword: `wing` ("subcritical"), `cs` (0), `k_h1`, `k_h2`, `k_theta1`, `k_theta2`
-    (None: the preset's), `nes_mass_ratio` (0.05), `nes_location`
-    (−0.3 semichords), `nes_stiffness` (1.5e5 N/m³, initial), `nes_damping` (0.5 N s/m,
-    initial), `model` ("exact"), `stiffness_range`, `damping_range`, `control_dt` (0.01 s),
-    `max_substep` (1 ms RK4 step bound), `speed_range` ((17.5, 19) m/s, around U_f ≈ 18.27),
-    `gust_amplitude_range` ((0.5, 4) m/s), `gust_length_range` ((1, 3) m), `reset_mode`,
-    the limits, weights, `failure_cost` and `horizon_steps` above, `turbulence` (None),
-    `turbulence_intensity` (0.5 m/s, light; 1.5 m/s is moderate), `turbulence_scale` (50 m),
-    `gust_schedule` (()); plus `tunable` (("stiffness", "damping")), `observe_nes` (True),
-    `observe_gust` (False) and `render_mode` (None, "rgb_array", or "human": a pygame
-    window in real time, the `render` extra).
+    `gym.make("nes_env/AirfoilNES-v1", **kwargs)` (after `import nes_env`, or with the id
+    `"nes_env:nes_env/AirfoilNES-v1"`). Every keyword is in the signature below; each
+    numeric one has a range (:data:`nes_env.tasks.config.RANGES`, listed in the README),
+    and a value outside it raises `ValueError` naming it. Wing: `wing`, `cs`, `k_h1`,
+    `k_h2`, `k_theta1`, `k_theta2` (None: the preset's), `model`. NES: `nes_mass_ratio`,
+    `nes_location` [semichords], `nes_stiffness` [N/m³] and `nes_damping` [N s/m] (the
+    initial settings). Device: `tunable`, `stiffness_range`, `damping_range`, `actuation`
+    ("self-powered" or "ideal"), `actuator_time_constant` [s] (default 1/190 s, the
+    current-driver response of an MR damper; 0: instantaneous), `storage_efficiency` η
+    (0.8), `storage_capacity` [J/m] (0.5). Observation: `observe_nes`, `observe_gust`.
+    Integration: `control_dt` (0.01 s), `max_substep` (1 ms). Reset: `speed_range`,
+    `gust_amplitude_range`, `gust_length_range`, `reset_mode`, `initial_pitch_range`,
+    `initial_plunge_range`. Limits and reward: `pitch_limit`, `plunge_limit`, `nes_stroke`,
+    `pitch_weight`, `plunge_weight`, `change_weight`, `work_weight`, `failure_cost`,
+    `horizon_steps`, `rate_reference`. Disturbances: `turbulence`, `turbulence_intensity`,
+    `turbulence_scale`, `gust_schedule`. `render_mode`: None, "rgb_array", or "human" (a
+    pygame window in real time, the `render` extra).
 
     ## Version History
-    * v0: initial version.
+    * v1: the device is self-powered (`actuation="self-powered"`, η = 0.8, store of
+      0.5 J/m, observed) and responds with τ = 1/190 s; actuator work and energy flows in
+      `info`; a `reward_work` term (weight 0).
+    * v0: every change instantaneous and its work free (`actuation="ideal"`,
+      `actuator_time_constant=0`); reproduces its original numbers.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
-    def __init__(self, *, tunable=TUNABLE, observe_nes: bool = True, observe_gust: bool = False,
-                 render_mode: str | None = None, **kwargs: Any):
-        utils.EzPickle.__init__(self, tunable=tunable, observe_nes=observe_nes,
-                                observe_gust=observe_gust, render_mode=render_mode, **kwargs)
-        self.action_space, self.observation_space = setup_semi_active(
-            self, tunable, observe_nes, observe_gust, render_mode, kwargs)
+    def __init__(
+        self, *,
+        wing: str = "subcritical", cs: float = 0.0, k_h1: float | None = None,
+        k_h2: float | None = None, k_theta1: float | None = None,
+        k_theta2: float | None = None, model: str = "exact",
+        nes_mass_ratio: float = 0.05, nes_location: float = -0.3,
+        nes_stiffness: float = 1.5e5, nes_damping: float = 0.5,
+        tunable: tuple[str, ...] = TUNABLE,
+        stiffness_range: tuple[float, float] = (1e3, 1e6),
+        damping_range: tuple[float, float] = (0.01, 2.0),
+        actuation: str = "self-powered", actuator_time_constant: float = MR_TIME_CONSTANT,
+        storage_efficiency: float = 0.8, storage_capacity: float = 0.5,
+        observe_nes: bool = True, observe_gust: bool = False,
+        control_dt: float = 0.01, max_substep: float = 1e-3,
+        speed_range: tuple[float, float] = (17.5, 19.0),
+        gust_amplitude_range: tuple[float, float] = (0.5, 4.0),
+        gust_length_range: tuple[float, float] = (1.0, 3.0),
+        reset_mode: str = "gust", initial_pitch_range: float = 0.1,
+        initial_plunge_range: float = 0.01,
+        pitch_limit: float = 1.0, plunge_limit: float = 0.2, nes_stroke: float = 0.25,
+        pitch_weight: float = 1.0, plunge_weight: float = 1.0, change_weight: float = 0.01,
+        work_weight: float = 0.0, failure_cost: float | None = None,
+        horizon_steps: int | None = None, rate_reference: float = 20.0,
+        turbulence: str | None = None, turbulence_intensity: float = 0.5,
+        turbulence_scale: float = 50.0, gust_schedule: tuple = (),
+        render_mode: str | None = None, **unknown: Any,
+    ):
+        keywords = {k: v for k, v in locals().items()
+                    if k not in ("self", "render_mode", "unknown") and not k.startswith("__")}
+        if unknown:  # one line naming it, as for every bad value (not a TypeError)
+            name = sorted(unknown)[0]
+            raise ParameterError(name, unknown[name], "a keyword of AirfoilNES: "
+                                 + ", ".join(sorted([*keywords, "render_mode"])))
+        utils.EzPickle.__init__(self, render_mode=render_mode, **keywords)
+        self.config = EnvConfig(**keywords)
+        check_tunable_start(self.config)
+        self.tunable = self.config.tunable
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.control_dt)}
+        self.action_space, self.observation_space = semi_active_spaces(self.config)
+        self._limit: int | None = None
+        self._const = self.config.const_array()
         self._no_gust = np.empty(0)
-        # one packed workspace; these are views into it
-        self._ws = np.zeros(K.W_SIZE)
-        self._y = self._ws[K.W_Y:K.W_Y + 6]
-        self._p = self._ws[K.W_P:K.W_S]
-        self._settings = self._ws[K.W_S:K.W_SR]
-        self._info = self._ws[K.W_INFO:K.W_SIZE]
+        # one packed workspace (tasks.step.WORKSPACE); these are views into it
+        self._ws = np.zeros(WORKSPACE.size)
+        self._y = self._ws[WORKSPACE.slice("state")]
+        self._p = self._ws[WORKSPACE.slice("params")]
+        self._info = self._ws[WORKSPACE.slice("info")]
         self._shape = self.action_space.shape
-        self._state: np.ndarray | None = None
-        self._window = human_window(self, "nes-env: AirfoilNES-v0")
+        self._obs_shape = self.observation_space.shape
+        self._control_dt = self.config.control_dt
+        self._started = False
+        self._terminated = False
+        self._window = human_window(self, f"nes-env: AirfoilNES ({self.config.actuation})")
 
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self._settings[:] = self.config.initial_settings()
-        self._start = sample_episode(self.config, self.np_random, options, self._settings)
-        self._y[:] = self._start.state
-        self._p[:] = self._start.params
-        self._state = self._y
-        self._ws[K.W_SR] = self._start.speed / self._start.flutter_speed
+        limit = enclosing_time_limit()
+        if limit != self._limit:
+            self._limit, self._const = limit, self.config.const_array(limit)
+        self._start = sample_episode(self.config, self.np_random, options)
+        start_workspace(self.config, self._start, self._ws)
         self._steps = 0
+        self._started, self._terminated = True, False
         self._disturbance = Disturbance(self.config, self._start.speed, self.np_random)
         self._windy = bool(self._disturbance)
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
-        K.env_start(self._ws, self._disturbance.value(0), self._const, obs)
+        obs = np.empty(self._obs_shape, dtype=np.float32)
+        env_start(self._ws, self._disturbance.value(0), self._const, obs)
         if self._window is not None:
             self.render()
         return obs, {**self._start.info(), **self._step_info(0)}
 
     def step(self, action):
-        if self._state is None:
-            raise RuntimeError("call reset() before step()")
-        if type(action) is not np.ndarray or action.shape != self._shape:
+        if self._terminated or not self._started:
+            raise RuntimeError("call reset() before step()" if not self._started else
+                               "the episode has terminated: call reset() before step()")
+        if type(action) is not np.ndarray or action.dtype.char not in "fd" \
+                or action.shape != self._shape:
             action = checked_action(action, self._shape)
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        obs = np.empty(self._obs_shape, dtype=np.float32)
         gust = self._disturbance.samples(self._steps) if self._windy else self._no_gust
-        reward, status = K.env_step(self._ws, action, self._steps + 1, self._const, gust, obs)
-        if status == K.INVALID_ACTION:
-            checked_action(action, self._shape)  # raises, naming the action
         self._steps += 1
+        reward, status = env_step(self._ws, action, self._steps, self._const, gust, obs)
+        if status == INVALID_ACTION:
+            self._steps -= 1
+            checked_action(action, self._shape)  # raises, naming the action
+        self._terminated = status != 0
         if self._window is not None:
             self.render()
-        return obs, float(reward), status != 0, False, self._step_info(status)
+        return obs, float(reward), self._terminated, False, self._step_info(status)
 
-    _INFO_KEYS = (*K.INFO_NAMES, "time", "speed", "flutter_speed", "terminated_by")
+    _INFO_KEYS = (*INFO.names, "time", "speed", "flutter_speed", "terminated_by")
 
     def _step_info(self, status: int) -> dict[str, Any]:
         values = self._info.tolist()
-        values += (self._steps * self.config.control_dt, self._start.speed,
-                   self._start.flutter_speed,
-                   "" if status == 0 else termination_reason(status))
-        return dict(zip(self._INFO_KEYS, values, strict=True))
+        values += (self._steps * self._control_dt, self._start.speed,
+                   self._start.flutter_speed, STATUS[status])
+        return dict(zip(self._INFO_KEYS, values))
 
     def render(self):
         if self.render_mode is None:
             return warn_no_render_mode()
         from .rendering import render_section
 
-        if self._state is None:
+        if not self._started:
             raise RuntimeError("call reset() before render()")
         system = self.config.system(self._start.nes_mass_ratio, self._start.nes_location)
-        caption = (f"U = {self._start.speed:.2f} m/s  U/U_f = {self._ws[K.W_SR]:.3f}  "
+        caption = (f"U = {self._start.speed:.2f} m/s  U/U_f = "
+                   f"{self._start.speed / self._start.flutter_speed:.3f}  "
                    f"t = {self._steps * self.config.control_dt:.2f} s")
-        return show_frame(self, render_section(system, self._state, caption))
+        return show_frame(self, render_section(system, self._y, caption))
 
     def close(self):
         if self._window is not None:
@@ -278,14 +277,14 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
     # -- accessors ---------------------------------------------------------------------
     @property
     def episode_start(self):
-        """The :class:`~nes_env.envs.config.EpisodeStart` of the current episode."""
-        if self._state is None:
+        """The :class:`~nes_env.tasks.episode.EpisodeStart` of the current episode."""
+        if not self._started:
             raise RuntimeError("call reset() first")
         return self._start
 
     @property
     def state(self) -> np.ndarray:
         """Physical state (h [m], θ [rad], y2 [m], ḣ, θ̇, ẏ2) — a copy."""
-        if self._state is None:
+        if not self._started:
             raise RuntimeError("call reset() first")
-        return self._state.copy()
+        return self._y.copy()

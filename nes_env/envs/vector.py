@@ -1,6 +1,7 @@
-"""Native vector env of ``nes_env/AirfoilNES-v0``: all sub-envs in one parallel compiled step.
+"""Native vector env of ``nes_env/AirfoilNES-v1`` (and ``-v0``): all sub-envs in one
+parallel compiled step.
 
-``gym.make_vec("nes_env/AirfoilNES-v0", num_envs=N)`` builds it (the registered
+``gym.make_vec("nes_env/AirfoilNES-v1", num_envs=N)`` builds it (the registered
 ``vector_entry_point``). Sub-env i owns its own generator, seeded ``seed + i`` by
 ``reset(seed=seed)`` (or by ``seed[i]`` when a list is given), and resets exactly as the
 single env does, so sub-env i seeded with s reproduces ``gym.make(...)`` seeded with s,
@@ -16,6 +17,7 @@ physical state (N, 6) of each sub-env (in ``final_info``: the state the episode 
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -23,42 +25,54 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..params import _check
-from . import kernels as K
-from .airfoil_nes import checked_action, setup_semi_active, termination_reason
-from .config import TUNABLE, sample_episode
-from .disturbance import Disturbance
+from ..params import ParameterError, check_value
+from ..tasks.config import EnvConfig
+from ..tasks.device import check_tunable_start
+from ..tasks.disturbance import Disturbance
+from ..tasks.episode import sample_episode, start_workspace
+from ..tasks.step import INFO, WORKSPACE, env_start, env_step_batch, termination_reason
+from .airfoil_nes import AirfoilNESEnv, semi_active_spaces
+from .common import check_render_mode, checked_action
 
 __all__ = ["AirfoilNESVectorEnv"]
 
 
+def _count(name: str, value, high: float) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ParameterError(name, value, f"an integer in [1, {high:g}]")
+    return int(check_value(name, value, low=1.0, high=high))
+
+
 class AirfoilNESVectorEnv(VectorEnv):
-    """N copies of :class:`~nes_env.envs.airfoil_nes.AirfoilNESEnv` (same keyword arguments,
-    plus ``num_envs`` and ``max_episode_steps``) stepped by one parallel compiled kernel."""
+    """N copies of :class:`~nes_env.envs.airfoil_nes.AirfoilNESEnv` (the same keyword
+    arguments, plus ``num_envs`` and ``max_episode_steps``) stepped by one parallel
+    compiled kernel. The terminal cost counts to ``max_episode_steps``."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100,
                 "autoreset_mode": AutoresetMode.SAME_STEP}
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, *, tunable=TUNABLE,
-                 observe_nes: bool = True, observe_gust: bool = False,
+    def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, *,
                  render_mode: str | None = None, **kwargs: Any):
-        _check("num_envs", num_envs, low=1.0)
-        _check("max_episode_steps", max_episode_steps, low=1.0)
-        self.num_envs = int(num_envs)
-        self.max_episode_steps = int(max_episode_steps)
-        self.single_action_space, self.single_observation_space = setup_semi_active(
-            self, tunable, observe_nes, observe_gust, render_mode, kwargs)
+        self.num_envs = _count("num_envs", num_envs, 1e6)
+        self.max_episode_steps = _count("max_episode_steps", max_episode_steps, 1e9)
+        self.config = EnvConfig.from_kwargs(**kwargs)
+        check_tunable_start(self.config)
+        self.tunable = self.config.tunable
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.control_dt)}
+        self._const = self.config.const_array(self.max_episode_steps)
+        self._n_sub = self.config.substeps
+        self.single_action_space, self.single_observation_space = semi_active_spaces(
+            self.config)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         n, n_obs = self.num_envs, self.single_observation_space.shape[0]
         self._rngs: list[np.random.Generator | None] = [None] * n
         self.episode_seeds: list[int | None] = [None] * n  # seed of each sub-env's stream
-        # one packed workspace row per sub-env (kernels.W_*); these are views into it
-        self._WS = np.zeros((n, K.W_SIZE))
-        self._states = self._WS[:, K.W_Y:K.W_Y + 6]
-        self._P = self._WS[:, K.W_P:K.W_S]
-        self._settings = self._WS[:, K.W_S:K.W_SR]
-        self._info = self._WS[:, K.W_INFO:K.W_SIZE]
+        # one packed workspace row per sub-env (tasks.step.WORKSPACE); views into it
+        self._WS = np.zeros((n, WORKSPACE.size))
+        self._states = self._WS[:, WORKSPACE.slice("state")]
+        self._info = self._WS[:, WORKSPACE.slice("info")]
         self._started = False
         self._starts: list = [None] * n
         self._disturbances: list[Disturbance | None] = [None] * n
@@ -71,21 +85,17 @@ class AirfoilNESVectorEnv(VectorEnv):
 
     # -- one sub-env ----------------------------------------------------------------------
     def _reset_one(self, i: int, options: dict | None) -> None:
-        self._settings[i] = self.config.initial_settings()
-        start = sample_episode(self.config, self._rngs[i], options, self._settings[i])
+        start = sample_episode(self.config, self._rngs[i], options)
         self._starts[i] = start
-        self._states[i] = start.state
-        self._P[i] = start.params
-        self._WS[i, K.W_SR] = start.speed / start.flutter_speed
+        start_workspace(self.config, start, self._WS[i])
         self._steps[i] = 0
         self._disturbances[i] = Disturbance(self.config, start.speed, self._rngs[i])
-        K.env_start(self._WS[i], self._disturbances[i].value(0), self._const, self._obs[i])
+        env_start(self._WS[i], self._disturbances[i].value(0), self._const, self._obs[i])
 
     def _infos(self, index: np.ndarray, status: np.ndarray) -> dict[str, Any]:
         """Gymnasium vector info: one array per key (rows ``index``) and its ``_key`` mask."""
         starts = [self._starts[i] for i in index]
-        out: dict[str, Any] = {name: self._info[index, k].copy()
-                               for k, name in enumerate(K.INFO_NAMES)}
+        out: dict[str, Any] = INFO.unpack_rows(self._info, index)
         out["time"] = self._steps[index] * self.config.control_dt
         out["speed"] = np.array([s.speed for s in starts])
         out["flutter_speed"] = np.array([s.flutter_speed for s in starts])
@@ -139,8 +149,8 @@ class AirfoilNESVectorEnv(VectorEnv):
             for i, d in enumerate(self._disturbances):
                 self._gusts[i] = d.samples(int(self._steps[i]))
         self._steps += 1
-        K.env_step_batch(self._WS, np.ascontiguousarray(a), self._steps, self._const,
-                         self._gusts, self._obs, self._rewards, self._status)
+        env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
+                       self._rewards, self._status)
         terminated = self._status != 0
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         rewards = self._rewards.copy()
@@ -177,5 +187,18 @@ class AirfoilNESVectorEnv(VectorEnv):
         return tuple(frames)
 
     def episode_start(self, i: int):
-        """The :class:`~nes_env.envs.config.EpisodeStart` of sub-env i's current episode."""
+        """The :class:`~nes_env.tasks.episode.EpisodeStart` of sub-env i's current episode."""
         return self._starts[i]
+
+
+def _vector_signature() -> inspect.Signature:
+    """``num_envs``, ``max_episode_steps`` and every keyword of the single env, so that
+    ``help()`` and ``inspect.signature`` show them."""
+    single = inspect.signature(AirfoilNESEnv.__init__).parameters
+    own = inspect.signature(AirfoilNESVectorEnv.__init__).parameters
+    params = [own["self"], own["num_envs"], own["max_episode_steps"],
+              *(p for name, p in single.items() if name != "self")]
+    return inspect.Signature(params)
+
+
+AirfoilNESVectorEnv.__init__.__signature__ = _vector_signature()

@@ -1,4 +1,9 @@
-"""One episode's data, in physical units, ready to be written as a rerun recording."""
+"""One episode's data, in physical units, ready to be written as a rerun recording.
+
+What a recording holds of a step is what the env computed: the step's info values (the
+blocks of :data:`nes_env.tasks.step.INFO`: reward terms, device, energy flows, flight),
+written as they are, never recomputed.
+"""
 
 from __future__ import annotations
 
@@ -7,34 +12,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..dynamics import energies, nes_power
-from ..envs import kernels as K
 from ..params import P, System
+from ..tasks.step import INFO
 
-__all__ = ["REWARD_TERMS", "EpisodeData", "rewards_from_states"]
-
-REWARD_TERMS = ("pitch", "plunge", "change", "terminal")
+__all__ = ["EpisodeData", "episode_from_rollout", "episode_from_trajectory"]
 
 
 @dataclass
 class EpisodeData:
     """Time series of one episode (row 0 = the episode's first state).
 
-    time [s] (n,); states (n, 6) = h [m], θ [rad], y2 [m] and rates; nes (n, 4) = k_n2
-    [N/m³], C_y2 [N s/m], location [semichords], mass ratio; actions (n − 1, k) or None;
-    rewards (n, 4) = pitch, plunge, change, terminal terms (row 0 zero); energies (n, 2) =
-    E_wing, E_nes [J/m]; power (n,) into the NES [W/m]; gust_velocity (n,) [m/s];
-    events: (step, level, text); meta: episode, seed, speed, ... (written as static values).
+    time [s] (n,); states (n, 6) = h [m], θ [rad], y2 [m] and rates; info: {name: (n,)}
+    for any of the INFO names (row 0: the start, reward terms zero); actions (n − 1, k) or
+    None; events: (step, level, text); meta: episode, seed, speed, ... (static values).
     """
 
     recording_id: str
     system: System
     time: np.ndarray
     states: np.ndarray
-    nes: np.ndarray
-    rewards: np.ndarray
-    energies: np.ndarray
-    power: np.ndarray
-    gust_velocity: np.ndarray
+    info: dict[str, np.ndarray]
     speed: float
     actions: np.ndarray | None = None
     events: list[tuple[int, str, str]] = field(default_factory=list)
@@ -46,78 +43,87 @@ class EpisodeData:
         return len(self.time) - 1
 
     @property
+    def reward(self) -> np.ndarray:
+        """The reward of each row (row 0 zero): the sum of the recorded reward terms."""
+        terms = [v for k, v in self.info.items() if k.startswith("reward_")]
+        return np.sum(terms, axis=0) if terms else np.zeros(len(self.time))
+
+    @property
     def total_return(self) -> float:
-        return float(self.rewards.sum())
+        return float(np.cumsum(self.reward)[-1])
 
 
-def rewards_from_states(states: np.ndarray, status: int, cfg: np.ndarray) -> np.ndarray:
-    """Per-step reward terms (n, 4) of a passive response, by the env's reward function."""
-    out = np.zeros((len(states), len(REWARD_TERMS)))
-    info = np.zeros(K.N_INFO)
-    for t in range(1, len(states)):
-        K.reward_terms(states[t], 0.0, status != 0 and t == len(states) - 1, t, cfg, info)
-        out[t] = info[[K.I_PITCH, K.I_PLUNGE, K.I_CHANGE, K.I_TERMINAL]]
-    return out
-
-
-def diagnostics(states: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(energies (n, 2), power into the NES (n,)); params: one vector or one row per state."""
-    return energies(states, params), nes_power(states, params)
-
-
-def nes_columns(settings: np.ndarray, system: System) -> np.ndarray:
-    """The (n, 4) NES settings series: k_n2, C_y2 (per step), location, mass ratio."""
-    n = len(settings)
-    return np.column_stack([settings, np.full(n, system.nes.location),
-                            np.full(n, system.nes.mass_ratio)])
-
-
-def per_step_params(params: np.ndarray, settings: np.ndarray) -> np.ndarray:
-    """Parameter rows (n, N_PARAMS) with each step's NES stiffness and damping."""
-    rows = np.tile(params, (len(settings), 1))
-    rows[:, P["k_n2"]], rows[:, P["C_y2"]] = settings[:, 0], settings[:, 1]
-    return rows
+def info_columns(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """{name: column} of info rows (n, INFO.size)."""
+    rows = np.asarray(rows, dtype=np.float64)
+    return {name: rows[:, INFO.slice(name).start].copy() for name in INFO.names}
 
 
 def episode_from_trajectory(system: System, trajectory, recording_id: str = "simulate",
                             meta: dict | None = None) -> EpisodeData:
-    """EpisodeData of a simulated response (``nes-env simulate --record``): no reward."""
+    """EpisodeData of a simulated response (``nes-env simulate --record``): no reward, no
+    device; the energies and the power into the NES of each recorded state."""
     states = trajectory.states
     p = system.pack(trajectory.speed)
-    e, pw = diagnostics(states, p)
     n = len(states)
+    e, pw = energies(states, p), nes_power(states, p)
+    info = {"energy_wing": e[:, 0], "energy_nes": e[:, 1], "power_nes": pw,
+            "gust_velocity": np.zeros(n)}
+    if system.nes.active:
+        info.update(nes_stiffness=np.full(n, p[P["k_n2"]]), nes_damping=np.full(n, p[P["C_y2"]]))
     events = [(0, "INFO", f"start: U = {trajectory.speed:g} m/s")]
     if trajectory.diverged:
         events.append((n - 1, "ERROR", f"diverged at t = {trajectory.t_end:.4f} s"))
     return EpisodeData(
-        recording_id=recording_id, system=system, time=trajectory.t, states=states,
-        nes=nes_columns(np.tile([p[P["k_n2"]], p[P["C_y2"]]] if system.nes.active else [0, 0],
-                                (n, 1)), system),
-        rewards=np.zeros((n, len(REWARD_TERMS))), energies=e, power=pw,
-        gust_velocity=np.zeros(n), speed=trajectory.speed, events=events,
+        recording_id=recording_id, system=system, time=trajectory.t, states=states, info=info,
+        speed=trajectory.speed, events=events,
         meta={"episode": 0, "speed": trajectory.speed,
               "termination": "diverged" if trajectory.diverged else "", **(meta or {})})
 
 
-def episode_from_rollout(rollout, config, system: System, recording_id: str,
-                         meta: dict | None = None) -> EpisodeData:
-    """EpisodeData of an evaluation rollout (``python -m baselines evaluate --record``)."""
-    states = rollout.states
-    n = len(states)
-    e, pw = diagnostics(states, per_step_params(rollout.params, rollout.settings))
-    rewards = rewards_from_states(states, rollout.status, config.cfg_array(()))
-    reason = "" if rollout.status == 0 else ("diverged" if rollout.status == 2
-                                             else "structural_limit")
-    sc = rollout.scenario
-    events = [(0, "INFO", f"gust passed: U_ds = {sc.gust_amplitude:g} m/s, H = "
-                          f"{sc.gust_length:g} m")]
+def episode_events(start, n: int, reason: str, truncated: bool) -> list[tuple[int, str, str]]:
+    """The events of an env episode: the reset gust, and how the episode ended."""
+    events = [(0, "INFO", f"gust passed: U_ds = {start.gust_amplitude:.3f} m/s, "
+                          f"H = {start.gust_length:.3f} m, {start.gust_duration:.3f} s"
+                          + (" (the gust broke the wing)" if start.gust_diverged else ""))]
     if reason:
-        events.append((n - 1, "WARN", f"terminated: {reason}"))
+        events.append((n - 1, "ERROR" if reason == "diverged" else "WARN",
+                       f"terminated: {reason}"))
+    elif truncated:
+        events.append((n - 1, "INFO", "truncated: time limit"))
+    return events
+
+
+def episode_meta(start, reason: str, meta: dict) -> dict:
+    return {**meta, "speed": start.speed, "flutter_speed": start.flutter_speed,
+            "gust_amplitude": start.gust_amplitude, "gust_length": start.gust_length,
+            "nes_mass_ratio": start.nes_mass_ratio, "nes_location": start.nes_location,
+            "termination": reason}
+
+
+def episode_from_steps(recording_id: str, system: System, start, control_dt: float,
+                       states, info_rows, actions, reason: str, truncated: bool,
+                       meta: dict) -> EpisodeData:
+    """EpisodeData of an env episode from its per-step states (n, 6), info rows
+    (n, INFO.size) and actions (n − 1, k) or None."""
+    states = np.asarray(states, dtype=np.float64)
+    n = len(states)
     return EpisodeData(
-        recording_id=recording_id, system=system, time=np.arange(n) * rollout.control_dt,
-        states=states, nes=nes_columns(rollout.settings, system),
-        rewards=rewards, energies=e, power=pw, gust_velocity=np.zeros(n), speed=sc.speed,
-        events=events, meta={"scenario": sc.name, "seed": sc.seed, "speed": sc.speed,
-                             "gust_amplitude": sc.gust_amplitude,
-                             "gust_length": sc.gust_length, "termination": reason,
-                             **(meta or {})})
+        recording_id=recording_id, system=system, time=np.arange(n) * control_dt,
+        states=states, info=info_columns(info_rows), speed=start.speed,
+        actions=None if actions is None or n < 2
+        else np.asarray(actions, dtype=np.float64).reshape(n - 1, -1),
+        events=episode_events(start, n, reason, truncated),
+        meta=episode_meta(start, reason, meta))
+
+
+def episode_from_rollout(rollout, recording_id: str, meta: dict | None = None) -> EpisodeData:
+    """EpisodeData of an evaluation rollout (``python -m baselines evaluate --record``)."""
+    from ..tasks.step import termination_reason
+
+    sc = rollout.scenario
+    reason = termination_reason(rollout.status)
+    meta = {"scenario": sc.name, "seed": sc.seed, **(meta or {})}
+    return episode_from_steps(recording_id, rollout.system, rollout.start, rollout.control_dt,
+                              rollout.states, rollout.infos, rollout.actions, reason, False,
+                              meta)

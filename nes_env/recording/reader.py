@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .writer import SERIES, require_rerun
+from .writer import require_rerun
 
 __all__ = ["list_recordings", "load_episode", "summarize"]
 
@@ -58,6 +58,8 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
     out: dict = {"recording_id": store.recording_id, "meta": {}, "series": {}, "geometry": {},
                  "events": []}
     parts: dict[str, list] = {}
+    labels: dict[str, list[str]] = {}  # entity → its series names (static SeriesLines)
+    scalars: list[tuple[str, np.ndarray, np.ndarray]] = []
     for chunk in reader.stream(store=store).to_chunks():
         entity = chunk.entity_path.lstrip("/")
         rb = chunk.to_record_batch()
@@ -66,15 +68,14 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
             out["meta"] = {n: _unwrap(rb.column(n).to_pylist())[0] for n in names
                            if not n.startswith("rerun.")}
             continue
+        if "SeriesLines:names" in names:
+            labels[entity] = [str(v) for v in rb.column("SeriesLines:names").to_pylist()[0]]
         if "step" not in names:
             continue
         steps = np.asarray(rb.column("step").to_pylist(), dtype=np.int64)
         if "Scalars:scalars" in names:
-            vals = np.array(rb.column("Scalars:scalars").to_pylist(), dtype=np.float64)
-            parent = entity.rsplit("/", 1)[0]
-            labels = SERIES.get(entity) or [str(k) for k in range(vals.shape[1])]
-            for k, label in enumerate(labels):
-                parts.setdefault(f"{parent}/{label}", []).append(("series", steps, vals[:, k]))
+            scalars.append((entity, steps, np.array(rb.column("Scalars:scalars").to_pylist(),
+                                                    dtype=np.float64)))
         elif "LineStrips2D:strips" in names:
             vals = np.array([row[0] for row in rb.column("LineStrips2D:strips").to_pylist()])
             parts.setdefault(entity, []).append(("geometry", steps, vals))
@@ -85,6 +86,11 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
             texts = _unwrap(rb.column("TextLog:text").to_pylist())
             levels = _unwrap(rb.column("TextLog:level").to_pylist())
             out["events"] += list(zip(steps.tolist(), levels, texts, strict=True))
+    for entity, steps, vals in scalars:
+        parent = entity.split("/", 1)[0]
+        names_k = labels.get(entity) or [str(k) for k in range(vals.shape[1])]
+        for k, label in enumerate(names_k[:vals.shape[1]]):
+            parts.setdefault(f"{parent}/{label}", []).append(("series", steps, vals[:, k]))
     for entity, chunks in parts.items():
         kind = chunks[0][0]
         steps = np.concatenate([c[1] for c in chunks])

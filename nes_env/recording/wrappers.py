@@ -14,47 +14,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
-from .episode import EpisodeData
+from ..tasks.step import INFO
+from .episode import episode_from_steps
 from .writer import RrdRecorder
 
-__all__ = ["RecordEpisodes", "RecordVectorEpisodes", "episode_from_buffer"]
+__all__ = ["RecordEpisodes", "RecordVectorEpisodes"]
 
-_SETTINGS = ("nes_stiffness", "nes_damping")
-_REWARDS = ("reward_pitch", "reward_plunge", "reward_change", "reward_terminal")
-_DIAG = ("energy_wing", "energy_nes", "power_nes")
-_KEYS = (*_SETTINGS, *_REWARDS, *_DIAG, "gust_velocity")
-
-
-def episode_from_buffer(recording_id: str, config, start, states, infos, actions, meta,
-                        control_dt: float, reason: str) -> EpisodeData:
-    """EpisodeData from per-step buffers: states (n, 6), info dicts or rows (n, len(_KEYS)),
-    actions (n − 1, k)."""
-    states = np.asarray(states, dtype=np.float64)
-    if infos and isinstance(infos[0], dict):
-        infos = [[i[k] for k in _KEYS] for i in infos]
-    infos = np.asarray(infos, dtype=np.float64)
-    n = len(states)
-    system = config.system(start.nes_mass_ratio, start.nes_location)
-    nes = np.column_stack([infos[:, 0], infos[:, 1], np.full(n, start.nes_location),
-                           np.full(n, start.nes_mass_ratio)])
-    events = [(0, "INFO", f"gust passed: U_ds = {start.gust_amplitude:.3f} m/s, "
-                          f"H = {start.gust_length:.3f} m, {start.gust_duration:.3f} s"
-                          + (" (the gust broke the wing)" if start.gust_diverged else ""))]
-    if reason:
-        level = "ERROR" if reason == "diverged" else "WARN"
-        events.append((n - 1, level, f"terminated: {reason}"))
-    elif meta.get("truncated"):
-        events.append((n - 1, "INFO", "truncated: time limit"))
-    meta = {**meta, "speed": start.speed, "flutter_speed": start.flutter_speed,
-            "gust_amplitude": start.gust_amplitude, "gust_length": start.gust_length,
-            "nes_mass_ratio": start.nes_mass_ratio, "nes_location": start.nes_location,
-            "termination": reason}
-    return EpisodeData(
-        recording_id=recording_id, system=system, time=np.arange(n) * control_dt,
-        states=states, nes=nes, rewards=infos[:, 2:6], energies=infos[:, 6:8],
-        power=infos[:, 8], gust_velocity=infos[:, 9], speed=start.speed,
-        actions=np.asarray(actions, dtype=np.float64).reshape(n - 1, -1) if n > 1 else None,
-        events=events, meta=meta)
+def _row(info, i: int | None = None) -> list[float]:
+    """One step's INFO values from an env info dict (sub-env ``i`` of vector infos)."""
+    return [float(info[k] if i is None else info[k][i]) for k in INFO.names]
 
 
 class RecordEpisodes(gym.Wrapper):
@@ -77,13 +45,15 @@ class RecordEpisodes(gym.Wrapper):
         if self._buffer is None:
             return
         raw = self.env.unwrapped
-        states, infos, actions, seed = self._buffer
+        states, rows, actions, seed = self._buffer
         self._buffer = None
         rid = f"{self.prefix}episode-{self.episode_index:04d}-seed-{seed}"
         meta = {"episode": self.episode_index, "seed": seed, "truncated": truncated}
-        self.recorder.record(episode_from_buffer(rid, raw.config, raw.episode_start, states,
-                                                 infos, actions, meta,
-                                                 raw.config.control_dt, reason))
+        start = raw.episode_start
+        system = raw.config.system(start.nes_mass_ratio, start.nes_location)
+        self.recorder.record(episode_from_steps(rid, system, start, raw.config.control_dt,
+                                                states, rows, actions, reason, truncated,
+                                                meta))
 
     def reset(self, *, seed=None, options=None):
         if self._buffer is not None:
@@ -92,16 +62,16 @@ class RecordEpisodes(gym.Wrapper):
         raw = self.env.unwrapped
         self.episode_index += 1
         s = raw.np_random_seed if seed is None else seed
-        self._buffer = ([raw.state], [info], [], int(s))
+        self._buffer = ([raw.state], [_row(info)], [], int(s))
         return obs, info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         if self._buffer is None:  # stepped past the end of an episode: nothing to record
             return obs, reward, terminated, truncated, info
-        states, infos, actions, _ = self._buffer
+        states, rows, actions, _ = self._buffer
         states.append(self.env.unwrapped.state)
-        infos.append(info)  # the env builds a new dict each step
+        rows.append(_row(info))
         actions.append(np.array(action, dtype=np.float64))
         if terminated or truncated:
             self._flush(info["terminated_by"], truncated)
@@ -138,7 +108,7 @@ class RecordVectorEpisodes(VectorWrapper):
         n = self.num_envs
         self._buffers = [None] * n
         for i in range(n):
-            self._begin(i, infos["state"][i].copy(), [infos[k][i] for k in _KEYS])
+            self._begin(i, infos["state"][i].copy(), _row(infos, i))
         return obs, infos
 
     def step(self, actions):
@@ -150,18 +120,19 @@ class RecordVectorEpisodes(VectorWrapper):
             src = final if done[i] else infos
             states, rows, acts, start, seed = self._buffers[i]
             states.append(src["state"][i].copy())
-            rows.append([src[k][i] for k in _KEYS])
+            rows.append(_row(src, i))
             acts.append(np.asarray(actions[i], dtype=np.float64).copy())
             if done[i]:
                 k = int(self._episodes[i])
                 rid = f"{self.prefix}env-{i:04d}-episode-{k:04d}-seed-{seed}"
                 meta = {"episode": k, "env_index": i, "seed": seed,
                         "truncated": bool(truncated[i])}
-                self.recorder.record(episode_from_buffer(
-                    rid, raw.config, start, states, rows, acts, meta, raw.config.control_dt,
-                    str(final["terminated_by"][i])))
+                system = raw.config.system(start.nes_mass_ratio, start.nes_location)
+                self.recorder.record(episode_from_steps(
+                    rid, system, start, raw.config.control_dt, states, rows, acts,
+                    str(final["terminated_by"][i]), bool(truncated[i]), meta))
                 self._episodes[i] += 1
-                self._begin(i, infos["state"][i].copy(), [infos[k][i] for k in _KEYS])
+                self._begin(i, infos["state"][i].copy(), _row(infos, i))
         return obs, rewards, terminated, truncated, infos
 
     def close(self, **kwargs):

@@ -20,21 +20,43 @@ from pathlib import Path
 
 import numpy as np
 
-from .episode import REWARD_TERMS, EpisodeData
+from ..tasks.step import INFO, INFO_BLOCKS
+from .episode import EpisodeData
 
-__all__ = ["APPLICATION_ID", "SERIES", "RrdRecorder", "default_blueprint", "require_rerun",
-           "write_episode"]
+__all__ = ["APPLICATION_ID", "BLOCK_ENTITIES", "INFO_SERIES", "STATE_SERIES", "RrdRecorder",
+           "default_blueprint", "info_series", "require_rerun", "write_episode"]
 
 APPLICATION_ID = "nes_env"
 # Scalar series are written a few to an entity (one column of vectors each: fewer, larger
-# chunks); the reader splits them back into "wing/theta", "reward/total", ...
-SERIES = {
-    "wing/state": ("h", "theta", "y2", "h_dot", "theta_dot", "y2_dot"),
-    "nes/settings": ("stiffness", "damping", "location", "mass_ratio"),
-    "reward/terms": (*REWARD_TERMS, "total", "return"),
-    "energy/terms": ("wing", "nes", "power_nes"),
-    "flight/conditions": ("speed", "gust_velocity"),
-}
+# chunks), named in the file (static SeriesLines names); the reader splits them back into
+# "wing/theta", "reward/pitch", "device/actuator_work", ... Each block of a step's info
+# (nes_env.tasks.step.INFO_BLOCKS) is one entity.
+STATE_SERIES = ("h", "theta", "y2", "h_dot", "theta_dot", "y2_dot")
+BLOCK_ENTITIES = {"reward": "reward/terms", "device": "device/values",
+                  "energy": "energy/terms", "flight": "flight/conditions"}
+# The key of each info value among the series load_episode returns ("reward/pitch", ...).
+INFO_SERIES = {f.name: f"{BLOCK_ENTITIES[block].split('/')[0]}/{f.series_label}"
+               for block, span in INFO_BLOCKS.items() for f in INFO.fields[span]}
+
+
+def info_series(ep: EpisodeData) -> list[tuple[str, list[str], np.ndarray]]:
+    """(entity, series labels, values (n, m)) of the episode's info values, block by block:
+    the reward block gains its total and the running return, the flight block the speed."""
+    out = []
+    n = len(ep.time)
+    for block, span in INFO_BLOCKS.items():
+        fields = [f for f in INFO.fields[span] if f.name in ep.info]
+        labels = [f.series_label for f in fields]
+        cols = [ep.info[f.name] for f in fields]
+        if block == "reward" and cols:
+            labels += ["total", "return"]
+            cols += [ep.reward, np.cumsum(ep.reward)]
+        if block == "flight":
+            labels.insert(0, "speed")
+            cols.insert(0, np.full(n, ep.speed))
+        if cols:
+            out.append((BLOCK_ENTITIES[block], labels, np.column_stack(cols)))
+    return out
 
 
 def require_rerun():
@@ -58,9 +80,9 @@ def default_blueprint():
         rrb.Spatial2DView(origin="/section", name="section"),
         rrb.Vertical(
             rrb.TimeSeriesView(origin="/wing", name="wing (h m, θ rad, y2 m)"),
-            rrb.TimeSeriesView(origin="/nes", name="NES settings"),
+            rrb.TimeSeriesView(origin="/device", name="NES device (settings, work, store)"),
             rrb.TimeSeriesView(origin="/reward", name="reward"),
-            rrb.TimeSeriesView(origin="/energy", name="energy and power"),
+            rrb.TimeSeriesView(origin="/energy", name="energy and flows"),
         ),
         column_shares=[2, 3]))
 
@@ -86,14 +108,11 @@ def write_episode(rec, ep: EpisodeData) -> None:
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(
             scalars=values.ravel()).partition(np.full(rows, m)))
 
-    total = ep.rewards.sum(axis=1)
-    group("wing/state", SERIES["wing/state"], ep.states)
-    group("nes/settings", SERIES["nes/settings"], ep.nes)
-    group("reward/terms", SERIES["reward/terms"],
-          np.column_stack([ep.rewards, total, np.cumsum(total)]))
-    group("energy/terms", SERIES["energy/terms"], np.column_stack([ep.energies, ep.power]))
-    group("flight/conditions", SERIES["flight/conditions"],
-          np.column_stack([np.full(n, ep.speed), ep.gust_velocity]))
+    group("wing/state", STATE_SERIES, ep.states)
+    group("nes/placement", ("location", "mass_ratio"),
+          np.tile([ep.system.nes.location, ep.system.nes.mass_ratio], (n, 1)))
+    for entity, labels, values in info_series(ep):
+        group(entity, labels, values)
     if ep.actions is not None and len(ep.actions):
         act_idx = [rr.TimeColumn("step", sequence=steps[1:]),
                    rr.TimeColumn("time", duration=ep.time[1:])]

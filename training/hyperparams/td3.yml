@@ -1,5 +1,5 @@
 # TD3 hyperparameters, keyed by env id (rl-baselines3-zoo style).
-nes_env/AirfoilNES-v0:
+nes_env/AirfoilNES-v1:
   n_envs: 16
   n_timesteps: !!float 3e5
   policy: MlpPolicy

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from ..evaluate import Evaluation
-from ..report import markdown_table
+from baselines.evaluate import Evaluation
+from baselines.report import markdown_table
 
 __all__ = ["learning_curve", "paired_difference", "results_markdown", "timeseries_plot"]
 

@@ -71,12 +71,12 @@ def policy_function(model, venv):
 
 
 def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = False):
-    from ..evaluate import DesignPolicy, evaluate
+    from baselines.evaluate import DesignPolicy, evaluate
 
     act = policy_function(model, venv)
     policy = DesignPolicy(act, name) if cfg.env == "design" else act
-    return evaluate(policy, suite, env_kwargs=resolve_env_kwargs(cfg.env_kwargs), name=name,
-                    keep_rollouts=keep)
+    return evaluate(policy, suite, env_kwargs=resolve_env_kwargs(cfg.env_kwargs),
+                    env_id=cfg.env_id, name=name, keep_rollouts=keep)
 
 
 def _new_model(cfg: RunConfig, venv):
@@ -160,9 +160,9 @@ def report(cfg: RunConfig, run_dir: Path, venv, start_steps: int, train_seconds:
     """Evaluate the best model and every baseline on the test suite; write the outputs."""
     from tqdm.auto import tqdm
 
-    from ..configs import all_config_names
-    from ..evaluate import evaluate, record_evaluations
-    from ..report import comparison_chart, write_json
+    from baselines.configs import all_config_names
+    from baselines.evaluate import evaluate, record_evaluations
+    from baselines.report import comparison_chart, write_json
     from .report import learning_curve, paired_difference, results_markdown, timeseries_plot
 
     t0 = time.perf_counter()

@@ -27,7 +27,7 @@ nes_env/AirfoilNESDesign-v0:
     eval_freq: 300
     checkpoint_freq: 300
 
-nes_env/AirfoilNES-v0:
+nes_env/AirfoilNES-v1:
   n_envs: 16
   n_timesteps: !!float 3e5
   policy: MlpPolicy

@@ -1,7 +1,7 @@
 # PPO hyperparameters, keyed by env id (rl-baselines3-zoo style). `quick` overrides the entry
 # for `train.py --quick`. env_kwargs.nes_from takes the NES mass ratio, location and initial
 # stiffness/damping from a named passive configuration.
-nes_env/AirfoilNES-v0:
+nes_env/AirfoilNES-v1:
   n_envs: 32
   n_timesteps: !!float 6e6
   policy: MlpPolicy

@@ -1,6 +1,6 @@
 """Run configuration: hyperparameter files (rl-baselines3-zoo style) plus command-line overrides.
 
-``hyperparams/<algo>.yml`` maps env ids to algorithm keyword arguments plus the zoo's own
+``training/hyperparams/<algo>.yml`` maps env ids to algorithm keyword arguments plus the zoo's own
 keys: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``policy_kwargs``,
 ``env_kwargs`` (and ``eval_freq``, ``checkpoint_freq``, ``action_noise``, ``quick``). The
 resolved configuration is what a run records in its folder, so a run is described by a
@@ -14,15 +14,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError
 
 __all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "RunConfig", "load_hyperparams",
            "resolve_env_kwargs"]
 
 ALGOS = ("ppo", "sac", "td3")
-ENV_IDS = {"semi-active": "nes_env/AirfoilNES-v0", "design": "nes_env/AirfoilNESDesign-v0"}
+ENV_IDS = {"semi-active": SEMI_ACTIVE_ID, "design": DESIGN_ID}
 DEFAULT_ALGO = {"semi-active": "ppo", "design": "sac"}
-HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
+HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the package
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq",
              "checkpoint_freq", "action_noise", "quick")
 
@@ -71,7 +72,7 @@ def resolve_env_kwargs(env_kwargs: dict) -> dict:
     kwargs = dict(env_kwargs)
     name = kwargs.pop("nes_from", None)
     if name is not None:
-        from ..configs import passive_config
+        from baselines.configs import passive_config
 
         nes = passive_config(name)
         if nes.k_n0 != 0.0 or nes.k_n2 == 0.0:

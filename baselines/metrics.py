@@ -1,0 +1,116 @@
+"""The evaluation protocol's metrics: per episode, and their aggregates over a suite.
+
+Per episode (states sampled every control interval):
+
+- ``return``: sum of the per-step rewards (terminal penalty included);
+- ``rms_theta``, ``peak_theta`` [rad], ``rms_h``, ``peak_h`` [m]: over the final quarter of
+  the episode;
+- ``outcome``: ``"diverged"`` (structural limit or non-finite: terminated), ``"lco"``
+  (final-quarter pitch peak > 0.02 rad and its envelope not decaying), else ``"decayed"``;
+- ``settle_time`` [s]: when the pitch envelope (max |θ| over 0.5 s) falls below 10 % of its
+  initial value for good (None if it never does);
+- the device's energy account [J/m per episode]: ``actuator_work_injected`` (work the device
+  put into the structure), ``actuator_work_absorbed`` (work it took out), their difference
+  ``actuator_work_net`` (> 0: the device was a net source of energy, as an active actuator),
+  ``nes_dissipation`` (∫ C_y2 ẏ2² dt, the NES damper) and ``nes_dissipation_share`` (that
+  over all structural damper dissipation, ∫ (C_y2 ẏ2² + C_h ḣ² + C_θ θ̇²) dt), all
+  integrated by the RK4 kernel itself.
+
+Aggregates: mean and 95 % confidence half-width (Student t) of each, outcome counts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from .rollouts import Rollout
+
+__all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics"]
+
+LCO_THRESHOLD = 0.02      # rad
+ENVELOPE_WINDOW = 0.5     # s
+SETTLE_FRACTION = 0.1
+METRICS = ("return", "rms_theta", "peak_theta", "rms_h", "peak_h", "settle_time",
+           "actuator_work_injected", "actuator_work_absorbed", "actuator_work_net",
+           "nes_dissipation", "nes_dissipation_share")
+
+
+@dataclass
+class EpisodeResult:
+    scenario: str
+    seed: int
+    speed: float
+    gust_amplitude: float
+    steps: int
+    outcome: str
+    metrics: dict[str, float | None]
+
+
+def _envelope(x: np.ndarray, width: int) -> np.ndarray:
+    """Running max |x| over the next ``width`` samples (a forward-looking envelope)."""
+    a = np.abs(x)
+    return np.array([a[i:i + width].max() for i in range(len(a))])
+
+
+def _total(r: Rollout, name: str) -> float:
+    """An info value summed over the episode's steps (row 0 is the start: not a step)."""
+    return float(np.sum(r.info(name)[1:]))
+
+
+def episode_metrics(r: Rollout) -> EpisodeResult:
+    s = r.states
+    n = len(s)
+    tail = s[max(0, n - max(1, round(0.25 * n))):]
+    width = max(2, round(ENVELOPE_WINDOW / r.control_dt))
+    env = _envelope(s[:, 1], width)
+    settle = None
+    if env[0] > 0.0:
+        above = np.nonzero(env >= SETTLE_FRACTION * env[0])[0]
+        last = int(above[-1]) if above.size else -1
+        if last + 1 < n - width:  # the envelope stayed below for a full window before the end
+            settle = (last + 1) * r.control_dt
+    peak_theta = float(np.max(np.abs(tail[:, 1])))
+    if r.status != 0:
+        outcome = "diverged"
+    else:
+        m = max(2, len(tail) // 2)
+        late, early = np.max(np.abs(tail[-m:, 1])), np.max(np.abs(tail[:m, 1]))
+        outcome = "lco" if peak_theta > LCO_THRESHOLD and late >= 0.8 * early else "decayed"
+    d_nes, d_struct = _total(r, "nes_dissipation"), _total(r, "structural_dissipation")
+    injected, absorbed = _total(r, "actuator_work_injected"), _total(r, "actuator_work_absorbed")
+    metrics = {
+        "return": r.total_reward,
+        "rms_theta": float(np.sqrt(np.mean(tail[:, 1] ** 2))), "peak_theta": peak_theta,
+        "rms_h": float(np.sqrt(np.mean(tail[:, 0] ** 2))),
+        "peak_h": float(np.max(np.abs(tail[:, 0]))),
+        "settle_time": settle,
+        "actuator_work_injected": injected, "actuator_work_absorbed": absorbed,
+        "actuator_work_net": injected - absorbed,
+        "nes_dissipation": d_nes,
+        "nes_dissipation_share": d_nes / (d_nes + d_struct) if d_nes + d_struct > 0 else 0.0,
+    }
+    return EpisodeResult(r.scenario.name, r.scenario.seed, r.scenario.speed,
+                         r.scenario.gust_amplitude, n - 1, outcome, metrics)
+
+
+def aggregate(episodes: Sequence[EpisodeResult]) -> dict[str, Any]:
+    """Mean and 95 % CI half-width (Student t) of each metric; outcome counts."""
+    out: dict[str, Any] = {"n": len(episodes)}
+    for name in METRICS:
+        vals = np.array([e.metrics[name] for e in episodes if e.metrics.get(name) is not None],
+                        dtype=float)
+        if vals.size == 0:
+            out[name] = {"mean": None, "ci95": None, "n": 0}
+            continue
+        half = float(stats.t.ppf(0.975, vals.size - 1) * vals.std(ddof=1) / math.sqrt(vals.size)) \
+            if vals.size > 1 else 0.0
+        out[name] = {"mean": float(vals.mean()), "ci95": half, "n": int(vals.size)}
+    for outcome in ("decayed", "lco", "diverged"):
+        out[f"n_{outcome}"] = sum(e.outcome == outcome for e in episodes)
+    return out

@@ -1,0 +1,156 @@
+"""Fly a policy through the scenarios of a suite: what the evaluation protocol measures.
+
+Passive NES run as whole batched episodes (:func:`nes_env.tasks.passive.run_passive`);
+active policies run in the native vector env of the semi-active task, one scenario per
+sub-env. Both use the same compiled control step, so a passive NES scores the same either
+way, and both keep every step's state, info values (reward terms, device, energy flows)
+and reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.params import NESParams, System
+from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.disturbance import response_gust
+from nes_env.tasks.episode import EpisodeStart, bare_flutter_speed, draw_condition, start_episode
+from nes_env.tasks.passive import run_passive
+from nes_env.tasks.step import INFO, status_code
+
+from .suites import Scenario
+
+__all__ = ["Rollout", "passive_rollouts", "policy_rollouts"]
+
+
+@dataclass
+class Rollout:
+    """A scenario's episode at control-step samples: ``states`` (n + 1, 6), ``infos``
+    (n + 1, INFO.size) (row 0: the start), ``rewards`` (n,), ``actions`` (n, k) or None
+    (passive), the final kernel ``status`` and the episode's start and configuration."""
+
+    scenario: Scenario
+    states: np.ndarray
+    infos: np.ndarray
+    rewards: np.ndarray
+    actions: np.ndarray | None
+    total_reward: float
+    status: int
+    planned_steps: int
+    start: EpisodeStart
+    system: System
+    config: EnvConfig
+
+    @property
+    def control_dt(self) -> float:
+        return self.config.control_dt
+
+    def info(self, name: str) -> np.ndarray:
+        """One info value at every control step (n + 1,)."""
+        return self.infos[:, INFO.slice(name).start]
+
+    @property
+    def settings(self) -> np.ndarray:
+        """(n + 1, 2): k_n2 [N/m³] and C_y2 [N s/m] at each step (zero without an NES)."""
+        if self.start.nes_mass_ratio == 0.0:
+            return np.zeros((len(self.states), 2))
+        return np.column_stack([self.info("nes_stiffness"), self.info("nes_damping")])
+
+
+def _n_steps(scenario: Scenario, cfg: EnvConfig) -> int:
+    return max(1, round(scenario.duration / cfg.control_dt))
+
+
+def _config(scenario: Scenario, env_kwargs: dict) -> EnvConfig:
+    return EnvConfig.from_kwargs(**{**env_kwargs, **scenario.env_kwargs()})
+
+
+def passive_rollouts(nes: NESParams | Sequence[NESParams], scenarios: Sequence[Scenario],
+                     env_kwargs: dict | None = None) -> list[Rollout]:
+    """Fly every scenario with a fixed NES (one for all, or one per scenario), all
+    episodes in one batched kernel call."""
+    env_kwargs = dict(env_kwargs or {})
+    designs = [nes] * len(scenarios) if isinstance(nes, NESParams) else list(nes)
+    starts, configs, gusts, n_steps = [], [], [], []
+    for sc, design in zip(scenarios, designs, strict=True):
+        cfg = _config(sc, env_kwargs)
+        # the env's reset: condition draws, reset gust, then the in-episode disturbance,
+        # all from the generator seeded with the scenario's seed
+        rng, _ = seeding.np_random(sc.seed)
+        cond = replace(draw_condition(cfg, rng, sc.options()),
+                       nes_mass_ratio=design.mass_ratio, nes_location=design.location)
+        starts.append(start_episode(cfg, cond, nes=design, flutter=bare_flutter_speed(cfg)))
+        n_steps.append(_n_steps(sc, cfg))
+        gusts.append(response_gust(cfg, sc.speed, rng, n_steps[-1]))
+        configs.append(cfg)
+    res = run_passive(configs, starts, gusts, n_steps)
+    out = []
+    for i, (sc, cfg, design) in enumerate(zip(scenarios, configs, designs, strict=True)):
+        t = int(res.steps[i])
+        out.append(Rollout(sc, res.states[i, :t + 1].copy(), res.infos[i, :t + 1].copy(),
+                           res.rewards[i, :t].copy(), None, float(res.returns[i]),
+                           int(res.status[i]), n_steps[i], starts[i],
+                           System(cfg.wing_params(), design, cfg.model), cfg))
+    return out
+
+
+def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Sequence[Scenario],
+                    env_kwargs: dict | None = None, env_id: str = SEMI_ACTIVE_ID
+                    ) -> list[Rollout]:
+    """Run an active policy in the semi-active task ``env_id`` on every scenario at once.
+
+    The scenarios of one wing and duration run side by side in the native vector env (seed
+    and reset options from each scenario; NES placement and every other setting from
+    ``env_kwargs`` and the id's registered keywords), so ``policy`` receives a batch of
+    observations (N, n_obs) and returns actions broadcastable to (N, k). Each episode ends
+    at its first termination or after its duration; sub-env i reproduces the single env.
+    """
+    env_kwargs = dict(env_kwargs or {})
+    out: list[Rollout | None] = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        key = (repr(sorted(sc.env_kwargs().items())), sc.duration)
+        groups.setdefault(key, []).append(i)
+    for idx in groups.values():
+        kwargs = semi_active_kwargs(env_id, **{**env_kwargs, **scenarios[idx[0]].env_kwargs()})
+        cfg = EnvConfig.from_kwargs(**kwargs)
+        n_ctrl = _n_steps(scenarios[idx[0]], cfg)
+        venv = AirfoilNESVectorEnv(num_envs=len(idx), max_episode_steps=n_ctrl, **kwargs)
+        obs, info = venv.reset(seed=[scenarios[i].seed for i in idx],
+                               options=[scenarios[i].options() for i in idx])
+        n = len(idx)
+        starts = [venv.episode_start(j) for j in range(n)]
+        states = [[info["state"][j].copy()] for j in range(n)]
+        rows = [[[info[k][j] for k in INFO.names]] for j in range(n)]
+        rewards, actions = [[] for _ in range(n)], [[] for _ in range(n)]
+        totals, status = np.zeros(n), np.zeros(n, dtype=np.int64)
+        running = np.ones(n, dtype=bool)
+        for _ in range(n_ctrl):
+            act = np.broadcast_to(np.asarray(policy(obs), dtype=np.float32),
+                                  venv.action_space.shape)
+            obs, r, terminated, truncated, infos = venv.step(act)
+            done = terminated | truncated
+            for j in np.nonzero(running)[0]:
+                view = infos["final_info"] if done[j] else infos
+                states[j].append(view["state"][j].copy())
+                rows[j].append([view[k][j] for k in INFO.names])
+                rewards[j].append(r[j])
+                actions[j].append(np.array(act[j], dtype=np.float64))
+                totals[j] += r[j]
+                if terminated[j]:
+                    status[j] = status_code(view["terminated_by"][j])
+                running[j] &= not done[j]
+            if not running.any():
+                break
+        for j, i in enumerate(idx):
+            out[i] = Rollout(scenarios[i], np.array(states[j]), np.array(rows[j]),
+                             np.array(rewards[j]), np.array(actions[j]), float(totals[j]),
+                             int(status[j]), n_ctrl, starts[j],
+                             cfg.system(starts[j].nes_mass_ratio, starts[j].nes_location), cfg)
+    return out  # type: ignore[return-value]

@@ -1,1 +1,0 @@
-"""Training with stable-baselines3 (``train.py``) and its report against the baselines."""

@@ -1,0 +1,179 @@
+"""The start of an episode: the flight condition drawn at reset and the gust it is flown in.
+
+:func:`draw_condition` draws an episode's flight condition from a generator;
+:func:`start_episode` flies the wing through the reset gust; :func:`start_workspace` packs
+the result into a workspace row of :mod:`nes_env.tasks.step`. The single env, the vector
+env, the design env and the evaluation all call them, so a sub-env of the vector env seeded
+with s reproduces the single env seeded with s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..analysis.flutter import flutter_speed
+from ..gusts import OneMinusCosineGust
+from ..integrate import advance, gust_samples
+from ..params import P, NESParams, ParameterError, System, check_value
+from .config import RANGES, EnvConfig
+from .device import initial_physical_settings, initial_settings
+from .step import WORKSPACE
+
+__all__ = ["OPTION_KEYS", "EpisodeStart", "FlightCondition", "bare_flutter_speed",
+           "draw_condition", "sample_episode", "start_episode", "start_workspace"]
+
+OPTION_KEYS = ("speed", "gust_amplitude", "gust_length", "nes_mass_ratio", "nes_location")
+_OPTION_RANGES = {"speed": RANGES["speed_range"], "gust_amplitude": RANGES["gust_amplitude_range"],
+                  "gust_length": RANGES["gust_length_range"],
+                  "nes_mass_ratio": RANGES["nes_mass_ratio"]}
+
+
+@lru_cache(maxsize=256)
+def _flutter_speed(system: System) -> float:
+    return flutter_speed(system).speed
+
+
+def bare_flutter_speed(config: EnvConfig) -> float:
+    """U_f [m/s] of the configured wing without NES."""
+    return _flutter_speed(config.system(mass_ratio=0.0))
+
+
+@dataclass(frozen=True)
+class EpisodeStart:
+    """An episode's flight condition and the state the wing is in when it starts."""
+
+    speed: float
+    gust_amplitude: float
+    gust_length: float
+    nes_mass_ratio: float
+    nes_location: float
+    flutter_speed: float
+    params: np.ndarray
+    state: np.ndarray
+    gust_duration: float
+    gust_diverged: bool
+
+    def info(self) -> dict[str, float | bool]:
+        return {
+            "speed": self.speed,
+            "flutter_speed": self.flutter_speed,
+            "speed_ratio": self.speed / self.flutter_speed,
+            "gust_amplitude": self.gust_amplitude,
+            "gust_length": self.gust_length,
+            "gust_duration": self.gust_duration,
+            "gust_diverged": self.gust_diverged,
+            "nes_mass_ratio": self.nes_mass_ratio,
+            "nes_location": self.nes_location,
+        }
+
+
+@dataclass(frozen=True)
+class FlightCondition:
+    """What ``reset`` draws: speed [m/s], gust peak [m/s] and gradient [m], NES placement,
+    and the uniform numbers in [-1, 1] for a random initial (h, θ)."""
+
+    speed: float
+    gust_amplitude: float
+    gust_length: float
+    nes_mass_ratio: float
+    nes_location: float
+    unit_start: tuple[float, float]
+
+
+def _option(options: dict, key: str, default: float) -> float:
+    if key not in options:
+        return default
+    valid = _OPTION_RANGES.get(key)
+    if valid is None:  # the NES location: checked against the chord by System
+        return check_value(key, options[key], unit="semichords")
+    return valid.check(key, options[key])
+
+
+def draw_condition(config: EnvConfig, rng: np.random.Generator,
+                   options: dict | None = None) -> FlightCondition:
+    """Draw speed and gust from ``rng``; ``options`` fix any of them, or the NES placement.
+
+    The draws are made in the same order whatever the options, so fixing one quantity does
+    not shift the others.
+    """
+    if options is not None and not isinstance(options, dict):
+        raise ParameterError("options", options, "a dict of reset options ("
+                             + ", ".join(OPTION_KEYS) + ") or None")
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(OPTION_KEYS))
+    if unknown:
+        raise ParameterError(unknown[0], options[unknown[0]],
+                             "a reset option: " + ", ".join(OPTION_KEYS))
+    speed = rng.uniform(*config.speed_range)
+    amplitude = rng.uniform(*config.gust_amplitude_range)
+    length = rng.uniform(*config.gust_length_range)
+    unit_start = rng.uniform(-1.0, 1.0, size=2)
+    return FlightCondition(
+        speed=_option(options, "speed", float(speed)),
+        gust_amplitude=_option(options, "gust_amplitude", float(amplitude)),
+        gust_length=_option(options, "gust_length", float(length)),
+        nes_mass_ratio=_option(options, "nes_mass_ratio", config.nes_mass_ratio),
+        nes_location=_option(options, "nes_location", config.nes_location),
+        unit_start=(float(unit_start[0]), float(unit_start[1])))
+
+
+def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams | None = None,
+                  flutter: float | None = None) -> EpisodeStart:
+    """Fly the wing through the condition's gust and return the state the episode starts in.
+
+    ``reset_mode="gust"``: the wing starts at rest and is driven through a 1-cosine gust
+    with the NES at its initial settings, or the physical ``nes`` (passive designs); the
+    episode starts when the gust has passed. ``"random_state"``: h0 ~ U(±initial_plunge_range),
+    θ0 ~ U(±initial_pitch_range), all else at rest. ``flutter``: the U_f [m/s] to report;
+    by default that of the NES at this placement with the constructor's settings (cached).
+    """
+    if nes is None:
+        system = config.system(condition.nes_mass_ratio, condition.nes_location)
+    else:
+        system = System(config.wing_params(), nes, config.model)
+    p = system.pack(condition.speed)
+    if nes is None:
+        p[P["k_n2"]], p[P["C_y2"]] = initial_physical_settings(config)
+    state = np.zeros(6)
+    duration, diverged = 0.0, False
+    if config.reset_mode == "gust":
+        gust = OneMinusCosineGust(condition.gust_amplitude, condition.gust_length,
+                                  condition.speed)
+        duration = gust.duration
+        n = max(1, math.ceil(duration / config.dt - 1e-9))
+        _, status = advance(state, p, config.dt, n, gust_samples(gust, n, config.dt),
+                            config.bounds())
+        diverged = status != 0
+    else:
+        state[0] = config.initial_plunge_range * condition.unit_start[0]
+        state[1] = config.initial_pitch_range * condition.unit_start[1]
+    return EpisodeStart(speed=condition.speed, gust_amplitude=condition.gust_amplitude,
+                        gust_length=condition.gust_length,
+                        nes_mass_ratio=system.nes.mass_ratio, nes_location=system.nes.location,
+                        flutter_speed=flutter if flutter is not None else _flutter_speed(
+                            config.system(system.nes.mass_ratio, system.nes.location)),
+                        params=p, state=state,
+                        gust_duration=duration, gust_diverged=bool(diverged))
+
+
+def sample_episode(config: EnvConfig, rng: np.random.Generator,
+                   options: dict | None = None) -> EpisodeStart:
+    """:func:`draw_condition` then :func:`start_episode`: what every env's reset does."""
+    return start_episode(config, draw_condition(config, rng, options))
+
+
+def start_workspace(config: EnvConfig, start: EpisodeStart, out: np.ndarray | None = None
+                    ) -> np.ndarray:
+    """The workspace row (layout :data:`~nes_env.tasks.step.WORKSPACE`) an episode starts
+    from: its state and parameters, the initial settings as the settings and the command,
+    an empty store. ``out``: write into this row instead of a new one."""
+    s = initial_settings(config)
+    ws = np.zeros(WORKSPACE.size) if out is None else out
+    ws[:] = 0.0
+    return WORKSPACE.pack(ws, state=start.state, params=start.params, settings=s, command=s,
+                          store=0.0, speed_ratio=start.speed / start.flutter_speed)
+

@@ -1,0 +1,223 @@
+"""The compiled control step of the semi-active task, shared by every env and evaluation.
+
+One control step of one env — write the action into the device's command, move the device
+and integrate the control interval with the RK4 kernel (at every RK4 step where the device
+responds in time), then the observation, the reward and the step's info values — is
+:func:`step_one`. It runs on a packed per-env workspace (layout :data:`WORKSPACE`);
+:func:`env_step_batch` runs N of them in parallel (the vector env) and :func:`run_held`
+runs whole episodes with the settings held (passive NES: the design env, the evaluation of
+passive baselines and the search). All of them therefore compute the same numbers with the
+same code.
+
+A step's ``info`` values are the blocks of :data:`INFO`: the reward terms
+(:data:`~nes_env.tasks.reward.REWARD_INFO`), the device (:data:`~nes_env.tasks.device.
+DEVICE_INFO`), the energy flows (:data:`ENERGY_INFO`) and the flight (:data:`FLIGHT_INFO`). With these, the change of the
+mechanical energy over a step is exactly (to integration accuracy) ``aero_work −
+structural_dissipation − nes_dissipation + actuator_work``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..dynamics import energies_one, nes_power_one
+from ..integrate import NON_FINITE, OUT_OF_BOUNDS, rk4_advance
+from ..layout import Field, Layout
+from ..params import N_PARAMS, P
+from . import device
+from .config import CONST
+from .observation import observe
+from .reward import REWARD_INFO, reward_terms
+
+__all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS", "WORKSPACE",
+           "env_start", "env_step", "env_step_batch", "run_held", "status_code",
+           "step_one", "termination_reason", "valid_action"]
+
+ENERGY_INFO = Layout("energy_info", [
+    Field("energy_wing", "J/m", "E_wing at the end of the step", label="wing"),
+    Field("energy_nes", "J/m", "E_nes at the end of the step", label="nes"),
+    Field("power_nes", "W/m", "power from the wing into the NES at the end of the step"),
+    Field("aero_work", "J/m", "work of the aerodynamic loads (gust included) in the step"),
+    Field("structural_dissipation", "J/m", "∫ (C_h ḣ² + C_θ θ̇²) dt in the step"),
+    Field("nes_dissipation", "J/m", "∫ C_y2 ẏ2² dt in the step (the NES damper)"),
+])
+FLIGHT_INFO = Layout("flight_info", [
+    Field("gust_velocity", "m/s", "w_g at the end of the step"),
+])
+INFO, INFO_BLOCKS = Layout.concat("info", ("reward", REWARD_INFO.fields),
+                                  ("device", device.DEVICE_INFO.fields),
+                                  ("energy", ENERGY_INFO.fields),
+                                  ("flight", FLIGHT_INFO.fields))
+
+WORKSPACE = Layout("workspace", [
+    Field("state", "m, rad, m, m/s, rad/s, m/s", "h, θ, y2 and their rates", size=6),
+    Field("params", doc="System.pack vector, NES settings as they are now", size=N_PARAMS),
+    Field("settings", doc="normalised NES settings now (stiffness, damping)", size=2),
+    Field("command", doc="normalised commanded settings (stiffness, damping)", size=2),
+    Field("store", "J/m", "energy in the device's store"),
+    Field("speed_ratio", doc="U / U_f"),
+    Field("info", doc="this step's INFO values", size=INFO.size),
+])
+
+# Why an episode ended (kernel status codes); INVALID_ACTION: nothing was done.
+STATUS = {0: "", OUT_OF_BOUNDS: "structural_limit", NON_FINITE: "diverged"}
+INVALID_ACTION = -1
+
+_W, _C, _I = WORKSPACE.at, CONST.at, INFO.at
+_R0, _R1 = INFO_BLOCKS["reward"].start, INFO_BLOCKS["reward"].stop
+_D0, _D1 = INFO_BLOCKS["device"].start, INFO_BLOCKS["device"].stop
+_LEDGER0 = _I.aero_work  # aero_work, structural_dissipation, nes_dissipation: the ledger
+_Y0, _P0, _S0, _M0 = _W.state, _W.params, _W.settings, _W.command
+_U, _KN2, _CY2 = P["U"], P["k_n2"], P["C_y2"]
+_N_INFO = INFO.size
+
+
+def termination_reason(status: int) -> str:
+    """'' (running), 'structural_limit' or 'diverged' (non-finite state) from a status."""
+    return STATUS[int(status)]
+
+
+def status_code(reason: str) -> int:
+    """The status code of a termination reason (inverse of :func:`termination_reason`)."""
+    return {v: k for k, v in STATUS.items()}[reason]
+
+
+@njit(cache=True)
+def valid_action(action):
+    for a in action:
+        if not (math.isfinite(a) and -1.0 <= a <= 1.0):
+            return False
+    return True
+
+
+@njit(cache=True)
+def energy_terms(y, p, w_gust, info):
+    """Energies [J/m], power into the NES [W/m] and w_g [m/s] at the end of a step."""
+    info[_I.energy_wing], info[_I.energy_nes] = energies_one(y, p)
+    info[_I.power_nes] = nes_power_one(y, p, w_gust)
+    info[_I.gust_velocity] = w_gust
+
+
+@njit(cache=True)
+def step_one(ws, action, steps_done, const, gust, obs):
+    """One control step of one env on its workspace, in place (``steps_done`` counts this
+    step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
+    Returns (reward, status)."""
+    y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
+    settings, cmd, store = ws[_S0:_S0 + 2], ws[_M0:_M0 + 2], ws[_W.store:_W.store + 1]
+    info = ws[_W.info:_W.info + _N_INFO]
+    dev = info[_D0:_D1]
+    ledger = info[_LEDGER0:_LEDGER0 + 3]
+    for k in range(3):
+        ledger[k] = 0.0
+    dev[:] = 0.0
+    change = device.command(cmd, action, const)
+    k_cmd, c_cmd = device.targets(p, cmd, const)
+    dt, n_sub, bounds = const[_C.dt], int(const[_C.substeps]), const[_C.bounds:_C.bounds + 6]
+    no_record = np.empty((0, 6))
+    decay = const[_C.actuator_decay]
+    if decay == 0.0:  # the device is at its command at once
+        at_command = device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
+        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
+    else:  # first-order response: the device moves, and is paid, at every RK4 step
+        at_command = False
+        done, status = 0, 0
+        for j in range(n_sub):
+            device.move(p, store, k_cmd + (p[_KN2] - k_cmd) * decay,
+                        c_cmd + (p[_CY2] - c_cmd) * decay, y[2], const, dev)
+            g = gust[2 * j:2 * j + 3] if gust.shape[0] > 0 else gust
+            n, status = rk4_advance(y, p, dt, 1, g, bounds, no_record, 0, ledger)
+            done += n
+            if status != 0:
+                break
+    device.settle(p, settings, cmd, at_command, const)
+    device.report(p, store, dev)
+    w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
+    observe(y, settings, store[0], ws[_W.speed_ratio], w_end / p[_U], const, obs)
+    reward = reward_terms(y, change, dev[_I.actuator_work_injected - _D0], status != 0,
+                          steps_done, const, info[_R0:_R1])
+    energy_terms(y, p, w_end, info)
+    return reward, status
+
+
+@njit(cache=True)
+def env_start(ws, w_gust, const, obs):
+    """Observation and info of an episode's first state (reward terms and flows zero)."""
+    y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
+    info = ws[_W.info:_W.info + _N_INFO]
+    info[:] = 0.0
+    store = ws[_W.store:_W.store + 1]
+    observe(y, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_gust / p[_U], const, obs)
+    device.report(p, store, info[_D0:_D1])
+    energy_terms(y, p, w_gust, info)
+
+
+@njit(cache=True)
+def env_step(ws, action, steps_done, const, gust, obs):
+    """:func:`step_one`; status INVALID_ACTION (nothing changed) if the action is
+    non-finite or outside [-1, 1]."""
+    if not valid_action(action):
+        return 0.0, INVALID_ACTION
+    return step_one(ws, action, steps_done, const, gust, obs)
+
+
+@njit(cache=True, parallel=True)
+def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status):
+    """:func:`env_step` over every row in parallel; nothing moves if any action is invalid
+    (returns False)."""
+    for i in range(WS.shape[0]):
+        if not valid_action(actions[i]):
+            return False
+    for i in prange(WS.shape[0]):
+        rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const, gusts[i],
+                                         obs[i])
+    return True
+
+
+@njit(cache=True, parallel=True)
+def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rewards,
+             returns, status, steps):
+    """Whole episodes with every setting held (no action), row by row in parallel.
+
+    Row i runs up to ``n_steps[i]`` control steps from workspace ``WS[i]`` with constants
+    ``consts[i]`` and half-step gust samples ``gusts[i]`` (2 n_sub n_steps + 1, or none);
+    ``first_status[i] != 0`` ends the episode at its first step without moving (the reset
+    gust already broke the wing). Records ``states[i, t]`` and ``infos[i, t]`` (t = 0: the
+    start), ``rewards[i, t − 1]``, their sum in step order ``returns[i]``, the final
+    ``status[i]`` and the steps taken ``steps[i]``; rows after the end repeat the last state.
+    """
+    for i in prange(WS.shape[0]):
+        ws = WS[i]
+        const = consts[i]
+        obs = np.empty(n_obs)
+        action = np.empty(0)
+        per_step = 2 * int(const[_C.substeps])
+        windy = gusts.shape[1] > 0
+        states[i, 0] = ws[_Y0:_Y0 + 6]
+        infos[i, 0] = ws[_W.info:_W.info + _N_INFO]
+        t_end = n_steps[i]
+        st = 0
+        total = 0.0
+        for t in range(1, n_steps[i] + 1):
+            if first_status[i] != 0:
+                info = ws[_W.info:_W.info + _N_INFO]
+                rewards[i, 0] = reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const,
+                                             info[_R0:_R1])
+                st = first_status[i]
+            else:
+                g = gusts[i, (t - 1) * per_step:t * per_step + 1] if windy else gusts[i, :0]
+                rewards[i, t - 1], st = step_one(ws, action, t, const, g, obs)
+            total += rewards[i, t - 1]
+            states[i, t] = ws[_Y0:_Y0 + 6]
+            infos[i, t] = ws[_W.info:_W.info + _N_INFO]
+            if st != 0:
+                t_end = t
+                break
+        returns[i] = total
+        status[i] = st
+        steps[i] = t_end
+        for r in range(t_end + 1, states.shape[1]):
+            states[i, r] = states[i, t_end]
