@@ -8,6 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from nes_env.envs import SEMI_ACTIVE_ID
+from nes_env.files import OutputError, check_output, write_text
 from nes_env.params import ParameterError
 
 from .configs import all_config_names, save_config
@@ -21,13 +23,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _new_path(path: str | None, overwrite: bool, option: str) -> Path | None:
+def _new_path(path: str | None, overwrite: bool, option: str,
+              suffix: str | None = None) -> Path | None:
+    """An output path, checked writable before any computation (None if not asked for)."""
     if path is None:
         return None
-    p = Path(path)
-    if p.exists() and not overwrite:
-        raise ParameterError(option, path, "a path that does not exist yet (or --overwrite)")
-    return p
+    return check_output(path, overwrite=overwrite, name=option, suffix=suffix)
 
 
 def _env_kwargs(text: str | None) -> dict:
@@ -44,12 +45,15 @@ def _env_kwargs(text: str | None) -> dict:
 
 def _cmd_evaluate(args) -> int:
     out = _new_path(args.json, args.overwrite, "json")
-    record = _new_path(args.record, args.overwrite, "record")
+    record = _new_path(args.record, args.overwrite, "record", ".rrd")
     ev = evaluate(args.policy, args.suite, suite_path=args.suite_file,
-                  env_kwargs=_env_kwargs(args.env_kwargs), keep_rollouts=record is not None)
+                  env_kwargs=_env_kwargs(args.env_kwargs), env_id=args.env_id,
+                  keep_rollouts=record is not None)
+    if ev.note:
+        print(f"note: {ev.note}", file=sys.stderr)
     print(markdown_table([ev]), end="")
     if out:
-        write_json(out, [ev])
+        write_json(out, [ev], overwrite=args.overwrite)
         print(f"wrote {out}")
     if record:
         ev.record(record, overwrite=args.overwrite)
@@ -60,6 +64,8 @@ def _cmd_evaluate(args) -> int:
 def _cmd_compare(args) -> int:
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None:
+        if out_dir.exists() and not out_dir.is_dir():
+            raise OutputError("out", out_dir, "a folder path (this is a file)")
         for name in ("results.md", "results.json", "comparison.png"):
             _new_path(str(out_dir / name), args.overwrite, "out")
     names = args.policies or all_config_names()
@@ -68,18 +74,19 @@ def _cmd_compare(args) -> int:
     table = markdown_table(evals)
     print(table, end="")
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "results.md").write_text(table)
-        write_json(out_dir / "results.json", evals)
-        comparison_chart(out_dir / "comparison.png", evals)
+        write_text(out_dir / "results.md", table, overwrite=args.overwrite)
+        write_json(out_dir / "results.json", evals, overwrite=args.overwrite)
+        comparison_chart(out_dir / "comparison.png", evals, overwrite=args.overwrite)
         print(f"wrote {out_dir}/results.md, results.json, comparison.png")
     return 0
 
 
 def _cmd_search(args) -> int:
+    out = _new_path(args.out, args.overwrite, "out")
+    if args.law:
+        return _search_law(args, out)
     from .search import search_passive
 
-    out = _new_path(args.out, args.overwrite, "out")
     executor = None
     if args.dask:
         from distributed import Client
@@ -97,7 +104,7 @@ def _cmd_search(args) -> int:
         result = search_passive(args.suite, mass_ratio=mass_ratio,
                                 mass_penalty=args.mass_penalty, maxiter=args.maxiter,
                                 popsize=args.popsize, seed=args.seed, suite_path=args.suite_file,
-                                executor=executor)
+                                executor=executor, env_kwargs=_env_kwargs(args.env_kwargs))
     finally:
         if executor is not None and hasattr(executor, "shutdown"):
             executor.shutdown()
@@ -111,6 +118,27 @@ def _cmd_search(args) -> int:
     return 0
 
 
+def _search_law(args, out: Path | None) -> int:
+    """Tune a classical semi-active law's gains at a named NES placement."""
+    from .configs import placement_kwargs, save_document
+    from .semi_active import search_law
+
+    env_kwargs = {**placement_kwargs(args.placement), **_env_kwargs(args.env_kwargs)}
+    result = search_law(args.law, args.suite, env_kwargs=env_kwargs, env_id=args.env_id,
+                        maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
+                        suite_path=args.suite_file)
+    print(f"best {args.law} gains: {result.gains}")
+    print(f"objective {result.objective:.5f} after {result.evaluations} evaluations "
+          f"in {result.seconds:.1f} s")
+    if out:
+        doc = result.as_config(env_kwargs, args.env_id)
+        doc["name"] = args.name or out.stem
+        doc["provenance"]["placement"] = args.placement
+        save_document(out, doc, overwrite=args.overwrite)
+        print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m baselines", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -119,13 +147,17 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--suite", default="test", help="suite name in the suite file")
         p.add_argument("--suite-file", default=None, help="suite JSON (default: shipped v1)")
         p.add_argument("--env-kwargs", default=None,
-                       help="JSON object of AirfoilNES-v0 keyword arguments (for active policies)")
+                       help="JSON object of env keyword arguments (they update the policy's "
+                            "own: a run's or a law's)")
         p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
 
     p = sub.add_parser("evaluate", help="evaluate one policy on a suite")
     p.add_argument("--policy", required=True,
-                   help="a config name (" + ", ".join(all_config_names()) + "), a config .json "
-                        "or an SB3 model .zip")
+                   help="a baseline name (" + ", ".join(all_config_names()) + "), a config "
+                        ".json, a train.py run folder, or an SB3 model .zip")
+    p.add_argument("--env-id", default=None,
+                   help="the semi-active task an active policy acts in (default: the "
+                        f"policy's own, else {SEMI_ACTIVE_ID})")
     p.add_argument("--json", default=None, help="write the per-episode results as JSON")
     p.add_argument("--record", default=None, help="record every episode to a rerun .rrd file")
     common(p)
@@ -138,7 +170,15 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.set_defaults(run=_cmd_compare)
 
-    p = sub.add_parser("search", help="differential-evolution search for the best passive NES")
+    p = sub.add_parser("search", help="differential-evolution search for the best passive NES "
+                                      "(or a semi-active law's gains, --law)")
+    p.add_argument("--law", choices=("groundhook", "switched-stiffness"), default=None,
+                   help="tune this semi-active law instead of a passive NES")
+    p.add_argument("--placement", default="optimized-passive",
+                   help="--law: the NES configuration whose mass, location and initial "
+                        "settings the law acts on (default optimized-passive)")
+    p.add_argument("--env-id", default=SEMI_ACTIVE_ID,
+                   help=f"--law: the semi-active task (default {SEMI_ACTIVE_ID})")
     p.add_argument("--mass-ratio", type=float, default=0.05, help="fixed m2/m1 (default 0.05)")
     p.add_argument("--search-mass", action="store_true", help="search the mass ratio too")
     p.add_argument("--mass-penalty", type=float, default=2.0, help="payload penalty per unit m2/m1")

@@ -1,7 +1,8 @@
 """The evaluation protocol: any policy, the same seeded scenarios, the same metrics.
 
-A policy is a passive NES (a named configuration or an ``NESParams``), a saved
-stable-baselines3 model, or a Python callable ``obs -> action`` for the semi-active task.
+A policy is a passive NES (a named configuration or an ``NESParams``), a classical
+semi-active law, a training run folder or a saved stable-baselines3 model, or a Python
+callable ``obs -> action`` for the semi-active task (:mod:`baselines.policies`).
 Passive NES are flown as batched episodes, active policies through the vector env of the
 semi-active task (:mod:`baselines.rollouts`); both score an episode with the task's own
 reward and record its energy account, so the numbers are comparable. The metrics are
@@ -10,18 +11,17 @@ defined in :mod:`baselines.metrics`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from nes_env.envs import SEMI_ACTIVE_ID
 from nes_env.params import NESParams
 
-from .configs import load_config, passive_config
 from .metrics import EpisodeResult, aggregate, episode_metrics
+from .policies import DesignPolicy, resolve_policy
 from .rollouts import Rollout, passive_rollouts, policy_rollouts
 from .suites import Scenario, load_suite
 
@@ -47,9 +47,12 @@ class Evaluation:
     episodes: list[EpisodeResult]
     aggregate: dict[str, Any] = field(default_factory=dict)
     rollouts: list[Rollout] | None = field(default=None, repr=False, compare=False)
+    kind: str = "semi-active"  # "passive", "design" or "semi-active"
+    note: str = ""             # what was assumed to evaluate the policy
 
     def as_dict(self) -> dict[str, Any]:
-        return {"policy": self.policy, "suite": self.suite, "suite_version": self.suite_version,
+        return {"policy": self.policy, "kind": self.kind, "suite": self.suite,
+                "suite_version": self.suite_version, "note": self.note,
                 "episodes": [asdict(e) for e in self.episodes], "aggregate": self.aggregate}
 
     def record(self, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -78,31 +81,6 @@ def record_evaluations(path: str | Path, evaluations: Sequence[Evaluation], *,
     return Path(path)
 
 
-def _load_sb3(path: Path):
-    from stable_baselines3 import PPO, SAC, TD3
-
-    errors = []
-    for cls in (PPO, SAC, TD3):
-        try:
-            return cls.load(path, device="cpu")
-        except Exception as err:  # try the next algorithm
-            errors.append(f"{cls.__name__}: {err}")
-    raise ValueError(f"policy = {str(path)!r} is invalid: not a PPO, SAC or TD3 model "
-                     f"({'; '.join(errors)[:300]})")
-
-
-class DesignPolicy:
-    """A policy for ``nes_env/AirfoilNESDesign-v0``: flight-condition observations (N, 6) →
-    NES design actions (N, 4). Evaluated by flying each scenario with its chosen NES."""
-
-    def __init__(self, fn: Callable[[np.ndarray], np.ndarray], name: str = "design-policy"):
-        self.fn = fn
-        self.__name__ = name
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return self.fn(obs)
-
-
 def design_choices(policy: DesignPolicy, scenarios: Sequence[Scenario],
                    env_kwargs: dict | None = None) -> list[NESParams]:
     """The NES the design policy picks for each scenario (its flight condition as observed
@@ -129,49 +107,27 @@ def _design_env_kwargs(env_kwargs: dict | None) -> dict:
     return {k: v for k, v in (env_kwargs or {}).items() if k not in skip}
 
 
-def resolve_policy(policy) -> tuple[str, NESParams | Callable]:
-    """(name, passive NES, design policy or callable) from a name, a config file, a model
-    .zip or a callable."""
-    if isinstance(policy, NESParams | DesignPolicy):
-        return getattr(policy, "__name__", "custom-nes"), policy
-    if callable(policy) and not isinstance(policy, str | Path):
-        return getattr(policy, "__name__", "callable"), policy
-    text = str(policy)
-    if text.endswith(".zip"):
-        path = Path(text)
-        if not path.exists():
-            raise ValueError(f"policy = {text!r} is invalid: no such model file")
-        model = _load_sb3(path)
-
-        def act(obs, model=model):
-            return model.predict(obs, deterministic=True)[0]
-
-        if model.action_space.shape == (4,):  # a passive-design policy
-            return path.stem, DesignPolicy(act, path.stem)
-        return path.stem, act
-    if text.endswith(".json"):
-        cfg = load_config(text)
-        return cfg["name"], cfg["nes"]
-    return text, passive_config(text)
-
-
 def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = None,
-             env_kwargs: dict | None = None, env_id: str = SEMI_ACTIVE_ID,
+             env_kwargs: dict | None = None, env_id: str | None = None,
              name: str | None = None, keep_rollouts: bool = False) -> Evaluation:
     """Evaluate ``policy`` on every scenario of ``suite``: per-episode metrics and aggregates.
 
-    Active policies act in the semi-active task ``env_id`` (its registered keywords, then
-    ``env_kwargs``); ``keep_rollouts=True`` keeps the responses (for
-    :meth:`Evaluation.record`)."""
-    label, resolved = resolve_policy(policy)
+    ``policy``: anything :func:`~baselines.policies.resolve_policy` takes. Active policies
+    act in the semi-active task ``env_id`` (default: the policy's own — a run's, a law's —
+    else the current id) with the policy's keywords updated by ``env_kwargs``;
+    ``keep_rollouts=True`` keeps the responses (for :meth:`Evaluation.record`)."""
+    resolved = resolve_policy(policy)
     scenarios, version = load_suite(suite, suite_path)
-    if isinstance(resolved, NESParams):
-        rollouts = passive_rollouts(resolved, scenarios, env_kwargs)
-    elif isinstance(resolved, DesignPolicy):
-        designs = design_choices(resolved, scenarios, env_kwargs)
-        rollouts = passive_rollouts(designs, scenarios, _design_env_kwargs(env_kwargs))
+    kwargs = {**resolved.env_kwargs, **(env_kwargs or {})}
+    if resolved.kind == "passive":
+        rollouts = passive_rollouts(resolved.policy, scenarios, env_kwargs)
+    elif resolved.kind == "design":
+        designs = design_choices(resolved.policy, scenarios, kwargs)
+        rollouts = passive_rollouts(designs, scenarios, _design_env_kwargs(kwargs))
     else:
-        rollouts = policy_rollouts(resolved, scenarios, env_kwargs, env_id)
+        rollouts = policy_rollouts(resolved.policy, scenarios, kwargs,
+                                   env_id or resolved.env_id)
     episodes = [episode_metrics(r) for r in rollouts]
-    return Evaluation(name or label, suite, version, episodes, aggregate(episodes),
-                      rollouts if keep_rollouts else None)
+    return Evaluation(name or resolved.name, suite, version, episodes, aggregate(episodes),
+                      rollouts if keep_rollouts else None, kind=resolved.kind,
+                      note=resolved.note)

@@ -8,21 +8,25 @@ from pathlib import Path
 
 import numpy as np
 
+from nes_env.files import save_figure, write_text
+
 from .evaluate import Evaluation
 
 __all__ = ["comparison_chart", "markdown_table", "write_json"]
 
 _COLUMNS = (("return", "return", "{:.1f}"), ("rms_theta", "RMS θ [rad]", "{:.4f}"),
             ("peak_theta", "peak θ [rad]", "{:.4f}"), ("rms_h", "RMS h [m]", "{:.5f}"),
-            ("settle_time", "settle time [s]", "{:.2f}"),
-            ("nes_dissipation_share", "NES dissipation share", "{:.3f}"))
+            ("actuator_work_injected", "injected [J/m]", "{:.3g}"),
+            ("actuator_work_absorbed", "absorbed [J/m]", "{:.3g}"),
+            ("actuator_work_net", "net actuator work [J/m]", "{:+.3g}"),
+            ("nes_dissipation", "NES damper [J/m]", "{:.3g}"))
 
 
 def _cell(agg: dict, key: str, fmt: str) -> str:
     a = agg[key]
     if a["mean"] is None:
         return "—"
-    text = f"{fmt.format(a['mean'])} ± {fmt.format(a['ci95'])}"
+    text = f"{fmt.format(a['mean'])} ± {fmt.replace('+', '').format(a['ci95'])}"
     return text + (f" (n={a['n']})" if a["n"] != agg["n"] else "")
 
 
@@ -31,7 +35,8 @@ def markdown_table(evaluations: Sequence[Evaluation]) -> str:
     ev0 = evaluations[0]
     head = ["policy", *(title for _, title, _ in _COLUMNS), "decayed / LCO / diverged"]
     lines = [f"Suite `{ev0.suite}` (v{ev0.suite_version}, {ev0.aggregate['n']} episodes); "
-             "mean ± 95 % confidence half-width.", "",
+             "mean ± 95 % confidence half-width; actuator work and NES damper dissipation "
+             "per episode (injected: by the device into the structure).", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for ev in evaluations:
         a = ev.aggregate
@@ -41,32 +46,32 @@ def markdown_table(evaluations: Sequence[Evaluation]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_json(path: str | Path, evaluations: Sequence[Evaluation]) -> Path:
-    path = Path(path)
-    path.write_text(json.dumps([ev.as_dict() for ev in evaluations], indent=1) + "\n")
-    return path
+def write_json(path: str | Path, evaluations: Sequence[Evaluation], *,
+               overwrite: bool = False) -> Path:
+    """Every evaluation's episodes and aggregates as JSON, written atomically."""
+    return write_text(path, json.dumps([ev.as_dict() for ev in evaluations], indent=1) + "\n",
+                      overwrite=overwrite)
 
 
-def comparison_chart(path: str | Path, evaluations: Sequence[Evaluation]) -> Path:
-    """Bars of mean return and RMS pitch with 95 % CI error bars, one bar per policy."""
+def comparison_chart(path: str | Path, evaluations: Sequence[Evaluation], *,
+                     overwrite: bool = False) -> Path:
+    """Bars of mean return, RMS pitch and net actuator work with 95 % CI error bars, one bar
+    per policy."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = [ev.policy for ev in evaluations]
-    fig, axes = plt.subplots(1, 2, figsize=(max(8, 1.1 * len(names) + 4), 4.2),
+    fig, axes = plt.subplots(1, 3, figsize=(max(11, 1.5 * len(names) + 5), 4.2),
                              constrained_layout=True)
-    for ax, key, label in zip(axes, ("return", "rms_theta"), ("return (higher is better)",
-                                                             "RMS θ, final quarter [rad]"),
-                              strict=True):
+    for ax, key, label in zip(axes, ("return", "rms_theta", "actuator_work_net"),
+                              ("return (higher is better)", "RMS θ, final quarter [rad]",
+                               "net actuator work [J/m] (> 0: injected)"), strict=True):
         mean = [ev.aggregate[key]["mean"] for ev in evaluations]
         ci = [ev.aggregate[key]["ci95"] for ev in evaluations]
         x = np.arange(len(names))
         ax.bar(x, mean, yerr=ci, capsize=3, color="tab:blue")
         ax.set_xticks(x, names, rotation=40, ha="right")
         ax.set_title(label)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, overwrite=overwrite)

@@ -63,6 +63,11 @@ class Rollout:
         return np.column_stack([self.info("nes_stiffness"), self.info("nes_damping")])
 
 
+def _info_rows(info: dict) -> np.ndarray:
+    """(n, INFO.size) rows of a vector env's info dict."""
+    return np.column_stack([np.asarray(info[k], dtype=np.float64) for k in INFO.names])
+
+
 def _n_steps(scenario: Scenario, cfg: EnvConfig) -> int:
     return max(1, round(scenario.duration / cfg.control_dt))
 
@@ -126,31 +131,39 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
                                options=[scenarios[i].options() for i in idx])
         n = len(idx)
         starts = [venv.episode_start(j) for j in range(n)]
-        states = [[info["state"][j].copy()] for j in range(n)]
-        rows = [[[info[k][j] for k in INFO.names]] for j in range(n)]
-        rewards, actions = [[] for _ in range(n)], [[] for _ in range(n)]
-        totals, status = np.zeros(n), np.zeros(n, dtype=np.int64)
+        # (steps + 1, n, ...) records, filled a whole batch at a time
+        states = np.zeros((n_ctrl + 1, n, 6))
+        infos = np.zeros((n_ctrl + 1, n, INFO.size))
+        rewards = np.zeros((n_ctrl, n))
+        actions = np.zeros((n_ctrl, n, venv.single_action_space.shape[0]))
+        states[0], infos[0] = info["state"], _info_rows(info)
+        status = np.zeros(n, dtype=np.int64)
+        length = np.full(n, n_ctrl)
         running = np.ones(n, dtype=bool)
-        for _ in range(n_ctrl):
+        for t in range(1, n_ctrl + 1):
             act = np.broadcast_to(np.asarray(policy(obs), dtype=np.float32),
                                   venv.action_space.shape)
-            obs, r, terminated, truncated, infos = venv.step(act)
+            obs, r, terminated, truncated, step_info = venv.step(act)
             done = terminated | truncated
-            for j in np.nonzero(running)[0]:
-                view = infos["final_info"] if done[j] else infos
-                states[j].append(view["state"][j].copy())
-                rows[j].append([view[k][j] for k in INFO.names])
-                rewards[j].append(r[j])
-                actions[j].append(np.array(act[j], dtype=np.float64))
-                totals[j] += r[j]
-                if terminated[j]:
-                    status[j] = status_code(view["terminated_by"][j])
-                running[j] &= not done[j]
+            view = step_info
+            if done.any():  # a finished episode's last values are in final_info
+                final = step_info["final_info"]
+                view = {"state": np.where(done[:, None], final["state"], step_info["state"]),
+                        **{k: np.where(done, final[k], step_info[k]) for k in INFO.names}}
+            states[t], infos[t], rewards[t - 1], actions[t - 1] = (
+                view["state"], _info_rows(view), r, act)
+            ended = running & terminated
+            for j in np.nonzero(ended)[0]:
+                status[j] = status_code(step_info["final_info"]["terminated_by"][j])
+            length[ended] = t
+            running &= ~done
             if not running.any():
                 break
         for j, i in enumerate(idx):
-            out[i] = Rollout(scenarios[i], np.array(states[j]), np.array(rows[j]),
-                             np.array(rewards[j]), np.array(actions[j]), float(totals[j]),
+            t = int(length[j])
+            ret = float(np.cumsum(rewards[:t, j])[-1])  # summed in step order
+            out[i] = Rollout(scenarios[i], states[:t + 1, j].copy(), infos[:t + 1, j].copy(),
+                             rewards[:t, j].copy(), actions[:t, j].copy(), ret,
                              int(status[j]), n_ctrl, starts[j],
                              cfg.system(starts[j].nes_mass_ratio, starts[j].nes_location), cfg)
     return out  # type: ignore[return-value]

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .analysis.continuation import ShootingError
+from .files import check_output
 from .params import (
     MODELS,
     NES_KEYWORDS,
@@ -79,15 +80,13 @@ def system_from_args(args: argparse.Namespace) -> System:
     return System(wing_preset(args.wing, **overrides), nes, args.model)
 
 
-def _output_path(option: str, path: str | None, overwrite: bool) -> Path | None:
-    """A new output file; an existing one only with ``--overwrite`` (nothing lost silently)."""
+def _output_path(option: str, path: str | None, overwrite: bool,
+                 suffix: str | None = None) -> Path | None:
+    """A new, writable output file, checked before any computation; an existing one only
+    with ``--overwrite`` (nothing lost silently)."""
     if path is None:
         return None
-    p = Path(path)
-    if p.exists() and not overwrite:
-        raise ParameterError(option, path, "a path that does not exist yet "
-                             "(pass --overwrite to replace it)")
-    return p
+    return check_output(path, overwrite=overwrite, name=option, suffix=suffix)
 
 
 def _cmd_flutter(args: argparse.Namespace) -> dict:
@@ -100,11 +99,13 @@ def _cmd_flutter(args: argparse.Namespace) -> dict:
     if paths["eigen_plot"]:
         from .analysis.figures import plot_eigenvalues
 
-        result["eigen_plot"] = str(plot_eigenvalues(system, paths["eigen_plot"]))
+        result["eigen_plot"] = str(plot_eigenvalues(system, paths["eigen_plot"],
+                                                    overwrite=args.overwrite))
     if paths["location_plot"]:
         from .analysis.figures import plot_flutter_vs_location
 
-        result["location_plot"] = str(plot_flutter_vs_location(system, paths["location_plot"]))
+        result["location_plot"] = str(plot_flutter_vs_location(system, paths["location_plot"],
+                                                               overwrite=args.overwrite))
     if not args.json:
         print(f"flutter speed      U_f = {result['flutter_speed']:.6f} m/s")
         print(f"flutter frequency  ω_f = {result['flutter_frequency']:.6f} rad/s")
@@ -236,7 +237,8 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
         title = (f"{args.wing} wing, NES {100 * args.nes_mass_ratio:g} % at d = "
                  f"{args.nes_location:g} b" if system.nes.active else f"{args.wing} wing, no NES")
         result["figure"] = str(plot_bifurcation(points, out, title=title,
-                                                with_nes=system.nes.active, changes=changes))
+                                                with_nes=system.nes.active, changes=changes,
+                                                overwrite=args.overwrite))
     if not args.json:
         print(f"{'branch':12s} {'U [m/s]':>8s} {'kind':>10s} {'stable':>6s} {'RMS θ':>9s} "
               f"{'RMS h':>9s} {'amp θ':>9s}")
@@ -288,7 +290,7 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
         ax.plot([p.parameter for p in points], [p.speed for p in points], "k-")
         ax.set_xlabel(args.parameter)
         ax.set_ylabel("fold speed U [m/s]")
-        result["figure"] = str(_save(fig, out, "fold of cycles"))
+        result["figure"] = str(_save(fig, out, "fold of cycles", args.overwrite))
     if not args.json:
         for p in points:
             print(f"{args.parameter} = {p.parameter:10.5g}   U_fold = {p.speed:8.4f} m/s   "
@@ -302,7 +304,7 @@ def _cmd_figures(args: argparse.Namespace) -> dict:
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.overwrite:
         raise ParameterError("out", args.out, "an empty or new folder (or --overwrite)")
-    paths = paper_figures(out, settle=args.settle)
+    paths = paper_figures(out, settle=args.settle, overwrite=args.overwrite)
     if not args.json:
         for p in paths:
             print(f"wrote {p}")

@@ -78,7 +78,7 @@ class Layout:
     def unpack(self, vector: np.ndarray) -> dict[str, float | np.ndarray]:
         """Field values of one vector: a float for a size-1 field, else a copy of the slice."""
         values = np.asarray(vector)
-        return {f.name: (float(values[s]) if f.size == 1 else values[s].copy())
+        return {f.name: (float(values[s.start]) if f.size == 1 else values[s].copy())
                 for f, s in ((f, self._slices[f.name]) for f in self.fields)}
 
     def unpack_rows(self, rows: np.ndarray, index: Sequence[int] | np.ndarray | None = None

@@ -10,6 +10,7 @@ from baselines.configs import (
     PASSIVE_CONFIGS,
     all_config_names,
     load_config,
+    named_config,
     passive_config,
     save_config,
     tuned_mass_damper,
@@ -142,7 +143,8 @@ def test_config_round_trip_and_no_silent_overwrite(tmp_path):
     nes = NESParams(mass_ratio=0.04, location=0.1, k_n2=2e4, C_y2=0.3, k_n0=5.0)
     path = save_config(tmp_path / "c.json", "mine", nes, {"suite": "train", "seed": 3})
     loaded = load_config(path)
-    assert loaded == {"name": "mine", "nes": nes, "provenance": {"suite": "train", "seed": 3}}
+    assert loaded == {"kind": "passive", "name": "mine", "nes": nes,
+                      "provenance": {"suite": "train", "seed": 3}}
     with pytest.raises(FileExistsError):
         save_config(path, "other", NO_NES, {})
     assert load_config(path)["name"] == "mine"
@@ -161,7 +163,14 @@ def test_tuned_mass_damper_follows_den_hartog():
 
 def test_every_named_config_resolves():
     for name in all_config_names():
-        assert isinstance(passive_config(name), NESParams)
+        cfg = named_config(name)
+        if cfg["kind"] == "passive":
+            assert isinstance(passive_config(name), NESParams)
+        else:
+            assert cfg["kind"] == "law" and cfg["env_id"] == "nes_env/AirfoilNES-v1"
+            with pytest.raises(ValueError, match="passive NES configuration"):
+                passive_config(name)
+    assert {"groundhook", "switched-stiffness"} <= set(all_config_names())
     with pytest.raises(ValueError, match="policy"):
         passive_config("nope")
 

@@ -1,4 +1,5 @@
-"""Training callbacks: env reward terms and NES settings in the logs, suite evaluation."""
+"""Training callbacks and logs: env reward terms and NES settings in the logs, suite
+evaluation, and logs that a resumed run appends to instead of truncating."""
 
 from __future__ import annotations
 
@@ -8,12 +9,44 @@ from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import CSVOutputFormat
 
-__all__ = ["EnvTermsLogger", "SuiteEvalCallback"]
+from nes_env.tasks.step import INFO
 
-_TERMS = ("reward_pitch", "reward_plunge", "reward_change", "reward_terminal",
-          "nes_stiffness", "nes_damping", "energy_nes", "power_nes", "nes_mass_ratio",
-          "nes_location")
+__all__ = ["AppendingCSVOutputFormat", "EnvTermsLogger", "SuiteEvalCallback",
+           "appending_monitor"]
+
+# Every value of a step's info (reward terms, device, energy flows), averaged per rollout.
+_TERMS = (*INFO.names, "nes_mass_ratio", "nes_location")
+
+
+class AppendingCSVOutputFormat(CSVOutputFormat):
+    """SB3's progress.csv writer that keeps the rows already in the file (a resumed run):
+    its columns are read from the header, new rows are appended."""
+
+    def __init__(self, filename: str):
+        path = Path(filename)
+        if not path.exists() or path.stat().st_size == 0:
+            super().__init__(filename)
+            return
+        self.file = path.open("r+")
+        header = self.file.readline().rstrip("\n")
+        self.keys = header.split(",") if header else []
+        self.separator = ","
+        self.quotechar = '"'
+        self.file.seek(0, 2)
+
+
+def appending_monitor(venv, filename: Path, resume: bool):
+    """VecMonitor writing ``filename``; a resumed run appends to the episodes already there."""
+    from stable_baselines3.common.monitor import ResultsWriter
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    monitor = VecMonitor(venv)
+    keep = resume and filename.exists() and filename.stat().st_size > 0
+    monitor.results_writer = ResultsWriter(str(filename), header={"t_start": monitor.t_start},
+                                           override_existing=not keep)
+    return monitor
 
 
 class EnvTermsLogger(BaseCallback):

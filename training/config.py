@@ -1,31 +1,38 @@
-"""Run configuration: hyperparameter files (rl-baselines3-zoo style) plus command-line overrides.
+"""Run configuration: hyperparameter files in rl-baselines3-zoo format plus command-line
+overrides.
 
-``training/hyperparams/<algo>.yml`` maps env ids to algorithm keyword arguments plus the zoo's own
-keys: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``policy_kwargs``,
-``env_kwargs`` (and ``eval_freq``, ``checkpoint_freq``, ``action_noise``, ``quick``). The
-resolved configuration is what a run records in its folder, so a run is described by a
-file, not by edited code.
+``training/hyperparams/<algo>.yml`` holds one entry per env id that rl_zoo3 loads as it is
+(``python -m rl_zoo3.train --algo ppo --env nes_env/AirfoilNES-v1 --gym-packages nes_env
+-conf training/hyperparams/ppo.yml``): the zoo's keys (``n_envs``, ``n_timesteps``,
+``policy``, ``normalize``, ``policy_kwargs``, ``env_kwargs``, ``noise_type``,
+``noise_std``) and the algorithm's keywords. ``train.py``'s own options sit under a
+top-level ``train.py`` key, which the zoo ignores: per env id ``eval_freq``,
+``checkpoint_freq``, the ``quick`` overrides and named ``variants`` (overrides of the entry,
+e.g. ``damping-only``). The resolved configuration is what a run records in its folder, so
+a run is described by a file, not by edited code.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError
 
-__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "RunConfig", "load_hyperparams",
-           "resolve_env_kwargs"]
+__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "TRAIN_SECTION", "RunConfig", "build_config",
+           "load_hyperparams", "resolve_env_kwargs"]
 
-ALGOS = ("ppo", "sac", "td3")
+ALGOS = ("ppo", "sac", "td3", "tqc")
 ENV_IDS = {"semi-active": SEMI_ACTIVE_ID, "design": DESIGN_ID}
 DEFAULT_ALGO = {"semi-active": "ppo", "design": "sac"}
 HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the package
-_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq",
-             "checkpoint_freq", "action_noise", "quick")
+TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
+_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
+             "noise_std")
+_TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants")
 
 
 @dataclass
@@ -46,16 +53,26 @@ class RunConfig:
     action_noise: dict | None = None
     quick: bool = False
     hyperparams_file: str = ""
+    variant: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
+        """A run's configuration as its config.json holds it (unknown keys refused)."""
+        if not isinstance(d, dict):
+            raise ValueError("not a JSON object")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown key {unknown[0]!r}")
         return cls(**d)
 
 
-def load_hyperparams(algo: str, env_id: str, directory: Path | None = None) -> tuple[dict, Path]:
+def load_hyperparams(algo: str, env_id: str, directory: Path | None = None
+                     ) -> tuple[dict, dict, Path]:
+    """(the zoo entry of ``env_id``, train.py's options for it, the file)."""
     import yaml
 
     path = (directory or HYPERPARAMS_DIR) / f"{algo}.yml"
@@ -63,58 +80,86 @@ def load_hyperparams(algo: str, env_id: str, directory: Path | None = None) -> t
         raise ParameterError("algo", algo, f"one with a hyperparameter file ({path} missing)")
     doc = yaml.safe_load(path.read_text()) or {}
     if env_id not in doc:
-        raise ParameterError("env", env_id, f"an env id of {path}: {', '.join(doc)}")
-    return copy.deepcopy(doc[env_id]), path
+        ids = [k for k in doc if k != TRAIN_SECTION]
+        raise ParameterError("env", env_id, f"an env id of {path}: {', '.join(ids)}")
+    options = (doc.get(TRAIN_SECTION) or {}).get(env_id) or {}
+    return copy.deepcopy(doc[env_id]), copy.deepcopy(options), path
 
 
 def resolve_env_kwargs(env_kwargs: dict) -> dict:
-    """Expand ``nes_from: <config>`` into the NES mass ratio, location, stiffness, damping."""
-    kwargs = dict(env_kwargs)
-    name = kwargs.pop("nes_from", None)
-    if name is not None:
-        from baselines.configs import passive_config
+    """The env keywords of a run (lists as tuples; an old ``nes_from`` expanded)."""
+    from baselines.configs import env_keywords
 
-        nes = passive_config(name)
-        if nes.k_n0 != 0.0 or nes.k_n2 == 0.0:
-            raise ParameterError("nes_from", name, "a cubic NES configuration (not a TMD)")
-        kwargs.setdefault("nes_mass_ratio", nes.mass_ratio)
-        kwargs.setdefault("nes_location", nes.location)
-        kwargs.setdefault("nes_stiffness", nes.k_n2)
-        kwargs.setdefault("nes_damping", nes.C_y2)
-    for key in ("speed_range", "gust_amplitude_range", "gust_length_range", "stiffness_range",
-                "damping_range", "mass_ratio_range", "location_range"):
-        if isinstance(kwargs.get(key), list):
-            kwargs[key] = tuple(kwargs[key])
-    return kwargs
+    return env_keywords(env_kwargs)
+
+
+def _merge(entry: dict, override: dict) -> dict:
+    """The entry with an override applied; ``env_kwargs`` are merged key by key."""
+    out = {**entry, **{k: v for k, v in override.items() if k != "env_kwargs"}}
+    if "env_kwargs" in override:
+        out["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **override["env_kwargs"]}
+    return out
+
+
+def _count(name: str, value, low: int = 1, high: int = 10**12) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ParameterError(name, value, f"an integer in [{low}, {high:.0e}]")
+    return value
 
 
 def build_config(*, algo: str | None, env: str, seed: int, device: str, timesteps: int | None,
-                 n_envs: int | None, quick: bool, hyperparams_dir: Path | None = None
-                 ) -> RunConfig:
+                 n_envs: int | None, quick: bool, variant: str | None = None,
+                 hyperparams_dir: Path | None = None) -> RunConfig:
     if env not in ENV_IDS:
         raise ParameterError("env", env, "one of " + ", ".join(ENV_IDS))
     algo = algo or DEFAULT_ALGO[env]
     if algo not in ALGOS:
         raise ParameterError("algo", algo, "one of " + ", ".join(ALGOS))
-    hp, path = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
-    quick_over = hp.pop("quick", {}) or {}
+    _count("seed", seed, 0, 2**32 - 1)
+    hp, options, path = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
+    variants = options.get("variants") or {}
+    if variant is not None:
+        if variant not in variants:
+            raise ParameterError("variant", variant, "one of " + (", ".join(variants) or
+                                                                "(none for this env)"))
+        hp = _merge(hp, variants[variant])
     if quick:
-        hp.update(quick_over)
+        hp = _merge(hp, options.get("quick") or {})
     if timesteps is not None:
-        if timesteps < 1:
-            raise ParameterError("timesteps", timesteps, "[1, ∞)")
-        hp["n_timesteps"] = timesteps
+        hp["n_timesteps"] = _count("timesteps", timesteps)
     if n_envs is not None:
-        if n_envs < 1:
-            raise ParameterError("n_envs", n_envs, "[1, ∞)")
-        hp["n_envs"] = n_envs
+        hp["n_envs"] = _count("n_envs", n_envs, 1, 100_000)
+    quick_train = (options.get("quick") or {}) if quick else {}
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
+    for key in _TRAIN_KEYS:
+        hp.pop(key, None)
+    noise = None
+    if zoo.get("noise_type"):
+        noise = {"type": str(zoo["noise_type"]), "sigma": float(zoo["noise_std"])}
     return RunConfig(
         algo=algo, env=env, env_id=ENV_IDS[env], seed=int(seed), device=device,
         n_envs=int(zoo.get("n_envs", 1)), n_timesteps=int(float(zoo["n_timesteps"])),
-        policy=str(zoo.get("policy", "MlpPolicy")), normalize=zoo.get("normalize"),
+        policy=str(zoo.get("policy", "MlpPolicy")), normalize=_normalize(zoo.get("normalize")),
         env_kwargs=dict(zoo.get("env_kwargs") or {}),
-        eval_freq=int(float(zoo.get("eval_freq", 10_000))),
-        checkpoint_freq=int(float(zoo.get("checkpoint_freq", 50_000))),
-        algo_kwargs=hp, action_noise=zoo.get("action_noise"), quick=quick,
-        hyperparams_file=str(path))
+        eval_freq=int(float(quick_train.get("eval_freq", options.get("eval_freq", 10_000)))),
+        checkpoint_freq=int(float(quick_train.get("checkpoint_freq",
+                                                  options.get("checkpoint_freq", 50_000)))),
+        algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
+        variant=variant)
+
+
+def _normalize(value) -> dict | None:
+    """The zoo's ``normalize``: a bool, a dict or a "dict(...)" string, as VecNormalize
+    keywords (None: no normalisation)."""
+    if value is None or value is False:
+        return None
+    if value is True:
+        return {}
+    if isinstance(value, str):  # the zoo's own spelling, e.g. "dict(norm_obs=False)"
+        import ast
+
+        tree = ast.parse(value, mode="eval").body
+        if not (isinstance(tree, ast.Call) and getattr(tree.func, "id", "") == "dict"):
+            raise ParameterError("normalize", value, "a bool, a mapping or 'dict(...)'")
+        return {kw.arg: ast.literal_eval(kw.value) for kw in tree.keywords}
+    return dict(value)

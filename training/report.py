@@ -1,9 +1,16 @@
-"""What a training run reports: RL vs every baseline, the improvement, and the plots."""
+"""What a training run reports: RL vs every baseline, the paired differences, the plots.
+
+:func:`report` evaluates the run's best model (as ``python -m baselines evaluate --policy
+RUN_DIR`` does) and every named baseline — passive NES and classical semi-active laws — on
+the test suite, and writes ``results.md``, ``results.json``, ``evaluations_test.json``, the
+plots and ``rollouts.rrd``, each atomically.
+"""
 
 from __future__ import annotations
 
 import csv
 import math
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,8 +19,10 @@ from scipy import stats
 
 from baselines.evaluate import Evaluation
 from baselines.report import markdown_table
+from nes_env.files import save_figure, write_text
 
-__all__ = ["learning_curve", "paired_difference", "results_markdown", "timeseries_plot"]
+__all__ = ["learning_curve", "paired_difference", "report", "results_markdown",
+           "timeseries_plot"]
 
 
 def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> dict:
@@ -29,14 +38,21 @@ def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> d
             "wins": int(np.sum(diffs > 0)), "losses": int(np.sum(diffs < 0))}
 
 
-def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation], improvement: dict,
-                     vs_none: dict, header: str) -> str:
+def _paired_line(d: dict, label: str) -> str:
+    better = "RL better" if d["metric"] == "return" else "RL higher"
+    rel = f" ({100 * d['relative']:+.1f} % of its magnitude)" if d["relative"] is not None \
+        else ""
+    return (f"- RL − {label} (`{d['against']}`), {d['metric']}, paired over {d['n']} test "
+            f"episodes: {d['mean_difference']:+.4g} ± {d['ci95']:.4g}{rel}, {better} in "
+            f"{d['wins']}, lower in {d['losses']}.")
+
+
+def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation],
+                     comparisons: Sequence[tuple[str, dict]], header: str) -> str:
     lines = [header, "", markdown_table([rl, *baselines])]
-    for name, d in (("the best passive baseline", improvement), ("no NES", vs_none)):
-        lines.append(f"- RL − {name} (`{d['against']}`), paired over {d['n']} test episodes: "
-                     f"return {d['mean_difference']:+.2f} ± {d['ci95']:.2f} "
-                     f"({100 * d['relative']:+.1f} % of its return's magnitude), "
-                     f"RL better in {d['wins']}, worse in {d['losses']}.")
+    if rl.note:
+        lines.append(f"Note: {rl.note}.")
+    lines += [_paired_line(d, label) for label, d in comparisons]
     return "\n".join(lines) + "\n"
 
 
@@ -67,14 +83,12 @@ def learning_curve(run_dir: Path, path: Path) -> Path:
     ax.set_xlabel("environment steps")
     ax.set_ylabel("episode return")
     ax.legend()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, overwrite=True)
 
 
 def timeseries_plot(rl: Evaluation, best: Evaluation, path: Path) -> tuple[Path, str]:
-    """θ(t), h(t) and the NES settings of RL vs the best passive baseline on the scenario
-    where their returns differ most."""
+    """θ(t), the NES settings, the device's cumulative work and its store, for RL and the
+    best passive baseline, on the scenario where their returns differ most."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -83,22 +97,80 @@ def timeseries_plot(rl: Evaluation, best: Evaluation, path: Path) -> tuple[Path,
     ret_b = {e.scenario: e.metrics["return"] for e in best.episodes}
     k = int(np.argmax([abs(e.metrics["return"] - ret_b[e.scenario]) for e in rl.episodes]))
     r_rl, r_b = rl.rollouts[k], best.rollouts[k]
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True, constrained_layout=True)
     for r, label in ((r_b, best.policy), (r_rl, rl.policy)):
         t = np.arange(len(r.states)) * r.control_dt
         axes[0].plot(t, r.states[:, 1], label=label)
-        axes[1].plot(t, r.states[:, 0])
-        axes[2].semilogy(t, np.maximum(r.settings[:, 0], 1e-9))
-        axes[3].plot(t, r.settings[:, 1])
+        axes[1].semilogy(t, np.maximum(r.settings[:, 0], 1e-9))
+        axes[2].plot(t, r.settings[:, 1])
+        axes[3].plot(t, np.cumsum(r.info("actuator_work_injected")), label=f"{label} injected")
+        axes[3].plot(t, np.cumsum(r.info("actuator_work_absorbed")), "--",
+                     label=f"{label} absorbed")
+        axes[4].plot(t, r.info("energy_store"))
     axes[0].set_ylabel("θ [rad]")
-    axes[1].set_ylabel("h [m]")
-    axes[2].set_ylabel("k_n2 [N/m³]")
-    axes[3].set_ylabel("C_y2 [N s/m]")
-    axes[3].set_xlabel("t [s]")
+    axes[1].set_ylabel("k_n2 [N/m³]")
+    axes[2].set_ylabel("C_y2 [N s/m]")
+    axes[3].set_ylabel("actuator work [J/m]\n(cumulative)")
+    axes[4].set_ylabel("energy store [J/m]")
+    axes[4].set_xlabel("t [s]")
     axes[0].legend()
+    axes[3].legend(fontsize=8)
     sc = r_rl.scenario
     axes[0].set_title(f"{sc.name}: U = {sc.speed} m/s, gust {sc.gust_amplitude} m/s / "
                       f"{sc.gust_length} m")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path, sc.name
+    return save_figure(fig, path, overwrite=True), sc.name
+
+
+def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress: bool) -> dict:
+    """Evaluate the best model and every baseline on the test suite; write the outputs."""
+    from tqdm.auto import tqdm
+
+    from baselines.configs import all_config_names
+    from baselines.evaluate import evaluate, record_evaluations
+    from baselines.report import comparison_chart, write_json
+
+    from .run import rl_name
+
+    t0 = time.perf_counter()
+    names = all_config_names()
+    bar = tqdm(total=len(names) + 1, desc="evaluating on the test suite", disable=not progress)
+    rl = evaluate(run_dir, "test", name=rl_name(cfg), keep_rollouts=True)
+    bar.update()
+    evals = []
+    for name in names:
+        evals.append(evaluate(name, "test", keep_rollouts=True))
+        bar.update()
+    bar.close()
+    passive = [e for e in evals if e.kind == "passive" and e.policy != "no-nes"]
+    best_passive = max(passive, key=lambda e: e.aggregate["return"]["mean"])
+    none = next(e for e in evals if e.policy == "no-nes")
+    laws = [e for e in evals if e.kind == "semi-active"]
+    comparisons = [("the best passive baseline", paired_difference(rl, best_passive)),
+                   ("the best passive baseline",
+                    paired_difference(rl, best_passive, "rms_theta")),
+                   ("no NES", paired_difference(rl, none))]
+    comparisons += [(f"the {e.policy} law", paired_difference(rl, e)) for e in laws]
+    device = f"{cfg.env_id}" + (f", variant {cfg.variant}" if cfg.variant else "")
+    header = (f"# {cfg.algo.upper()} on `{device}` (seed {cfg.seed}, {cfg.n_timesteps} steps, "
+              f"{cfg.n_envs} envs) vs the passive NES and the classical semi-active laws")
+    write_text(run_dir / "results.md", results_markdown(rl, evals, comparisons, header),
+               overwrite=True)
+    write_json(run_dir / "evaluations_test.json", [rl, *evals], overwrite=True)
+    learning_curve(run_dir, run_dir / "learning_curve.png")
+    comparison_chart(run_dir / "comparison.png", [rl, *evals], overwrite=True)
+    _, scenario = timeseries_plot(rl, best_passive, run_dir / "timeseries.png")
+    record_evaluations(run_dir / "rollouts.rrd", [rl, best_passive], overwrite=True)
+    return {
+        "config": cfg.as_dict(), "policy_evaluated": "best_model.zip",
+        "resumed_from_step": start_steps,
+        "train_seconds": round(train_seconds, 1),
+        "report_seconds": round(time.perf_counter() - t0, 1),
+        "rl": rl.aggregate, "best_passive": best_passive.policy,
+        "improvement_over_best_passive": comparisons[0][1],
+        "rms_theta_vs_best_passive": comparisons[1][1],
+        "improvement_over_no_nes": comparisons[2][1],
+        "vs_semi_active_laws": {e.policy: d for (_, d), e in zip(comparisons[3:], laws,
+                                                                 strict=True)},
+        "baselines": {e.policy: e.aggregate for e in evals},
+        "timeseries_scenario": scenario,
+    }

@@ -1,20 +1,19 @@
 """Train an RL agent that tunes (or designs) the NES, then compare it with every baseline.
 
-``python train.py`` calls :func:`main`. A run lives in its own folder (never overwritten
-without ``--overwrite``): ``config.json`` (the resolved configuration), ``progress.csv``
-(SB3 training curves with the env's reward terms and NES settings), ``monitor.csv``,
-``evaluations.csv`` (train-suite evaluations), ``checkpoints/``, ``model.zip``,
-``best_model.zip`` (best on the train suite), ``vecnormalize.pkl`` when normalising,
-``results.json``, ``results.md``, ``learning_curve.png``, ``comparison.png``,
-``timeseries.png`` and ``rollouts.rrd``.
+``python train.py`` calls :func:`main`. A run lives in its own folder (:mod:`training.rundir`;
+never replaced without ``--overwrite``, and then only a folder train.py made):
+``config.json`` (the resolved configuration), ``progress.csv`` (SB3 training curves with the
+env's reward terms, device and NES settings), ``monitor.csv``, ``evaluations.csv``
+(train-suite evaluations), ``checkpoints/``, ``model.zip``, ``best_model.zip`` (best on the
+train suite), ``vecnormalize.pkl`` when normalising, ``results.json``, ``results.md``,
+``learning_curve.png``, ``comparison.png``, ``timeseries.png`` and ``rollouts.rrd``.
+Every output is written whole (temporary file, then rename).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import re
-import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -22,61 +21,62 @@ from pathlib import Path
 
 import numpy as np
 
+from nes_env.files import OutputError, atomic_output, check_output, write_text
 from nes_env.params import ParameterError
 
 from .config import ALGOS, ENV_IDS, RunConfig, build_config, resolve_env_kwargs
+from .rundir import latest_checkpoint, prepare_run_folder
 
-__all__ = ["build_parser", "main", "train"]
+__all__ = ["Interrupted", "build_parser", "main", "train"]
+
+
+class Interrupted(Exception):
+    """Training stopped by the user; the message says what was saved and how to resume."""
 
 
 def _algo_class(name: str):
-    from stable_baselines3 import PPO, SAC, TD3
+    import importlib
 
-    return {"ppo": PPO, "sac": SAC, "td3": TD3}[name]
+    from baselines.policies import ALGORITHMS
+
+    module, cls = ALGORITHMS[name]
+    return getattr(importlib.import_module(module), cls)
 
 
-def make_vec_env(cfg: RunConfig, run_dir: Path):
+def make_vec_env(cfg: RunConfig, run_dir: Path, resume: bool = False):
     """The training VecEnv: the native vector env through the SB3 adapter (semi-active),
     or a DummyVecEnv of design envs; monitored, seeded, optionally normalised."""
     import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import nes_env  # noqa: F401  (registers the ids)
-    from nes_env.envs.design import AirfoilNESDesignEnv
     from nes_env.envs.sb3 import SB3VecEnv
+
+    from .callbacks import appending_monitor
 
     env_kwargs = resolve_env_kwargs(cfg.env_kwargs)
     if cfg.env == "semi-active":
         venv = SB3VecEnv(gym.make_vec(cfg.env_id, num_envs=cfg.n_envs, **env_kwargs))
     else:
-        venv = DummyVecEnv([lambda: AirfoilNESDesignEnv(**env_kwargs)] * cfg.n_envs)
-    venv = VecMonitor(venv, filename=str(run_dir / "monitor.csv"))
+        venv = DummyVecEnv([lambda: gym.make(cfg.env_id, **env_kwargs).unwrapped]
+                           * cfg.n_envs)
+    venv = appending_monitor(venv, run_dir / "monitor.csv", resume)
     venv.seed(cfg.seed)
-    if cfg.normalize:
+    if cfg.normalize is not None:
         venv = VecNormalize(venv, gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
                             **cfg.normalize)
     return venv
 
 
-def policy_function(model, venv):
-    """Deterministic actions for a batch of raw observations (normalised if the run does)."""
+def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = False):
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from baselines.evaluate import evaluate
+    from baselines.policies import _from_model
+
     norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
-
-    def act(obs):
-        return model.predict(norm.normalize_obs(obs) if norm else obs, deterministic=True)[0]
-
-    return act
-
-
-def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = False):
-    from baselines.evaluate import DesignPolicy, evaluate
-
-    act = policy_function(model, venv)
-    policy = DesignPolicy(act, name) if cfg.env == "design" else act
-    return evaluate(policy, suite, env_kwargs=resolve_env_kwargs(cfg.env_kwargs),
-                    env_id=cfg.env_id, name=name, keep_rollouts=keep)
+    policy = _from_model(model, norm, name, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), "")
+    return evaluate(policy, suite, keep_rollouts=keep)
 
 
 def _new_model(cfg: RunConfig, venv):
@@ -93,172 +93,228 @@ def _new_model(cfg: RunConfig, venv):
                                  **kwargs)
 
 
-def latest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
-    best = None
-    for p in (run_dir / "checkpoints").glob("model_*_steps.zip"):
-        m = re.fullmatch(r"model_(\d+)_steps\.zip", p.name)
-        if m and (best is None or int(m.group(1)) > best[1]):
-            best = (p, int(m.group(1)))
-    return best
+def rl_name(cfg: RunConfig) -> str:
+    return f"rl-{cfg.algo}" + (f"-{cfg.variant}" if cfg.variant else "")
+
+
+def _load_checkpoint(cfg: RunConfig, run_dir: Path, venv):
+    """The newest checkpoint with its normalisation and replay buffer; (model, venv)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    found = latest_checkpoint(run_dir)
+    if found is None:
+        raise ParameterError("resume", str(run_dir), "a run folder with a checkpoint")
+    ckpt, steps = found
+    ck = run_dir / "checkpoints"
+    try:
+        stats = ck / f"model_vecnormalize_{steps}_steps.pkl"
+        if isinstance(venv, VecNormalize) and stats.exists():
+            venv = VecNormalize.load(str(stats), venv.venv)
+        model = _algo_class(cfg.algo).load(ckpt, env=venv, device=cfg.device)
+        buffer = ck / f"model_replay_buffer_{steps}_steps.pkl"
+        if buffer.exists() and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(buffer)
+    except Exception as err:  # a truncated or foreign checkpoint: one line
+        raise ParameterError("resume", str(ckpt), f"a readable checkpoint "
+                             f"({type(err).__name__}: {str(err)[:160]})") from None
+    return model, venv
 
 
 def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool = True) -> dict:
     """Train (or resume), then evaluate and write every output. Returns results.json's dict."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import EnvTermsLogger, SuiteEvalCallback
+    from .callbacks import AppendingCSVOutputFormat, EnvTermsLogger, SuiteEvalCallback
+    from .report import report
 
     t0 = time.perf_counter()
-    venv = make_vec_env(cfg, run_dir)
-    cls = _algo_class(cfg.algo)
+    venv = make_vec_env(cfg, run_dir, resume)
     start_steps = 0
     if resume:
-        found = latest_checkpoint(run_dir)
-        if found is None:
-            raise ParameterError("resume", str(run_dir), "a run folder with a checkpoint")
-        ckpt, start_steps = found
-        vec_stats = run_dir / "checkpoints" / f"model_vecnormalize_{start_steps}_steps.pkl"
-        if isinstance(venv, VecNormalize) and vec_stats.exists():
-            venv = VecNormalize.load(str(vec_stats), venv.venv)
-        model = cls.load(ckpt, env=venv, device=cfg.device)
-        buffer = run_dir / "checkpoints" / f"model_replay_buffer_{start_steps}_steps.pkl"
-        if buffer.exists() and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(buffer)
+        model, venv = _load_checkpoint(cfg, run_dir, venv)
         start_steps = model.num_timesteps
     else:
         model = _new_model(cfg, venv)
-    model.set_logger(configure(str(run_dir), ["csv"]))
+    model.set_logger(Logger(str(run_dir), [AppendingCSVOutputFormat(
+        str(run_dir / "progress.csv"))]))
 
     def save_stats(path: Path) -> None:
         if isinstance(venv, VecNormalize):
-            venv.save(str(path))
+            with atomic_output(path, overwrite=True) as tmp:
+                venv.save(str(tmp))
 
     evaluator = SuiteEvalCallback(
         lambda m: _evaluate(cfg, m, venv, "train", "rl"), run_dir, cfg.eval_freq, save_stats)
-    callbacks = CallbackList([
-        EnvTermsLogger(), evaluator,
-        CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(run_dir / "checkpoints"),
-                           name_prefix="model", save_replay_buffer=cfg.algo != "ppo",
-                           save_vecnormalize=True)])
+    checkpoints = CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs),
+                                     str(run_dir / "checkpoints"), name_prefix="model",
+                                     save_replay_buffer=cfg.algo not in ("ppo", "a2c"),
+                                     save_vecnormalize=True)
     remaining = cfg.n_timesteps - model.num_timesteps
     if remaining > 0:
-        model.learn(remaining, callback=callbacks, progress_bar=progress,
-                    reset_num_timesteps=not resume)
-    model.save(run_dir / "model.zip")
+        try:
+            model.learn(remaining, callback=CallbackList([EnvTermsLogger(), evaluator,
+                                                          checkpoints]),
+                        progress_bar=progress, reset_num_timesteps=not resume)
+        except KeyboardInterrupt:
+            _save_checkpoint(run_dir, model, checkpoints.save_replay_buffer)
+            raise Interrupted(f"interrupted at step {model.num_timesteps:,}: saved "
+                              f"{run_dir}/checkpoints/model_{model.num_timesteps}_steps.zip; "
+                              f"continue with: python train.py --resume {run_dir}") from None
+    with atomic_output(run_dir / "model.zip", overwrite=True) as tmp:
+        model.save(tmp)
     save_stats(run_dir / "vecnormalize.pkl")
     if not (run_dir / "best_model.zip").exists():
         evaluator.init_callback(model)
         evaluator.run_eval()
     train_seconds = time.perf_counter() - t0
-    return report(cfg, run_dir, venv, start_steps, train_seconds, progress)
+    try:
+        return report(cfg, run_dir, start_steps, train_seconds, progress)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted while evaluating: the trained model is saved in "
+                          f"{run_dir}; write the report with: python train.py --resume "
+                          f"{run_dir}") from None
 
 
-def report(cfg: RunConfig, run_dir: Path, venv, start_steps: int, train_seconds: float,
-           progress: bool) -> dict:
-    """Evaluate the best model and every baseline on the test suite; write the outputs."""
-    from tqdm.auto import tqdm
+def _save_checkpoint(run_dir: Path, model, save_replay_buffer: bool) -> None:
+    """What the checkpoint callback saves, now: the model, its normalisation, its buffer
+    (named as the callback names them, so --resume finds them)."""
+    ck = run_dir / "checkpoints"
+    ck.mkdir(exist_ok=True)
+    n = model.num_timesteps
+    with atomic_output(ck / f"model_{n}_steps.zip", overwrite=True) as tmp:
+        model.save(tmp)
+    if save_replay_buffer and getattr(model, "replay_buffer", None) is not None:
+        with atomic_output(ck / f"model_replay_buffer_{n}_steps.pkl", overwrite=True) as tmp:
+            model.save_replay_buffer(tmp)
+    if model.get_vec_normalize_env() is not None:
+        with atomic_output(ck / f"model_vecnormalize_{n}_steps.pkl", overwrite=True) as tmp:
+            model.get_vec_normalize_env().save(str(tmp))
 
-    from baselines.configs import all_config_names
-    from baselines.evaluate import evaluate, record_evaluations
-    from baselines.report import comparison_chart, write_json
-    from .report import learning_curve, paired_difference, results_markdown, timeseries_plot
 
-    t0 = time.perf_counter()
-    best = _algo_class(cfg.algo).load(run_dir / "best_model.zip", device=cfg.device)
-    stats_path = run_dir / "best_vecnormalize.pkl"
-    if stats_path.exists():
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        venv = VecNormalize.load(str(stats_path), venv.venv)
-    names = all_config_names()
-    evals = []
-    bar = tqdm(total=len(names) + 1, desc="evaluating on the test suite", disable=not progress)
-    rl = _evaluate(cfg, best, venv, "test", f"rl-{cfg.algo}", keep=True)
-    bar.update()
-    for name in names:
-        evals.append(evaluate(name, "test", keep_rollouts=True))
-        bar.update()
-    bar.close()
-    passive = [e for e in evals if e.policy != "no-nes"]
-    best_passive = max(passive, key=lambda e: e.aggregate["return"]["mean"])
-    none = next(e for e in evals if e.policy == "no-nes")
-    improvement = paired_difference(rl, best_passive)
-    vs_none = paired_difference(rl, none)
-    header = (f"# {cfg.algo.upper()} on `{cfg.env_id}` (seed {cfg.seed}, "
-              f"{cfg.n_timesteps} steps, {cfg.n_envs} envs) vs the passive baselines")
-    (run_dir / "results.md").write_text(results_markdown(rl, evals, improvement, vs_none,
-                                                         header))
-    write_json(run_dir / "evaluations_test.json", [rl, *evals])
-    learning_curve(run_dir, run_dir / "learning_curve.png")
-    comparison_chart(run_dir / "comparison.png", [rl, *evals])
-    _, scenario = timeseries_plot(rl, best_passive, run_dir / "timeseries.png")
-    record_evaluations(run_dir / "rollouts.rrd", [rl, best_passive], overwrite=True)
-    results = {
-        "config": cfg.as_dict(), "policy_evaluated": "best_model.zip",
-        "resumed_from_step": start_steps,
-        "train_seconds": round(train_seconds, 1),
-        "report_seconds": round(time.perf_counter() - t0, 1),
-        "rl": rl.aggregate, "best_passive": best_passive.policy,
-        "improvement_over_best_passive": improvement, "improvement_over_no_nes": vs_none,
-        "baselines": {e.policy: e.aggregate for e in evals},
-        "timeseries_scenario": scenario,
-    }
-    (run_dir / "results.json").write_text(json.dumps(results, indent=1) + "\n")
-    return results
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="train.py", description=__doc__.splitlines()[0])
+    p = _Parser(prog="train.py", description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=ALGOS, default=None,
                    help="default: ppo for the semi-active env, sac for the design env")
     p.add_argument("--env", choices=sorted(ENV_IDS), default="semi-active",
-                   help="semi-active (nes_env/AirfoilNES-v0) or design (AirfoilNESDesign-v0)")
-    p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps")
+                   help="semi-active (nes_env/AirfoilNES-v1) or design (AirfoilNESDesign-v0)")
+    p.add_argument("--variant", default=None,
+                   help="a named variant of the entry (hyperparameter file, train.py "
+                        "section), e.g. damping-only, ideal")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="override n_timesteps (with --resume: the new total to train to)")
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
-    p.add_argument("--run-dir", default=None, help="default: runs/<algo>-<env>-seed<seed>")
+    p.add_argument("--seed", type=int, default=0, help="a non-negative integer (default 0)")
+    p.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda[:N]")
+    p.add_argument("--run-dir", default=None,
+                   help="default: runs/<algo>-<env>[-<variant>]-seed<seed>")
     p.add_argument("--resume", metavar="RUN_DIR", default=None,
-                   help="continue an interrupted run from its last checkpoint")
+                   help="continue an interrupted run from its last checkpoint (or write its "
+                        "report); only --timesteps, --no-progress may be given with it")
     p.add_argument("--quick", action="store_true", help="end-to-end smoke run (< 2 min)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --run-dir (only a folder train.py made)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
+
+
+def _check_device(device: str) -> str:
+    """A torch device that exists here (no silent fallback to the CPU)."""
+    import torch
+
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ParameterError("device", device, "cpu or cuda[:N]") from None
+    if dev.type == "cuda" and (not torch.cuda.is_available() or
+                               (dev.index or 0) >= torch.cuda.device_count()):
+        raise ParameterError("device", device, "a device this machine has (no CUDA GPU here: "
+                             "use --device cpu)")
+    if dev.type not in ("cpu", "cuda"):
+        raise ParameterError("device", device, "cpu or cuda[:N]")
+    return device
+
+
+_RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite")
+
+
+def _resumed_config(args) -> tuple[RunConfig, Path]:
+    run_dir = Path(args.resume)
+    given = [k for k in _RESUME_FIXED if getattr(args, k) not in (None, False)]
+    if args.env != "semi-active" or args.seed != 0 or args.device != "cpu":
+        given += [k for k, d in (("env", "semi-active"), ("seed", 0), ("device", "cpu"))
+                  if getattr(args, k) != d]
+    if given:
+        raise ParameterError(given[0].replace("_", "-"), getattr(args, given[0]),
+                             "not given with --resume (a resumed run keeps its configuration; "
+                             "only --timesteps, --no-progress)")
+    try:
+        cfg = RunConfig.from_dict(json.loads((run_dir / "config.json").read_text()))
+    except FileNotFoundError:
+        raise ParameterError("resume", args.resume, "a run folder with config.json") from None
+    except (OSError, ValueError, TypeError) as err:
+        raise ParameterError("resume", args.resume, f"a run folder with a readable "
+                             f"config.json ({type(err).__name__}: {err})") from None
+    if args.timesteps is not None:
+        found = latest_checkpoint(run_dir)
+        done = found[1] if found else 0
+        if args.timesteps < done:
+            raise ParameterError("timesteps", args.timesteps,
+                                 f"at least the {done} steps already trained")
+        cfg.n_timesteps = int(args.timesteps)
+        write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n",
+                   overwrite=True)
+    _check_device(cfg.device)
+    return cfg, run_dir
+
+
+def _new_config(args) -> tuple[RunConfig, Path]:
+    if args.seed < 0 or args.seed >= 2**32:
+        raise ParameterError("seed", args.seed, "an integer in [0, 2^32)")
+    _check_device(args.device)
+    cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
+                       timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
+                       variant=args.variant)
+    variant = f"-{cfg.variant}" if cfg.variant else ""
+    default = f"runs/{cfg.algo}-{cfg.env}{variant}-seed{cfg.seed}" + ("-quick" if args.quick
+                                                                        else "")
+    run_dir = Path(args.run_dir or default)
+    prepare_run_folder(run_dir, args.overwrite)
+    write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
+    return cfg, run_dir
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.resume:
-            run_dir = Path(args.resume)
-            cfg_path = run_dir / "config.json"
-            if not cfg_path.exists():
-                raise ParameterError("resume", args.resume, "a run folder with config.json")
-            cfg = RunConfig.from_dict(json.loads(cfg_path.read_text()))
-            resume = True
-        else:
-            cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
-                               timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick)
-            default = f"runs/{cfg.algo}-{cfg.env}-seed{cfg.seed}" + ("-quick" if args.quick else "")
-            run_dir = Path(args.run_dir or default)
-            if run_dir.exists() and any(run_dir.iterdir()):
-                if not args.overwrite:
-                    raise FileExistsError(f"{run_dir} exists: pass --overwrite to replace it, "
-                                          f"or --resume {run_dir} to continue it")
-                shutil.rmtree(run_dir)
-            run_dir.mkdir(parents=True, exist_ok=True)
-            (run_dir / "config.json").write_text(json.dumps(cfg.as_dict(), indent=1) + "\n")
-            resume = False
+        cfg, run_dir = _resumed_config(args) if args.resume else _new_config(args)
+        check_output(run_dir / "results.json", overwrite=True, name="run_dir")
         t0 = time.perf_counter()
-        results = train(cfg, run_dir, resume=resume, progress=not args.no_progress)
-    except (ParameterError, FileExistsError) as err:
-        print(f"train.py: error: {err}", file=sys.stderr)
+        results = train(cfg, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+    except OutputError as err:
+        print(f"train.py: error: --{err.name.replace('_', '-')}: {err}", file=sys.stderr)
         return 2
+    except (ParameterError, FileExistsError) as err:
+        name = getattr(err, "name", "")
+        print(f"train.py: error: {'--' + name.replace('_', '-') + ': ' if name else ''}{err}",
+              file=sys.stderr)
+        return 2
+    except Interrupted as stop:
+        print(f"train.py: {stop}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("train.py: interrupted before training started; nothing to resume",
+              file=sys.stderr)
+        return 130
     wall = time.perf_counter() - t0
     results["wall_seconds"] = round(wall, 1)
-    (run_dir / "results.json").write_text(json.dumps(results, indent=1) + "\n")
+    write_text(run_dir / "results.json", json.dumps(results, indent=1) + "\n", overwrite=True)
     print((run_dir / "results.md").read_text())
     print(f"wall time {wall:.0f} s; outputs in {run_dir}/")
     return 0

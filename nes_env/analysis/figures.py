@@ -23,19 +23,16 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: str | Path, title: str = "") -> Path:
-    import matplotlib.pyplot as plt
+def _save(fig, path: str | Path, title: str = "", overwrite: bool = False) -> Path:
+    from ..files import save_figure
 
     if title:
         fig.suptitle(title)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, overwrite=overwrite, dpi=120)
 
 
 def plot_eigenvalues(system: System, path: str | Path, *, u_max: float = 30.0,
-                     n: int = 301) -> Path:
+                     n: int = 301, overwrite: bool = False) -> Path:
     """Fig. 3: real and imaginary parts of the eigenvalues of B(U) for U in (0, u_max] m/s."""
     plt = _pyplot()
     speeds = np.linspace(u_max / n, u_max, n)
@@ -54,12 +51,12 @@ def plot_eigenvalues(system: System, path: str | Path, *, u_max: float = 30.0,
     ax_re.set_ylim(-30, 10)
     ax_re.set_title(f"U_f = {u_f.speed:.3f} m/s")
     ax_im.set_title(f"ω_f = {u_f.frequency:.3f} rad/s")
-    return _save(fig, path)
+    return _save(fig, path, overwrite=overwrite)
 
 
 def plot_flutter_vs_location(system: System, path: str | Path, *,
                              mass_ratios=(0.01, 0.03, 0.05), dampings=(0.01, 0.1, 1.0),
-                             n_locations: int = 21) -> Path:
+                             n_locations: int = 21, overwrite: bool = False) -> Path:
     """Fig. 4: flutter speed vs NES location d [semichords] for mass ratios and C_y2 values."""
     plt = _pyplot()
     lo, hi = system.wing.nes_location_range
@@ -75,11 +72,11 @@ def plot_flutter_vs_location(system: System, path: str | Path, *,
         ax.set_xlabel("d [semichords from the elastic axis]")
     np.atleast_1d(axes)[0].set_ylabel("U_f [m/s]")
     np.atleast_1d(axes)[0].legend()
-    return _save(fig, path)
+    return _save(fig, path, overwrite=overwrite)
 
 
 def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: bool = False,
-                     changes=()) -> Path:
+                     changes=(), overwrite: bool = False) -> Path:
     """RMS of θ, h (and y2) vs U: sweeps as markers (▲ up, ▼ down), continued orbits as
     lines (solid stable, dotted unstable, dashed unstable by period doubling: the attractor
     next to it is subharmonic — period 2, 4, … or irregular) — the layout of the paper's
@@ -117,10 +114,11 @@ def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: boo
         ax.set_xlabel("U [m/s]")
         ax.set_ylabel(label)
     np.atleast_1d(axes)[0].legend(fontsize=8)
-    return _save(fig, path, title)
+    return _save(fig, path, title, overwrite)
 
 
-def plot_superposed(diagrams: dict, path: str | Path, *, title: str = "") -> Path:
+def plot_superposed(diagrams: dict, path: str | Path, *, title: str = "",
+                    overwrite: bool = False) -> Path:
     """Fig. 13: RMS θ and h of several configurations (label → sweep points) superposed."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8), constrained_layout=True)
@@ -135,10 +133,11 @@ def plot_superposed(diagrams: dict, path: str | Path, *, title: str = "") -> Pat
     for ax in axes:
         ax.set_xlabel("U [m/s]")
     axes[0].legend(fontsize=8)
-    return _save(fig, path, title)
+    return _save(fig, path, title, overwrite)
 
 
-def paper_figures(out_dir: str | Path, *, settle: float = 60.0) -> list[Path]:
+def paper_figures(out_dir: str | Path, *, settle: float = 60.0,
+                  overwrite: bool = False) -> list[Path]:
     """Reproduce Figs. 3–7 and 10–13 of the paper into ``out_dir`` (fig3.png … fig13.png).
 
     Subcritical wing (Sect. 5.3) without NES (Fig. 5) and with the Table 2 NES at 3 % and
@@ -156,14 +155,16 @@ def paper_figures(out_dir: str | Path, *, settle: float = 60.0) -> list[Path]:
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_eigenvalues(System(wing_preset("table1"), NO_NES), out / "fig3.png"),
+    paths = [plot_eigenvalues(System(wing_preset("table1"), NO_NES), out / "fig3.png",
+                              overwrite=overwrite),
              plot_flutter_vs_location(System(wing_preset("table1"), NES_TABLE2),
-                                      out / "fig4.png")]
+                                      out / "fig4.png", overwrite=overwrite)]
+
     def diagram(system, pts, speeds, path, **kw):
         """Sweeps plus the Hopf branch and its stability changes, drawn to ``path``."""
         branch, changes = diagram_branch(system, u_min=float(speeds[0]),
                                          u_max=float(speeds[-1]), max_points=800)
-        return plot_bifurcation(pts + branch, path, changes=changes, **kw)
+        return plot_bifurcation(pts + branch, path, changes=changes, overwrite=overwrite, **kw)
 
     sub = wing_preset("subcritical")
     speeds = np.arange(10.0, 22.01, 0.2)  # down to below the folds (11.3–11.7 m/s)
@@ -188,5 +189,6 @@ def paper_figures(out_dir: str | Path, *, settle: float = 60.0) -> list[Path]:
                              title=f"{fig[:-4].capitalize()}: supercritical wing, "
                                    f"NES {100 * mu:g} %"))
     paths.append(plot_superposed(diagrams, out / "fig13.png",
-                                 title="Fig. 13: supercritical wing, NES 0 / 3 / 5 %"))
+                                 title="Fig. 13: supercritical wing, NES 0 / 3 / 5 %",
+                                 overwrite=overwrite))
     return paths

@@ -33,7 +33,7 @@ from .config import CONST, EnvConfig
 
 __all__ = ["DEVICE_INFO", "check_tunable_start", "command", "damping_of", "initial_settings",
            "move", "physical_settings", "report", "setting_of_damping", "setting_of_stiffness",
-           "settle", "stiffness_of", "targets"]
+           "settings_of", "settle", "stiffness_of", "targets"]
 
 # The device's values in a step's info (see nes_env.tasks.step.INFO).
 DEVICE_INFO = Layout("device_info", [
@@ -193,6 +193,19 @@ def physical_settings(config: EnvConfig, settings: np.ndarray) -> tuple[float, f
         else config.nes_stiffness
     c = float(damping_of(s[1], const)) if "damping" in config.tunable else config.nes_damping
     return k, c
+
+
+def settings_of(config: EnvConfig, stiffness, damping) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised settings (clipped to [-1, 1]) of physical k_n2 [N/m³] and C_y2 [N s/m]
+    (arrays): the action that commands them."""
+    lk_lo, lk_hi = np.log10(config.stiffness_range)
+    c_lo, c_hi = config.damping_range
+    with np.errstate(divide="ignore"):
+        s_k = (2.0 * (np.log10(stiffness) - lk_lo) / (lk_hi - lk_lo) - 1.0 if lk_hi > lk_lo
+               else np.zeros_like(np.asarray(stiffness, dtype=np.float64)))
+    s_c = (2.0 * (np.asarray(damping, dtype=np.float64) - c_lo) / (c_hi - c_lo) - 1.0
+           if c_hi > c_lo else np.zeros_like(np.asarray(damping, dtype=np.float64)))
+    return np.clip(s_k, -1.0, 1.0), np.clip(s_c, -1.0, 1.0)
 
 
 def check_tunable_start(config: EnvConfig) -> None:

@@ -1,6 +1,11 @@
-# PPO hyperparameters, keyed by env id (rl-baselines3-zoo style). `quick` overrides the entry
-# for `train.py --quick`. env_kwargs.nes_from takes the NES mass ratio, location and initial
-# stiffness/damping from a named passive configuration.
+# PPO hyperparameters in rl-baselines3-zoo format: every env-id entry loads in the zoo as it is,
+#   python -m rl_zoo3.train --algo ppo --env nes_env/AirfoilNES-v1 --gym-packages nes_env \
+#       -conf training/hyperparams/ppo.yml
+# and train.py reads the same entries; its own options are under `train.py:` (the zoo ignores
+# that key). env_kwargs place the NES where the best passive design has it (optimized-passive:
+# 5 %, trailing edge, its k_n2 and C_y2 as the initial settings; a test keeps them equal to
+# baselines/configs/optimized-passive.json), so the agent is compared with the best fixed
+# setting at the same placement.
 nes_env/AirfoilNES-v1:
   n_envs: 32
   n_timesteps: !!float 6e6
@@ -15,21 +20,14 @@ nes_env/AirfoilNES-v1:
   ent_coef: 0.0
   normalize: {norm_obs: false, norm_reward: true}
   policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -1.0}
-  env_kwargs:
-    nes_from: optimized-passive
+  env_kwargs: &placement
+    nes_mass_ratio: 0.05
+    nes_location: 1.6846953040188868
+    nes_stiffness: 69365.93093530522
+    nes_damping: 0.9011520674942305
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
-  eval_freq: 500000
-  checkpoint_freq: 1000000
-  quick:
-    n_envs: 8
-    n_timesteps: 16384
-    n_steps: 256
-    batch_size: 512
-    n_epochs: 2
-    eval_freq: 8192
-    checkpoint_freq: 8192
 
 nes_env/AirfoilNESDesign-v0:
   n_envs: 4
@@ -46,12 +44,31 @@ nes_env/AirfoilNESDesign-v0:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
-  eval_freq: 5000
-  checkpoint_freq: 10000
-  quick:
-    n_timesteps: 1024
-    n_steps: 128
-    batch_size: 128
-    n_epochs: 2
-    eval_freq: 512
-    checkpoint_freq: 512
+
+train.py:
+  nes_env/AirfoilNES-v1:
+    eval_freq: 500000
+    checkpoint_freq: 1000000
+    quick:
+      n_envs: 8
+      n_timesteps: 16384
+      n_steps: 256
+      batch_size: 512
+      n_epochs: 2
+      eval_freq: 8192
+      checkpoint_freq: 8192
+    variants:
+      damping-only:    # only C_y2 is retuned: the device needs no power at all
+        env_kwargs: {tunable: [damping]}
+      ideal:           # any change, its work supplied for free (active-equivalent bound)
+        env_kwargs: {actuation: ideal}
+  nes_env/AirfoilNESDesign-v0:
+    eval_freq: 5000
+    checkpoint_freq: 10000
+    quick:
+      n_timesteps: 1024
+      n_steps: 128
+      batch_size: 128
+      n_epochs: 2
+      eval_freq: 512
+      checkpoint_freq: 512

@@ -1,5 +1,5 @@
-# SAC hyperparameters, keyed by env id (rl-baselines3-zoo style); the default algorithm for
-# the passive-design env (one decision per episode: gamma = 0).
+# SAC hyperparameters in rl-baselines3-zoo format (see ppo.yml); the default algorithm for the
+# passive-design env (one decision per episode: gamma = 0).
 nes_env/AirfoilNESDesign-v0:
   n_envs: 4
   n_timesteps: 20000
@@ -18,14 +18,6 @@ nes_env/AirfoilNESDesign-v0:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
-  eval_freq: 5000
-  checkpoint_freq: 10000
-  quick:
-    n_timesteps: 600
-    learning_starts: 200
-    batch_size: 64
-    eval_freq: 300
-    checkpoint_freq: 300
 
 nes_env/AirfoilNES-v1:
   n_envs: 16
@@ -42,16 +34,31 @@ nes_env/AirfoilNES-v1:
   normalize: {norm_obs: false, norm_reward: true}
   policy_kwargs: {net_arch: [64, 64]}
   env_kwargs:
-    nes_from: optimized-passive
+    nes_mass_ratio: 0.05
+    nes_location: 1.6846953040188868
+    nes_stiffness: 69365.93093530522
+    nes_damping: 0.9011520674942305
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
-  eval_freq: 50000
-  checkpoint_freq: 100000
-  quick:
-    n_envs: 4
-    n_timesteps: 2000
-    learning_starts: 500
-    batch_size: 64
-    eval_freq: 1000
-    checkpoint_freq: 1000
+
+train.py:
+  nes_env/AirfoilNESDesign-v0:
+    eval_freq: 5000
+    checkpoint_freq: 10000
+    quick:
+      n_timesteps: 600
+      learning_starts: 200
+      batch_size: 64
+      eval_freq: 300
+      checkpoint_freq: 300
+  nes_env/AirfoilNES-v1:
+    eval_freq: 50000
+    checkpoint_freq: 100000
+    quick:
+      n_envs: 4
+      n_timesteps: 2000
+      learning_starts: 500
+      batch_size: 64
+      eval_freq: 1000
+      checkpoint_freq: 1000

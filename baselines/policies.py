@@ -1,0 +1,190 @@
+"""Every kind of policy the evaluation protocol takes, resolved to one form.
+
+- a passive NES (``NESParams``, a configuration name, a configuration ``.json``);
+- a classical semi-active law (a name, a law ``.json``): :mod:`baselines.semi_active`;
+- a training run folder (``train.py``'s, with ``config.json``): its best model, its
+  observation normalisation, its env id and keywords, so it scores what ``results.md``
+  says;
+- a bare stable-baselines3 ``.zip`` (PPO, A2C, SAC, TD3, TQC, TRPO, CrossQ: named from the
+  zip's own metadata), assumed to act in the current semi-active task with its default
+  keywords and without normalisation (said in :attr:`ResolvedPolicy.note`);
+- a Python callable ``obs -> action`` (semi-active) or a :class:`DesignPolicy`.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
+from nes_env.params import NESParams, ParameterError
+
+from .configs import env_keywords, load_config, named_config
+
+__all__ = ["ALGORITHMS", "DesignPolicy", "ResolvedPolicy", "algorithm_of", "load_model",
+           "resolve_policy"]
+
+# name → (module, class): the algorithms rl_zoo3 trains that act on a Box action space.
+ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", "A2C"),
+              "sac": ("stable_baselines3", "SAC"), "td3": ("stable_baselines3", "TD3"),
+              "tqc": ("sb3_contrib", "TQC"), "trpo": ("sb3_contrib", "TRPO"),
+              "crossq": ("sb3_contrib", "CrossQ")}
+
+
+class DesignPolicy:
+    """A policy for ``nes_env/AirfoilNESDesign-v0``: flight-condition observations (N, 6) →
+    NES design actions (N, 4). Evaluated by flying each scenario with its chosen NES."""
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray], name: str = "design-policy"):
+        self.fn = fn
+        self.__name__ = name
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.fn(obs)
+
+
+@dataclass
+class ResolvedPolicy:
+    """A policy ready to evaluate: ``kind`` "passive" (``policy`` an NESParams), "design"
+    (a DesignPolicy) or "semi-active" (a batch callable acting in ``env_id`` with
+    ``env_kwargs``); ``note``: what was assumed to get here (empty if nothing)."""
+
+    name: str
+    kind: str
+    policy: object
+    env_id: str = SEMI_ACTIVE_ID
+    env_kwargs: dict = field(default_factory=dict)
+    note: str = ""
+
+
+def algorithm_of(path: str | Path) -> str:
+    """The algorithm a stable-baselines3 zip was saved by, from its metadata (the policy
+    class's module; PPO, A2C and TRPO share one and differ by their hyperparameters)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        module = str(data["policy_class"].get("__module__", ""))
+    except (OSError, KeyError, ValueError, AttributeError, zipfile.BadZipFile) as err:
+        raise ValueError(f"policy = {str(path)!r} is invalid: not a stable-baselines3 model "
+                         f"file ({type(err).__name__}: {err})") from None
+    for key, algo in (("tqc", "tqc"), ("crossq", "crossq"), (".sac.", "sac"), (".td3.", "td3")):
+        if key in module:
+            return algo
+    if module.endswith("common.policies"):
+        return "ppo" if "clip_range" in data else "trpo" if "cg_max_steps" in data else "a2c"
+    raise ValueError(f"policy = {str(path)!r} is invalid: a model of an algorithm this "
+                     f"evaluation does not run ({module}); valid: "
+                     + ", ".join(a.upper() for a in ALGORITHMS))
+
+
+def load_model(path: str | Path, algo: str | None = None):
+    """A saved model, by the algorithm named in its metadata (or ``algo``), on the CPU."""
+    import importlib
+
+    algo = algo or algorithm_of(path)
+    if algo not in ALGORITHMS:
+        raise ParameterError("algo", algo, "one of " + ", ".join(ALGORITHMS))
+    module, cls = ALGORITHMS[algo]
+    try:
+        algorithm = getattr(importlib.import_module(module), cls)
+    except ImportError:
+        raise ValueError(f"policy = {str(path)!r} needs {module} (pip install "
+                         f"\"nes-env[train]\")") from None
+    try:
+        return algorithm.load(path, device="cpu")
+    except Exception as err:  # a truncated or foreign file: one line
+        raise ValueError(f"policy = {str(path)!r} is invalid: {cls} could not load it "
+                         f"({type(err).__name__}: {str(err)[:200]})") from None
+
+
+def _normaliser(path: Path):
+    """The observation normalisation of a run (a pickled VecNormalize), or None."""
+    if not path.exists():
+        return None
+    try:
+        with path.open("rb") as f:
+            norm = pickle.load(f)
+    except Exception as err:
+        raise ValueError(f"{path}: not a VecNormalize file ({type(err).__name__})") from None
+    return norm if getattr(norm, "norm_obs", False) else None
+
+
+def _acting(model, norm, name: str):
+    def act(obs):
+        obs = np.asarray(obs, dtype=np.float32)
+        return model.predict(norm.normalize_obs(obs) if norm is not None else obs,
+                             deterministic=True)[0]
+
+    act.__name__ = name
+    return act
+
+
+def _from_model(model, norm, name: str, env_id: str, env_kwargs: dict,
+                note: str) -> ResolvedPolicy:
+    act = _acting(model, norm, name)
+    if model.action_space.shape == (4,) and env_id == DESIGN_ID:
+        return ResolvedPolicy(name, "design", DesignPolicy(act, name), env_id, env_kwargs, note)
+    return ResolvedPolicy(name, "semi-active", act, env_id, env_kwargs, note)
+
+
+def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy:
+    """A train.py run folder: its best model (or ``model_path``), normalisation, env."""
+    try:
+        cfg = json.loads((run_dir / "config.json").read_text())
+        algo, env_id = str(cfg["algo"]), str(cfg["env_id"])
+        env_kwargs = env_keywords(cfg.get("env_kwargs") or {})
+    except (OSError, ValueError, TypeError, KeyError) as err:
+        raise ValueError(f"{run_dir}/config.json: not a run configuration "
+                         f"({type(err).__name__}: {err})") from None
+    if model_path is None:
+        model_path = run_dir / "best_model.zip"
+    stats = run_dir / ("best_vecnormalize.pkl" if model_path.name == "best_model.zip"
+                       else "vecnormalize.pkl")
+    if not model_path.exists():
+        raise ParameterError("policy", str(run_dir), "a run folder with best_model.zip")
+    model = load_model(model_path, algo)
+    return _from_model(model, _normaliser(stats), f"rl-{algo}", env_id, env_kwargs, "")
+
+
+def resolve_policy(policy) -> ResolvedPolicy:
+    """Any policy the evaluation takes (see the module docstring), resolved."""
+    if isinstance(policy, ResolvedPolicy):
+        return policy
+    if isinstance(policy, NESParams):
+        return ResolvedPolicy(getattr(policy, "__name__", "custom-nes"), "passive", policy)
+    if isinstance(policy, DesignPolicy):
+        return ResolvedPolicy(policy.__name__, "design", policy, DESIGN_ID)
+    if callable(policy) and not isinstance(policy, str | Path):
+        from .semi_active import SemiActiveLaw
+
+        if isinstance(policy, SemiActiveLaw):
+            return ResolvedPolicy(policy.law, "semi-active", policy, policy.env_id,
+                                  dict(policy.env_kwargs))
+        return ResolvedPolicy(getattr(policy, "__name__", "callable"), "semi-active", policy)
+    path = Path(str(policy))
+    if path.is_dir():
+        if not (path / "config.json").exists():
+            raise ParameterError("policy", str(policy), "a run folder (with config.json)")
+        return _run_folder(path)
+    if path.suffix == ".zip":
+        if not path.is_file():
+            raise ParameterError("policy", str(policy), "an existing model file")
+        if (path.parent / "config.json").exists():  # a model inside its run folder
+            return _run_folder(path.parent, path)
+        note = (f"{path.name}: no run folder beside it, so it is assumed to act in "
+                f"{SEMI_ACTIVE_ID} with its default keywords and no observation normalisation")
+        return _from_model(load_model(path), None, path.stem, SEMI_ACTIVE_ID, {}, note)
+    cfg = load_config(path) if path.suffix == ".json" else named_config(str(policy))
+    if cfg["kind"] == "law":
+        from .semi_active import law_from_config
+
+        law = law_from_config(cfg)
+        return ResolvedPolicy(cfg["name"], "semi-active", law, law.env_id,
+                              dict(law.env_kwargs))
+    return ResolvedPolicy(cfg["name"], "passive", cfg["nes"])

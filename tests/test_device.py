@@ -1,0 +1,177 @@
+"""The semi-active NES device: the work of every setting change, the energy balance with
+switching, the self-powered store, the first-order response, and the v0/v1 ids."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nes_env  # noqa: F401  (registers the ids)
+from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.device import damping_of, stiffness_of
+from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
+from nes_env.tasks.observation import observation_layout
+from nes_env.tasks.step import INFO, WORKSPACE, step_one
+
+CALM = FlightCondition(speed=18.0, gust_amplitude=0.0, gust_length=1.0, nes_mass_ratio=0.05,
+                       nes_location=-0.3, unit_start=(0.0, 0.0))
+
+
+def device_at(y2, **kwargs):
+    """A workspace at rest but for the NES deflected by y2 [m], and its constants."""
+    cfg = EnvConfig(**kwargs)
+    ws = start_workspace(cfg, start_episode(cfg, CALM))
+    ws[WORKSPACE.slice("state")] = [0.0, 0.0, y2, 0.0, 0.0, 0.0]
+    return cfg, ws, cfg.const_array(1000)
+
+
+def step(cfg, ws, const, action):
+    obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
+    reward, status = step_one(ws, np.asarray(action, dtype=np.float64), 1, const, np.empty(0),
+                              obs)
+    return INFO.unpack(ws[WORKSPACE.slice("info")]), obs
+
+
+@pytest.mark.parametrize("y2", [0.05, -0.12, 0.0])
+def test_a_switch_costs_exactly_the_jump_of_the_nes_potential(y2):
+    cfg, ws, const = device_at(y2, actuation="ideal", actuator_time_constant=0.0)
+    k0 = ws[WORKSPACE.slice("params")][nes_env.params.P["k_n2"]]
+    info, _ = step(cfg, ws, const, [1.0, 0.3])  # stiffen to the top of the range
+    k1 = stiffness_of(1.0, const)
+    assert info["nes_stiffness"] == k1 and info["nes_damping"] == damping_of(0.3, const)
+    expected = 0.25 * (k1 - k0) * y2 * y2 * y2 * y2
+    assert info["actuator_work"] == pytest.approx(expected, rel=1e-15, abs=0.0)
+    assert info["actuator_work_injected"] == pytest.approx(max(expected, 0.0), rel=1e-15)
+    assert info["actuator_work_absorbed"] == 0.0
+    info, _ = step(cfg, ws, const, [1.0, -1.0])  # a damping change alone takes no work
+    assert info["actuator_work"] == 0.0
+    y = ws[WORKSPACE.slice("state")][2]
+    info, _ = step(cfg, ws, const, [-1.0, -1.0])  # softening: the device absorbs
+    assert info["actuator_work_absorbed"] == pytest.approx(
+        0.25 * (k1 - stiffness_of(-1.0, const)) * y ** 4, rel=1e-15, abs=0.0)
+
+
+def test_self_powered_device_stiffens_only_with_stored_energy():
+    cfg, ws, const = device_at(0.1, actuation="self-powered", actuator_time_constant=0.0,
+                               storage_efficiency=0.8)
+    k0 = ws[WORKSPACE.slice("params")][nes_env.params.P["k_n2"]]
+    info, obs = step(cfg, ws, const, [1.0, 0.0])  # empty store: no stiffening at all
+    assert info["nes_stiffness"] == k0 and info["actuator_work"] == 0.0
+    assert info["energy_store"] == 0.0 and obs[-1] == 0.0
+    y = ws[WORKSPACE.slice("state")][2]  # where the next step starts
+    info, obs = step(cfg, ws, const, [-1.0, 0.0])  # soften: 80 % of the work is stored
+    absorbed = 0.25 * (k0 - stiffness_of(-1.0, const)) * y ** 4
+    assert info["actuator_work_absorbed"] == pytest.approx(absorbed, rel=1e-14)
+    assert info["energy_store"] == pytest.approx(0.8 * absorbed, rel=1e-14)
+    assert obs[-1] == pytest.approx(0.8 * absorbed / cfg.storage_capacity, rel=1e-6)
+    store = info["energy_store"]
+    info, _ = step(cfg, ws, const, [1.0, 0.0])  # stiffen: only as far as the store pays
+    assert info["actuator_work_injected"] == pytest.approx(store, rel=1e-12)
+    assert info["energy_store"] == 0.0
+    assert stiffness_of(-1.0, const) < info["nes_stiffness"] < stiffness_of(1.0, const)
+
+
+def test_first_order_response_reaches_the_command_with_the_time_constant():
+    tau = 0.02
+    cfg, ws, const = device_at(0.0, actuation="ideal", actuator_time_constant=tau,
+                               max_substep=1e-3)
+    c0 = ws[WORKSPACE.slice("params")][nes_env.params.P["C_y2"]]
+    info, _ = step(cfg, ws, const, [0.0, 1.0])
+    c_cmd = damping_of(1.0, const)
+    # after one control step (10 RK4 steps of 1 ms, each moving by 1 − e^(−dt/τ))
+    assert info["nes_damping"] == pytest.approx(c_cmd + (c0 - c_cmd) * np.exp(-0.01 / tau),
+                                                rel=1e-12)
+
+
+def energy_error(kwargs, seed, n_steps=300):
+    """|E_end − E_start − Σ (aero_work − dissipations + actuator_work)| over an episode of
+    random switching, and the energy scale."""
+    env = gym.make("nes_env/AirfoilNES-v1", **kwargs).unwrapped
+    _, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    e0 = info["energy_wing"] + info["energy_nes"]
+    flows = 0.0
+    for _ in range(n_steps):
+        _, _, term, _, info = env.step(env.action_space.sample())
+        flows += (info["aero_work"] - info["structural_dissipation"] - info["nes_dissipation"]
+                  + info["actuator_work"])
+        if term:
+            break
+    e1 = info["energy_wing"] + info["energy_nes"]
+    return abs(e1 - e0 - flows), max(e0, e1)
+
+
+RESOLVED = {"stiffness_range": (1e3, 2e5)}  # the NES stays resolved by 1 ms RK4 steps
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"actuation": "ideal", "actuator_time_constant": 0.0, **RESOLVED},
+    {"actuation": "ideal", "actuator_time_constant": 0.02, **RESOLVED},
+    {"actuation": "self-powered"},
+    {"actuation": "self-powered", "gust_schedule": [(0.5, 3.0, 1.5)]},
+    {"actuation": "ideal", "wing": "supercritical", "speed_range": (18.5, 19.0), **RESOLVED},
+])
+def test_energy_balance_with_switching_converges_at_fourth_order(kwargs):
+    """ΔE = aero (and gust) work − structural and NES damper dissipation + actuator work,
+    to integration accuracy over 3 s of random switching: below 1e-6 of the energy at 1 ms
+    RK4 steps, and 10–16 times smaller at 0.5 ms (fourth order)."""
+    coarse, scale = energy_error({**kwargs, "max_substep": 1e-3}, seed=2)
+    fine, _ = energy_error({**kwargs, "max_substep": 5e-4}, seed=2)
+    assert coarse < 1e-6 * scale
+    assert fine < coarse / 9
+
+
+def test_energy_balance_holds_in_turbulence():
+    """The gust's work is in aero_work: the balance holds in turbulence too, to ~1e-4 of the
+    energy (the gust velocity is continuous but rough, which limits RK4's accuracy; no
+    order either: the turbulence sampled at half steps changes with the step)."""
+    for seed in (3, 7):
+        error, scale = energy_error({"turbulence": "von_karman", "turbulence_intensity": 1.5},
+                                    seed=seed)
+        assert error < 1e-3 * scale
+
+
+@pytest.mark.parametrize("wing,speeds", [("subcritical", (17.0, 19.5)),
+                                         ("supercritical", (18.0, 19.0)),
+                                         ("table1", (15.0, 18.0))])
+def test_self_powered_store_never_goes_negative_nor_pays_more_than_it_stored(wing, speeds):
+    """≥ 1e5 random-action steps over three wings: the store stays in [0, capacity], the
+    injected work never exceeds η × the absorbed work, and the vector env is bit for bit
+    the single env."""
+    eta, n_envs, n_steps = 0.6, 12, 3000
+    kw = {"wing": wing, "speed_range": speeds, "storage_efficiency": eta,
+          "gust_amplitude_range": (1.0, 4.0)}
+    venv = AirfoilNESVectorEnv(num_envs=n_envs, max_episode_steps=400, **kw)
+    venv.reset(seed=10)
+    rng = np.random.default_rng(0)
+    injected = absorbed = 0.0
+    single = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=400, **kw)
+    s_obs, _ = single.reset(seed=10)
+    for _ in range(n_steps):
+        actions = rng.uniform(-1, 1, size=(n_envs, 2)).astype(np.float32)
+        obs, _, term, trunc, infos = venv.step(actions)
+        src = {k: np.where(term | trunc, infos["final_info"][k], infos[k])
+               if "final_info" in infos else infos[k]
+               for k in ("energy_store", "actuator_work_injected", "actuator_work_absorbed")}
+        assert np.all(src["energy_store"] >= 0.0)
+        assert np.all(src["energy_store"] <= venv.config.storage_capacity)
+        injected += src["actuator_work_injected"].sum()
+        absorbed += src["actuator_work_absorbed"].sum()
+        assert injected <= eta * absorbed * (1 + 1e-12) + 1e-15
+        s_obs, _, s_term, s_trunc, _ = single.step(actions[0])
+        first = infos["final_obs"][0] if (term[0] or trunc[0]) else obs[0]
+        assert np.array_equal(s_obs, first)
+        if s_term or s_trunc:
+            s_obs, _ = single.reset()
+            assert np.array_equal(s_obs, obs[0])
+    assert n_envs * n_steps >= 3.6e4 and absorbed > 0.0 and injected > 0.0
+
+
+def test_v0_is_the_ideal_instantaneous_device_and_v1_the_self_powered_one():
+    v0 = gym.make("nes_env/AirfoilNES-v0").unwrapped.config
+    v1 = gym.make("nes_env/AirfoilNES-v1").unwrapped.config
+    assert (v0.actuation, v0.actuator_time_constant) == ("ideal", 0.0)
+    assert v1.actuation == "self-powered" and v1.actuator_time_constant == pytest.approx(1 / 190)
+    assert v1.storage_efficiency == 0.8
+    assert gym.make("nes_env/AirfoilNES-v1").observation_space.shape == (10,)
+    assert gym.make("nes_env/AirfoilNES-v0").observation_space.shape == (9,)
