@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from nes_env.integrate import final_window
+
 from .rollouts import Rollout
 
 __all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics"]
@@ -66,7 +68,7 @@ def _total(r: Rollout, name: str) -> float:
 def episode_metrics(r: Rollout) -> EpisodeResult:
     s = r.states
     n = len(s)
-    tail = s[max(0, n - max(1, round(0.25 * n))):]
+    tail = final_window(s)
     width = max(2, round(ENVELOPE_WINDOW / r.control_dt))
     env = _envelope(s[:, 1], width)
     settle = None

@@ -136,7 +136,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict:
     if not args.json:
         units = {"rms_h": "m", "rms_theta": "rad", "amp_h": "m", "amp_theta": "rad", "t_end": "s"}
         for k, v in result.items():
-            print(f"{k:10s} {v:.6g} {units.get(k, '')}" if not isinstance(v, bool)
+            print(f"{k:10s} {v:.6g} {units.get(k, '')}" if isinstance(v, float)
                   else f"{k:10s} {v}")
     return result
 
@@ -159,7 +159,8 @@ def _cmd_replay(args: argparse.Namespace) -> dict | None:
     rows = summarize(path)
     if not args.json:
         print(f"{'recording':34s} {'episode':>7s} {'seed':>6s} {'speed':>7s} {'steps':>6s} "
-              f"{'return':>10s} {'RMS θ':>8s} {'RMS h':>9s}  termination")
+              f"{'return':>10s} {'RMS θ':>8s} {'RMS h':>9s}  termination   (RMS: final "
+              "quarter)")
         for r in rows:
             def fmt(v, width, spec=""):
                 return format(v, f"{width}{spec}") if v is not None else "-".rjust(width)

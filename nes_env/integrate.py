@@ -34,6 +34,7 @@ __all__ = [
     "advance",
     "advance_batch",
     "gust_samples",
+    "final_window",
     "initial_state",
     "rk4_advance",
     "simulate",
@@ -241,8 +242,7 @@ class Trajectory:
 
     def summary(self, window: float = 0.25) -> dict[str, float | bool]:
         """RMS and amplitude (max |·|) of h [m] and θ [rad] over the last ``window`` fraction."""
-        n = len(self.t)
-        tail = self.states[max(0, n - max(1, round(window * n))):]
+        tail = final_window(self.states, window)
         return {
             "rms_h": float(np.sqrt(np.mean(tail[:, 0] ** 2))),
             "rms_theta": float(np.sqrt(np.mean(tail[:, 1] ** 2))),
@@ -251,6 +251,13 @@ class Trajectory:
             "diverged": bool(self.diverged),
             "t_end": self.t_end,
         }
+
+
+def final_window(samples: np.ndarray, fraction: float = 0.25) -> np.ndarray:
+    """The last ``fraction`` of a response's samples (at least one): where every RMS and
+    amplitude of the project is measured (simulate, the evaluation, recordings)."""
+    n = len(samples)
+    return samples[max(0, n - max(1, round(fraction * n))):]
 
 
 def _steps(duration: float, dt: float) -> int:

@@ -220,3 +220,39 @@ def test_turbulent_scenarios_score_the_same_both_ways(tmp_path):
     np.testing.assert_allclose(batch[0].states, env[0].states, rtol=1e-4, atol=1e-7)
     calm = passive_rollouts(nes, load_suite("x", _write_suite(tmp_path, {"duration": 3.0}))[0])
     assert np.max(np.abs(batch[0].states - calm[0].states)) > 1e-4  # turbulence acted
+
+
+@pytest.mark.parametrize("law", ["groundhook", "switched-stiffness"])
+def test_semi_active_laws_run_through_the_protocol_and_respect_the_store(law):
+    """The shipped laws act in the self-powered task at the optimized-passive placement,
+    were tuned on the train suite (provenance), and never inject more than the store holds."""
+    cfg = named_config(law)
+    assert cfg["provenance"]["suite"] == "train" and cfg["env_id"] == "nes_env/AirfoilNES-v1"
+    placement = named_config("optimized-passive")["nes"]
+    assert cfg["env_kwargs"]["nes_location"] == placement.location
+    ev = evaluate(law, "test", keep_rollouts=True)
+    assert ev.kind == "semi-active" and ev.aggregate["n"] == 24
+    for r, e in zip(ev.rollouts, ev.episodes, strict=True):
+        assert np.all(r.info("energy_store") >= 0.0)
+        assert e.metrics["actuator_work_injected"] <= 0.8 * e.metrics["actuator_work_absorbed"] \
+            + 1e-15
+    # the gains keep the classical form, and the tuned law scores on train what was saved
+    low, high = {"groundhook": ("damping_low", "damping_high"),
+                 "switched-stiffness": ("log_stiffness_low", "log_stiffness_high")}[law]
+    assert cfg["gains"][high] >= cfg["gains"][low]
+    train = evaluate(law, "train")
+    per_step = np.mean([e.metrics["return"] / 1000 for e in train.episodes])
+    assert per_step == pytest.approx(cfg["provenance"]["objective"], rel=1e-9)
+
+
+def test_a_law_never_does_worse_than_the_passive_point_it_starts_from():
+    """The search's initial population holds the passive settings, so on its objective a
+    tuned law is at least as good as holding them (a short search, checked here)."""
+    from baselines.configs import placement_kwargs
+    from baselines.semi_active import search_law
+
+    kw = placement_kwargs("optimized-passive")
+    res = search_law("switched-stiffness", "train", env_kwargs=kw, maxiter=1, popsize=3)
+    hold = evaluate(passive_config("optimized-passive"), "train")
+    passive = np.mean([e.metrics["return"] / 1000 for e in hold.episodes])
+    assert res.objective >= passive - 1e-5

@@ -111,8 +111,10 @@ def test_summary_rms_matches_the_env(recorded, capsys):
     rows = summarize(path)
     for row, d in zip(rows, data, strict=True):
         states = np.array(d["state"])
-        assert row["rms_theta"] == pytest.approx(np.sqrt(np.mean(states[:, 1] ** 2)), rel=1e-6)
-        assert row["rms_h"] == pytest.approx(np.sqrt(np.mean(states[:, 0] ** 2)), rel=1e-6)
+        tail = states[len(states) - round(0.25 * len(states)):]  # the final quarter, as
+        # simulate and the evaluation measure
+        assert row["rms_theta"] == pytest.approx(np.sqrt(np.mean(tail[:, 1] ** 2)), rel=1e-6)
+        assert row["rms_h"] == pytest.approx(np.sqrt(np.mean(tail[:, 0] ** 2)), rel=1e-6)
         assert row["return"] == pytest.approx(sum(d["reward"]), rel=1e-9)
     assert cli_main(["replay", str(path), "--summary", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -17,6 +17,7 @@ from ..tasks.episode import sample_episode, start_workspace
 from ..tasks.observation import observation_bounds
 from ..tasks.step import INFO, INVALID_ACTION, STATUS, WORKSPACE, env_start, env_step
 from .common import (
+    EpisodePickle,
     check_render_mode,
     checked_action,
     enclosing_time_limit,
@@ -34,7 +35,7 @@ def semi_active_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
             spaces.Box(*observation_bounds(config), dtype=np.float32))
 
 
-class AirfoilNESEnv(gym.Env, utils.EzPickle):
+class AirfoilNESEnv(gym.Env, EpisodePickle):
     """
     ## Description
     A rigid pitch–plunge airfoil on nonlinear springs with nonlinear quasi-steady
@@ -200,17 +201,19 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
         self._limit: int | None = None
         self._const = self.config.const_array()
         self._no_gust = np.empty(0)
-        # one packed workspace (tasks.step.WORKSPACE); these are views into it
-        self._ws = np.zeros(WORKSPACE.size)
-        self._y = self._ws[WORKSPACE.slice("state")]
-        self._p = self._ws[WORKSPACE.slice("params")]
-        self._info = self._ws[WORKSPACE.slice("info")]
+        self._ws = np.zeros(WORKSPACE.size)  # one packed workspace (tasks.step.WORKSPACE)
+        self._bind_views()
         self._shape = self.action_space.shape
         self._obs_shape = self.observation_space.shape
         self._control_dt = self.config.control_dt
         self._started = False
         self._terminated = False
         self._window = human_window(self, f"nes-env: AirfoilNES ({self.config.actuation})")
+
+    def _bind_views(self) -> None:
+        self._y = self._ws[WORKSPACE.slice("state")]
+        self._p = self._ws[WORKSPACE.slice("params")]
+        self._info = self._ws[WORKSPACE.slice("info")]
 
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -281,6 +284,12 @@ class AirfoilNESEnv(gym.Env, utils.EzPickle):
         if not self._started:
             raise RuntimeError("call reset() first")
         return self._start
+
+    @property
+    def episode_system(self):
+        """The :class:`~nes_env.params.System` flown in the current episode."""
+        start = self.episode_start
+        return self.config.system(start.nes_mass_ratio, start.nes_location)
 
     @property
     def state(self) -> np.ndarray:

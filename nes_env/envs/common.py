@@ -6,11 +6,36 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import utils
 
 from ..tasks.step import valid_action
 
-__all__ = ["checked_action", "check_render_mode", "enclosing_time_limit", "human_window",
-           "show_frame", "warn_no_render_mode"]
+__all__ = ["EpisodePickle", "checked_action", "check_render_mode", "enclosing_time_limit",
+           "human_window", "show_frame", "warn_no_render_mode"]
+
+
+class EpisodePickle(utils.EzPickle):
+    """Pickling and ``copy.deepcopy`` that carry the episode: the env is rebuilt from its
+    constructor arguments (validated again; a human window opens anew), then its episode
+    state — workspace, step count, generator, disturbance — is restored, so a copy made
+    mid-episode continues exactly as the original would."""
+
+    _NOT_COPIED = ("_window",)
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state["_episode"] = {k: v for k, v in self.__dict__.items()
+                             if k not in self._NOT_COPIED and not k.startswith("_ezpickle")}
+        return state
+
+    def __setstate__(self, state):
+        episode = state.pop("_episode", {})
+        super().__setstate__(state)
+        self.__dict__.update(episode)
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """Re-create attributes that are views into another (none by default)."""
 
 
 def checked_action(action, shape: tuple[int, ...], name: str = "action") -> np.ndarray:

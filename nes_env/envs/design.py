@@ -17,7 +17,14 @@ from ..tasks.disturbance import response_gust
 from ..tasks.episode import bare_flutter_speed, draw_condition, start_episode
 from ..tasks.passive import run_passive
 from ..tasks.step import INFO, termination_reason
-from .common import check_render_mode, checked_action, human_window, show_frame, warn_no_render_mode
+from .common import (
+    EpisodePickle,
+    check_render_mode,
+    checked_action,
+    human_window,
+    show_frame,
+    warn_no_render_mode,
+)
 
 __all__ = ["DEVICE_KEYWORDS", "AirfoilNESDesignEnv", "design_from_action"]
 
@@ -44,7 +51,7 @@ def design_from_action(action: np.ndarray, mass_ratio_range, location_range,
                      C_y2=float(c_lo + u[3] * (c_hi - c_lo)))
 
 
-class AirfoilNESDesignEnv(gym.Env, utils.EzPickle):
+class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     """
     ## Description
     Passive NES design as a one-step (contextual bandit) problem. `reset` draws a flight
@@ -171,6 +178,8 @@ class AirfoilNESDesignEnv(gym.Env, utils.EzPickle):
         gust = response_gust(self.config, start.speed, self.np_random, n)
         res = run_passive([self.config], [start], [gust], [n])
         steps, status = int(res.steps[0]), int(res.status[0])
+        self._start = start
+        self._response = (res.states[0, :steps + 1].copy(), res.infos[0, :steps + 1].copy())
         mass_cost = -self.mass_penalty * nes.mass_ratio
         reward = float(res.returns[0]) / n + mass_cost
         valid = res.states[0, :steps + (0 if status else 1)]
@@ -215,6 +224,30 @@ class AirfoilNESDesignEnv(gym.Env, utils.EzPickle):
     def close(self):
         if self._window is not None:
             self._window.close()
+
+    # -- the last episode's response (for recording) --------------------------------------
+    def _stepped(self):
+        if self._last is None:
+            raise RuntimeError("no design flown yet: call reset() and step() first")
+
+    @property
+    def episode_start(self):
+        """The :class:`~nes_env.tasks.episode.EpisodeStart` of the last design's response."""
+        self._stepped()
+        return self._start
+
+    @property
+    def episode_system(self):
+        """The System (wing and chosen NES) of the last design's response."""
+        self._stepped()
+        return System(self.config.wing_params(), self._last[0], self.config.model)
+
+    @property
+    def last_response(self) -> tuple[np.ndarray, np.ndarray]:
+        """(states (n + 1, 6), info rows (n + 1, INFO.size)) of the last design's response,
+        one row per control step."""
+        self._stepped()
+        return self._response
 
 
 def _design_signature() -> inspect.Signature:

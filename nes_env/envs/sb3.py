@@ -31,6 +31,7 @@ except ImportError as err:  # pragma: no cover - the train extra is missing
 __all__ = ["SB3VecEnv"]
 
 _VECTOR_KEYS = ("final_obs", "final_info")
+_PER_SUB_ENV = ("episode_start",)  # vector-env methods that take a sub-env index
 
 
 class SB3VecEnv(VecEnv):
@@ -64,7 +65,8 @@ class SB3VecEnv(VecEnv):
 
     def reset(self):
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
-        options = self._options[0] if self._options and self._options[0] else None
+        # one options dict per sub-env (set_options may give each its own)
+        options = [o or None for o in self._options] if any(self._options) else None
         obs, infos = self.venv.reset(seed=seeds, options=options)
         self.reset_infos = self._split(infos)
         self._reset_seeds()
@@ -93,15 +95,28 @@ class SB3VecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
+    # The native vector env is one object: an attribute or method of "sub-env i" is the
+    # vector env's own, asked once per index (or, for a per-sub-env value, its row i).
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.venv, attr_name) for _ in self._get_indices(indices)]
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        if indices is not None and sorted(self._get_indices(indices)) != list(
+                range(self.num_envs)):
+            raise ValueError(f"indices = {indices!r} is invalid: the native vector env has one "
+                             "set of attributes for all sub-envs (valid: None or every index)")
         setattr(self.venv, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        """``method_name(i, *args)`` for each index i if the vector env's method takes a
+        sub-env index (``episode_start``), else the method once, its result per index."""
         method = getattr(self.venv, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+        index = self._get_indices(indices)
+        if method_name in _PER_SUB_ENV:
+            return [method(i, *method_args, **method_kwargs) for i in index]
+        result = method(*method_args, **method_kwargs)
+        return [result for _ in index]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]

@@ -7,12 +7,21 @@ parallel compiled step.
 single env does, so sub-env i seeded with s reproduces ``gym.make(...)`` seeded with s,
 across autoresets too.
 
-Autoreset: ``AutoresetMode.SAME_STEP``. When a sub-env terminates or reaches
-``max_episode_steps`` it is reset within the same ``step``: the returned observation and
-info are the new episode's first ones, and ``infos["final_obs"][i]`` and
-``infos["final_info"]`` hold the last ones of the finished episode (masks ``_final_obs``,
-``_final_info``). Besides the single env's info keys, the vector infos carry ``state``: the
-physical state (N, 6) of each sub-env (in ``final_info``: the state the episode ended in).
+Autoreset (keyword ``autoreset_mode``):
+
+- ``AutoresetMode.SAME_STEP`` (the default; what SB3 expects): when a sub-env terminates or
+  reaches ``max_episode_steps`` it is reset within the same ``step``: the returned
+  observation and info are the new episode's first ones, and ``infos["final_obs"][i]`` and
+  ``infos["final_info"]`` hold the last ones of the finished episode (masks
+  ``_final_obs``, ``_final_info``);
+- ``AutoresetMode.NEXT_STEP`` (Gymnasium's default, which its vector wrappers such as
+  ``NormalizeObservation`` require): the finished episode's last observation is returned
+  as usual, and the *next* ``step`` resets that sub-env (ignoring its action) and returns
+  its first observation with reward 0 — bit for bit what ``gym.make_vec(...,
+  vectorization_mode="sync")`` returns.
+
+Besides the single env's info keys, the vector infos carry ``state``: the physical state
+(N, 6) of each sub-env (in ``final_info``: the state the episode ended in).
 """
 
 from __future__ import annotations
@@ -52,14 +61,24 @@ class AirfoilNESVectorEnv(VectorEnv):
                 "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, *,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
                  render_mode: str | None = None, **kwargs: Any):
+        modes = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode not in modes:
+            raise ParameterError("autoreset_mode", autoreset_mode,
+                                 "AutoresetMode.SAME_STEP or AutoresetMode.NEXT_STEP")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.num_envs = _count("num_envs", num_envs, 1e6)
         self.max_episode_steps = _count("max_episode_steps", max_episode_steps, 1e9)
         self.config = EnvConfig.from_kwargs(**kwargs)
         check_tunable_start(self.config)
         self.tunable = self.config.tunable
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.control_dt)}
+        self.metadata["render_fps"] = round(1.0 / self.config.control_dt)
         self._const = self.config.const_array(self.max_episode_steps)
         self._n_sub = self.config.substeps
         self.single_action_space, self.single_observation_space = semi_active_spaces(
@@ -82,7 +101,7 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._obs = np.zeros((n, n_obs), dtype=np.float32)
         self._rewards = np.zeros(n)
         self._status = np.zeros(n, dtype=np.int64)
-
+        self._to_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset at the next step
     # -- one sub-env ----------------------------------------------------------------------
     def _reset_one(self, i: int, options: dict | None) -> None:
         start = sample_episode(self.config, self._rngs[i], options)
@@ -135,6 +154,7 @@ class AirfoilNESVectorEnv(VectorEnv):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i], self.episode_seeds[i] = seeding.np_random(s)
         self._started = True
+        self._to_reset[:] = False
         for i in range(n):
             self._reset_one(i, per_env[i])
         index = np.arange(n)
@@ -145,16 +165,26 @@ class AirfoilNESVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         a = checked_action(actions, self.action_space.shape, "actions")
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            return self._step_next(a)
+        return self._step_same(a)
+
+    def _advance(self, a: np.ndarray, stepping: np.ndarray) -> None:
+        """Step the sub-envs marked ``stepping`` (one compiled call)."""
         if self._windy:
-            for i, d in enumerate(self._disturbances):
-                self._gusts[i] = d.samples(int(self._steps[i]))
-        self._steps += 1
+            for i in np.nonzero(stepping)[0]:
+                self._gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
+        self._steps[stepping] += 1
+        self._status[~stepping] = 0
         env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
-                       self._rewards, self._status)
+                       self._rewards, self._status, stepping)
+
+    def _step_same(self, a: np.ndarray):
+        n = self.num_envs
+        self._advance(a, np.ones(n, dtype=bool))
         terminated = self._status != 0
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         rewards = self._rewards.copy()
-        n = self.num_envs
         infos = self._infos(np.arange(n), self._status)
         done = np.nonzero(terminated | truncated)[0]
         mask = np.zeros(n, dtype=bool)
@@ -173,6 +203,25 @@ class AirfoilNESVectorEnv(VectorEnv):
         else:
             infos = self._with_masks(infos, np.ones(n, dtype=bool))
         return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def _step_next(self, a: np.ndarray):
+        n = self.num_envs
+        resetting = self._to_reset.copy()
+        for i in np.nonzero(resetting)[0]:
+            self._reset_one(int(i), None)  # its action is ignored, as Gymnasium's sync env
+        self._advance(a, ~resetting)
+        terminated = (self._status != 0) & ~resetting
+        truncated = (self._steps >= self.max_episode_steps) & ~terminated & ~resetting
+        rewards = np.where(resetting, 0.0, self._rewards)
+        infos = self._infos(np.arange(n), np.where(resetting, 0, self._status))
+        if resetting.any():
+            for key, value in self._start_infos(np.nonzero(resetting)[0]).items():
+                column = np.zeros(n, dtype=value.dtype)
+                column[resetting] = value
+                infos[key] = column
+        self._to_reset = terminated | truncated
+        return (self._obs.copy(), rewards, terminated, truncated,
+                self._with_masks(infos, np.ones(n, dtype=bool)))
 
     def render(self):
         if self.render_mode is None or not self._started:

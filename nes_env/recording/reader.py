@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..integrate import final_window
 from .writer import require_rerun
 
 __all__ = ["list_recordings", "load_episode", "summarize"]
@@ -103,13 +104,17 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
 
 def summarize(path: str | Path) -> list[dict]:
     """Per recording: episode, seed, speed, length, return, termination and RMS pitch and
-    plunge computed from the recorded ``wing/theta`` and ``wing/h`` series."""
+    plunge over the final quarter of the recorded ``wing/theta`` and ``wing/h`` series (the
+    window ``simulate`` and the evaluation measure in)."""
     rows = []
     for rid in list_recordings(path):
         ep = load_episode(path, rid)
         meta = ep["meta"]
-        theta = ep["series"]["wing/theta"][1]
-        h = ep["series"]["wing/h"][1]
+        if "wing/theta" not in ep["series"] or "wing/h" not in ep["series"]:
+            raise ValueError(f"{path}: recording {rid!r} is not an nes_env episode (no "
+                             "wing/theta, wing/h series)")
+        theta = final_window(ep["series"]["wing/theta"][1])
+        h = final_window(ep["series"]["wing/h"][1])
         rows.append({
             "recording_id": rid, "episode": meta.get("episode"), "seed": meta.get("seed"),
             "speed": meta.get("speed"), "length": meta.get("length"),

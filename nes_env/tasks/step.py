@@ -165,15 +165,16 @@ def env_step(ws, action, steps_done, const, gust, obs):
 
 
 @njit(cache=True, parallel=True)
-def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status):
-    """:func:`env_step` over every row in parallel; nothing moves if any action is invalid
-    (returns False)."""
+def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, stepping):
+    """:func:`env_step` over every row with ``stepping[i]`` in parallel; nothing moves if
+    any of their actions is invalid (returns False)."""
     for i in range(WS.shape[0]):
-        if not valid_action(actions[i]):
+        if stepping[i] and not valid_action(actions[i]):
             return False
     for i in prange(WS.shape[0]):
-        rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const, gusts[i],
-                                         obs[i])
+        if stepping[i]:
+            rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const,
+                                             gusts[i], obs[i])
     return True
 
 
