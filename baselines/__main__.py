@@ -8,19 +8,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from nes_env.cli import OneLineParser, integer, real
 from nes_env.envs import SEMI_ACTIVE_ID
 from nes_env.files import OutputError, check_output, write_text
 from nes_env.params import ParameterError
 
-from .configs import all_config_names, save_config
+from .configs import all_config_names, env_keywords, save_config
 from .evaluate import evaluate
 from .report import comparison_chart, markdown_table, write_json
 from .suites import SuiteError
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _new_path(path: str | None, overwrite: bool, option: str,
@@ -40,7 +36,20 @@ def _env_kwargs(text: str | None) -> dict:
         raise ParameterError("env_kwargs", text, f"a JSON object ({err})") from None
     if not isinstance(value, dict):
         raise ParameterError("env_kwargs", text, "a JSON object")
-    return value
+    try:
+        kwargs = env_keywords(value)
+    except ParameterError as err:
+        raise ValueError(f"--env-kwargs: {err}") from None
+    # checked now, not after an evaluation: every keyword the task knows must be valid
+    from nes_env.envs.design import DESIGN_ONLY_KEYWORDS
+    from nes_env.tasks.config import EnvConfig
+
+    try:
+        EnvConfig.from_kwargs(**{k: v for k, v in kwargs.items()
+                                 if k not in DESIGN_ONLY_KEYWORDS})
+    except ParameterError as err:  # an env keyword, not an option of this command
+        raise ValueError(f"--env-kwargs: {err}") from None
+    return kwargs
 
 
 def _cmd_evaluate(args) -> int:
@@ -140,8 +149,8 @@ def _search_law(args, out: Path | None) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m baselines", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = OneLineParser(prog="python -m baselines", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     def common(p):
         p.add_argument("--suite", default="test", help="suite name in the suite file")
@@ -179,13 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
                         "settings the law acts on (default optimized-passive)")
     p.add_argument("--env-id", default=SEMI_ACTIVE_ID,
                    help=f"--law: the semi-active task (default {SEMI_ACTIVE_ID})")
-    p.add_argument("--mass-ratio", type=float, default=0.05, help="fixed m2/m1 (default 0.05)")
+    p.add_argument("--mass-ratio", type=real(0.0, 1.0, low_open=True), default=0.05,
+                   help="fixed m2/m1 in (0, 1] (default 0.05)")
     p.add_argument("--search-mass", action="store_true", help="search the mass ratio too")
-    p.add_argument("--mass-penalty", type=float, default=2.0, help="payload penalty per unit m2/m1")
-    p.add_argument("--maxiter", type=int, default=30)
-    p.add_argument("--popsize", type=int, default=12)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument("--mass-penalty", type=real(0.0, 1e6), default=2.0,
+                   help="payload penalty per unit m2/m1 (default 2)")
+    p.add_argument("--maxiter", type=integer(1, 1000), default=30,
+                   help="generations, in [1, 1000] (default 30)")
+    p.add_argument("--popsize", type=integer(2, 100), default=12,
+                   help="population per variable, in [2, 100] (default 12)")
+    p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0)
+    p.add_argument("--workers", type=integer(1, 256), default=1, help="local worker processes")
     p.add_argument("--dask", default=None, help="address of a Dask scheduler to run on")
     p.add_argument("--out", default=None, help="save the configuration (JSON)")
     p.add_argument("--name", default=None, help="configuration name (default: file stem)")
@@ -195,13 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
+        return int(stop.code or 0)
     try:
         return args.run(args)
     except ParameterError as err:
         print(f"baselines {args.command}: error: --{err.name.replace('_', '-')}: {err}",
               file=sys.stderr)
-    except (SuiteError, ValueError, FileExistsError) as err:
+    except (SuiteError, ValueError, FileExistsError, FileNotFoundError) as err:
         print(f"baselines {args.command}: error: {err}", file=sys.stderr)
     return 2
 

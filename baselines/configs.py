@@ -140,7 +140,7 @@ def placement_kwargs(name: str) -> dict[str, float]:
     """The env keywords that put a named cubic NES on the wing: its mass ratio and location,
     and its stiffness and damping as the initial settings (``nes_mass_ratio``, ...)."""
     nes = passive_config(name)
-    if nes.k_n0 != 0.0 or nes.k_n2 == 0.0:
+    if nes.k_n0 != 0.0 or nes.k_n2 == 0.0 or nes.mass_ratio == 0.0:
         raise ParameterError("nes_from", name, "a cubic NES configuration (not a TMD)")
     return {"nes_mass_ratio": nes.mass_ratio, "nes_location": nes.location,
             "nes_stiffness": nes.k_n2, "nes_damping": nes.C_y2}
@@ -160,7 +160,14 @@ def env_keywords(raw: dict) -> dict:
     kwargs = dict(raw)
     name = kwargs.pop("nes_from", None)
     if name is not None:
-        kwargs = {**placement_kwargs(name), **kwargs}
+        try:
+            kwargs = {**placement_kwargs(name), **kwargs}
+        except ParameterError as err:
+            raise ParameterError("nes_from", name, "a cubic passive NES configuration: "
+                                 + ", ".join(n for n in all_config_names()
+                                             if n not in ("no-nes", "tmd-5pct")
+                                             and named_config(n)["kind"] == "passive")) \
+                from err
     for key in _PAIRS:
         if isinstance(kwargs.get(key), list):
             kwargs[key] = tuple(kwargs[key])

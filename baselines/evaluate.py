@@ -103,8 +103,9 @@ def design_choices(policy: DesignPolicy, scenarios: Sequence[Scenario],
 
 def _design_env_kwargs(env_kwargs: dict | None) -> dict:
     """The EnvConfig part of design-env keyword arguments (for the passive rollouts)."""
-    skip = ("mass_ratio_range", "location_range", "response_duration", "mass_penalty")
-    return {k: v for k, v in (env_kwargs or {}).items() if k not in skip}
+    from nes_env.envs.design import DESIGN_ONLY_KEYWORDS
+
+    return {k: v for k, v in (env_kwargs or {}).items() if k not in DESIGN_ONLY_KEYWORDS}
 
 
 def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = None,

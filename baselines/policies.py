@@ -4,7 +4,7 @@
 - a classical semi-active law (a name, a law ``.json``): :mod:`baselines.semi_active`;
 - a training run folder (``train.py``'s, with ``config.json``): its best model, its
   observation normalisation, its env id and keywords, so it scores what ``results.md``
-  says;
+  says; or an rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``), read the same way;
 - a bare stable-baselines3 ``.zip`` (PPO, A2C, SAC, TD3, TQC, TRPO, CrossQ: named from the
   zip's own metadata), assumed to act in the current semi-active task with its default
   keywords and without normalisation (said in :attr:`ResolvedPolicy.note`);
@@ -152,6 +152,42 @@ def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy
     return _from_model(model, _normaliser(stats), f"rl-{algo}", env_id, env_kwargs, "")
 
 
+def _zoo_yaml(path: Path) -> dict:
+    """An rl_zoo3 ``config.yml`` / ``args.yml`` (OrderedDicts written as pairs), safely."""
+    import yaml
+
+    class _Loader(yaml.SafeLoader):
+        pass
+
+    def ordered(loader, node):
+        return dict(tuple(pair) for pair in loader.construct_sequence(node.value[0], deep=True))
+
+    _Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+                            ordered)
+    return yaml.load(path.read_text(), Loader=_Loader) or {}
+
+
+def _zoo_folder(folder: Path) -> ResolvedPolicy:
+    """An rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``): its model (the best one if
+    the zoo kept it), normalisation, env id and keywords."""
+    try:
+        sub = next(p for p in folder.iterdir() if (p / "args.yml").is_file())
+        args = _zoo_yaml(sub / "args.yml")
+        config = _zoo_yaml(sub / "config.yml") if (sub / "config.yml").exists() else {}
+        algo, env_id = str(args["algo"]), str(args["env"])
+    except (StopIteration, OSError, KeyError, ValueError) as err:
+        raise ValueError(f"{folder}: not an rl_zoo3 experiment folder "
+                         f"({type(err).__name__}: {err})") from None
+    env_kwargs = env_keywords({**(config.get("env_kwargs") or {}),
+                               **(args.get("env_kwargs") or {})})
+    model_path = folder / "best_model.zip"
+    if not model_path.exists():
+        model_path = folder / f"{sub.name}.zip"
+    model = load_model(model_path, algo if algo in ALGORITHMS else None)
+    return _from_model(model, _normaliser(sub / "vecnormalize.pkl"), f"zoo-{algo}", env_id,
+                       env_kwargs, "")
+
+
 def resolve_policy(policy) -> ResolvedPolicy:
     """Any policy the evaluation takes (see the module docstring), resolved."""
     if isinstance(policy, ResolvedPolicy):
@@ -169,9 +205,12 @@ def resolve_policy(policy) -> ResolvedPolicy:
         return ResolvedPolicy(getattr(policy, "__name__", "callable"), "semi-active", policy)
     path = Path(str(policy))
     if path.is_dir():
-        if not (path / "config.json").exists():
-            raise ParameterError("policy", str(policy), "a run folder (with config.json)")
-        return _run_folder(path)
+        if (path / "config.json").exists():
+            return _run_folder(path)
+        if any((p / "args.yml").is_file() for p in path.iterdir() if p.is_dir()):
+            return _zoo_folder(path)
+        raise ParameterError("policy", str(policy), "a train.py run folder (with config.json) "
+                             "or an rl_zoo3 experiment folder")
     if path.suffix == ".zip":
         if not path.is_file():
             raise ParameterError("policy", str(policy), "an existing model file")

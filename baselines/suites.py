@@ -113,8 +113,12 @@ def load_suite(name: str, path: str | Path | None = None) -> tuple[list[Scenario
         doc = json.loads(path.read_text())
     except FileNotFoundError:
         raise SuiteError(f"{path}: no such suite file") from None
-    except json.JSONDecodeError as err:
+    except IsADirectoryError:
+        raise SuiteError(f"{path}: a folder, not a suite file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise SuiteError(f"{path}: not valid JSON ({err})") from None
+    except OSError as err:
+        raise SuiteError(f"{path}: cannot be read ({err.strerror})") from None
     if not isinstance(doc, dict):
         raise SuiteError(f"{path}: the top level must be an object")
     version = _field(str(path), doc, "version", int, lambda v: v >= 1, "an integer ≥ 1")

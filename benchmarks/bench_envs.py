@@ -1,20 +1,36 @@
-"""Environment throughput, measured against references in the same run.
+"""Environment throughput on a quiet and on a busy machine, against references measured in
+the same run.
 
-Run by hand: ``python benchmarks/bench_envs.py [--quick]``. Prints steps/s of
-``gym.make("nes_env/AirfoilNES-v0")`` (10 RK4 substeps per step) against
-``gym.make("CartPole-v1")``, and env-steps/s of the native vector env at 64, 1024 and 4096
-envs against the single env. Actions are pre-sampled so only ``step`` is timed.
+Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``. Prints
+
+- steps/s of ``gym.make`` single envs (v1: self-powered device with its first-order
+  response; v0: the instantaneous ideal device) against ``CartPole-v1``;
+- env-steps/s of the native vector env at 8, 64 and 1024 envs;
+- the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
+
+each measured twice: on a quiet machine, and with one busy-looping process per core
+competing for the cores (as when a user runs several jobs at once). ``--baseline-tree DIR``
+also times the single env of another checkout (e.g. ``git worktree add DIR <commit>``) in
+alternating rounds, and prints the ratio of the medians (how much a change costs the hot
+path). Actions are pre-sampled so only ``step`` is timed.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import statistics
+import subprocess
+import sys
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import nes_env  # noqa: F401
+
+V1, V0 = "nes_env/AirfoilNES-v1", "nes_env/AirfoilNES-v0"
 
 
 def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
@@ -34,7 +50,7 @@ def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
 
 
 def vector_env_rate(num_envs: int, n_steps: int) -> float:
-    venv = gym.make_vec("nes_env/AirfoilNES-v0", num_envs=num_envs)
+    venv = gym.make_vec(V1, num_envs=num_envs)
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float32)
@@ -46,21 +62,100 @@ def vector_env_rate(num_envs: int, n_steps: int) -> float:
     return num_envs * n_steps / (time.perf_counter() - t0)
 
 
+def reset_cost(n: int, **kwargs) -> float:
+    """Seconds per reset (the reset gust flown, the turbulence filter discretised)."""
+    env = gym.make(V1, **kwargs)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        env.reset()
+    return (time.perf_counter() - t0) / n
+
+
+@contextlib.contextmanager
+def busy_machine():
+    """One busy-looping process per core for the duration of the block."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+             for _ in range(os.cpu_count() or 1)]
+    time.sleep(0.5)
+    try:
+        yield
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def measure(quick: bool) -> dict[str, float]:
+    n = 5_000 if quick else 30_000
+    out = {"CartPole-v1": single_env_rate("CartPole-v1", n),
+           f"{V1} (single)": single_env_rate(V1, n),
+           f"{V0} (single)": single_env_rate(V0, n)}
+    for num_envs in (8, 64, 1024):
+        steps = max(20, (20_000 if quick else 200_000) // num_envs)
+        out[f"vector env, {num_envs} envs"] = vector_env_rate(num_envs, steps)
+    k = 50 if quick else 300
+    out["reset, calm [us]"] = 1e6 * reset_cost(k)
+    out["reset, Dryden [us]"] = 1e6 * reset_cost(k, turbulence="dryden")
+    out["reset, von Karman [us]"] = 1e6 * reset_cost(k, turbulence="von_karman")
+    return out
+
+
+_OTHER = """
+import sys, time, warnings
+sys.path.insert(0, {tree!r})
+warnings.filterwarnings("ignore")
+import gymnasium as gym, nes_env
+env = gym.make({env_id!r}); env.reset(seed=0); env.action_space.seed(0)
+acts = [env.action_space.sample() for _ in range({n})]
+for a in acts[:200]:
+    if any(env.step(a)[2:4]): env.reset()
+t0 = time.perf_counter()
+for a in acts:
+    _, _, te, tr, _ = env.step(a)
+    if te or tr: env.reset()
+print({n} / (time.perf_counter() - t0))
+"""
+
+
+def against_tree(tree: str, env_id: str, n: int, rounds: int) -> tuple[float, float]:
+    """Median steps/s of ``env_id`` here and in the checkout ``tree``, alternating rounds
+    in fresh interpreters (so neither warms the other's caches)."""
+    here, there = [], []
+    for _ in range(rounds):
+        for target, rates in ((os.getcwd(), here), (tree, there)):
+            code = _OTHER.format(tree=os.path.abspath(target), env_id=env_id, n=n)
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                 check=True, cwd=os.path.abspath(target))
+            rates.append(float(out.stdout.strip().splitlines()[-1]))
+    return statistics.median(here), statistics.median(there)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps (noisier)")
+    parser.add_argument("--baseline-tree", default=None,
+                        help="another checkout to time the single env against")
     args = parser.parse_args()
-    n = 5_000 if args.quick else 50_000
-    cart = single_env_rate("CartPole-v1", n)
-    ours = single_env_rate("nes_env/AirfoilNES-v0", n)
-    print(f"CartPole-v1 (gym.make)             {cart:12,.0f} steps/s")
-    print(f"nes_env/AirfoilNES-v0 (gym.make)   {ours:12,.0f} steps/s   "
-          f"ratio vs CartPole {ours / cart:5.2f}")
-    for num_envs in (64, 1024, 4096):
-        steps = max(20, (200_000 if not args.quick else 20_000) // num_envs)
-        rate = vector_env_rate(num_envs, steps)
-        print(f"native vector env, {num_envs:5d} envs     {rate:12,.0f} env-steps/s   "
-              f"ratio vs single {rate / ours:6.1f}")
+    quiet = measure(args.quick)
+    with busy_machine():
+        busy = measure(args.quick)
+    print(f"{'':34s} {'quiet':>12s} {'busy':>12s}   busy/quiet")
+    for key in quiet:
+        unit = "" if "[us]" in key else " /s"
+        print(f"{key:34s} {quiet[key]:12,.0f} {busy[key]:12,.0f}   {busy[key] / quiet[key]:6.2f}"
+              f"{unit}")
+    print(f"single v1 / CartPole (quiet) {quiet[f'{V1} (single)'] / quiet['CartPole-v1']:.2f}, "
+          f"v0 / CartPole {quiet[f'{V0} (single)'] / quiet['CartPole-v1']:.2f}")
+    print(f"reset in turbulence / calm (quiet): Dryden "
+          f"{quiet['reset, Dryden [us]'] / quiet['reset, calm [us]']:.2f}, von Karman "
+          f"{quiet['reset, von Karman [us]'] / quiet['reset, calm [us]']:.2f}")
+    if args.baseline_tree:
+        for env_id in (V0,):
+            here, there = against_tree(args.baseline_tree, env_id, 20_000, 3 if args.quick
+                                       else 5)
+            print(f"{env_id}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
+                  f"(median of alternating rounds): ratio {here / there:.3f}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """nes-env: a pitch–plunge airfoil with a nonlinear energy sink (Bichiou, Hajj & Nayfeh 2016)."""
 
+from . import threads  # noqa: F401  (sleeping, not spinning, OpenMP threads: first)
 from .params import (
     NES_TABLE2,
     NO_NES,
@@ -16,5 +17,8 @@ __version__ = "0.1.0"
 
 register_envs()
 
+from .threads import get_num_threads, set_num_threads
+
 __all__ = ["ENV_IDS", "NES_TABLE2", "NO_NES", "DivergenceBounds", "NESParams", "System",
-           "WingParams", "__version__", "register_envs", "wing_preset"]
+           "WingParams", "__version__", "get_num_threads", "register_envs", "set_num_threads",
+           "wing_preset"]

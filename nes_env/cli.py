@@ -10,31 +10,82 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+
+import numpy as np
 from collections.abc import Sequence
 from pathlib import Path
 
 from .analysis.continuation import ShootingError
 from .files import check_output
+from .tasks.config import RANGES
 from .params import (
     MODELS,
     NES_KEYWORDS,
     WING_PRESETS,
+    DivergenceBounds,
     NESParams,
     ParameterError,
     System,
+    check_value,
     wing_preset,
 )
 
-__all__ = ["build_parser", "main", "system_from_args"]
+__all__ = ["OneLineParser", "build_parser", "integer", "main", "real", "system_from_args"]
 
 # Wing fields that can be overridden from the command line (option = field with '-').
 _WING_OVERRIDES = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2")
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2, no usage dump)."""
+
+    def error(self, message: str) -> None:
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def parse_known_args(self, args=None, namespace=None):
+        # argparse drops a value "--" given as --option=-- and passes the option no value at
+        # all (not even through its type): refuse it here
+        for a in (sys.argv[1:] if args is None else args):
+            if isinstance(a, str) and a.startswith("--") and a.endswith("=--"):
+                self.error(f"argument {a.split('=')[0]}: expected a value, got '--'")
+        return super().parse_known_args(args, namespace)
+
+
+def real(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
+         unit: str = ""):
+    """An argparse type: a finite number in the interval (one line naming it otherwise)."""
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        try:
+            return check_value("value", x, low=low, high=high, low_open=low_open, unit=unit)
+        except ParameterError as err:
+            raise argparse.ArgumentTypeError(f"{text} is invalid: valid range {err.valid}"
+                                             + (f" {unit}" if unit else "")) from None
+    return parse
+
+
+def integer(low: int, high: int):
+    """An argparse type: an integer in [low, high]."""
+    def parse(text: str) -> int:
+        try:
+            k = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= k <= high:
+            raise argparse.ArgumentTypeError(f"{k} is invalid: valid range [{low}, {high}]")
+        return k
+    return parse
+
+
+def _ranged(name: str):
+    """The argparse type of a keyword with a range in RANGES."""
+    r = RANGES[name]
+    return real(r.low, r.high, low_open=r.low_open, unit=r.unit)
 
 
 def option_name(parameter: str) -> str:
@@ -48,21 +99,23 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--wing", choices=sorted(WING_PRESETS), default="subcritical",
                    help="wing preset (default: subcritical, Sect. 5.3)")
     d = NESParams()
-    g.add_argument("--nes-mass-ratio", type=float, default=d.mass_ratio,
-                   help=f"m2/m1; 0 removes the NES (default {d.mass_ratio})")
-    g.add_argument("--nes-location", type=float, default=d.location,
-                   help="d from the elastic axis, positive aft [semichords] "
-                        f"(default {d.location})")
-    g.add_argument("--nes-stiffness", type=float, default=d.k_n2,
-                   help=f"cubic stiffness k_n2 [N/m^3] (default {d.k_n2:g})")
-    g.add_argument("--nes-damping", type=float, default=d.C_y2,
-                   help=f"damping C_y2 [N s/m] (default {d.C_y2})")
-    g.add_argument("--nes-linear-stiffness", type=float, default=d.k_n0,
-                   help="linear stiffness k_n0 [N/m]; with --nes-stiffness 0 a linear tuned-mass "
-                        "damper (default 0)")
+    g.add_argument("--nes-mass-ratio", type=_ranged("nes_mass_ratio"), default=d.mass_ratio,
+                   help=f"m2/m1 in [0, 1]; 0 removes the NES (default {d.mass_ratio})")
+    g.add_argument("--nes-location", type=real(), default=d.location,
+                   help="d from the elastic axis, positive aft [semichords], on the chord "
+                        f"[−1−a, 1−a] (default {d.location})")
+    g.add_argument("--nes-stiffness", type=_ranged("nes_stiffness"), default=d.k_n2,
+                   help=f"cubic stiffness k_n2 [N/m^3] in [0, 1e9] (default {d.k_n2:g})")
+    g.add_argument("--nes-damping", type=_ranged("nes_damping"), default=d.C_y2,
+                   help=f"damping C_y2 [N s/m] in [0, 1e3] (default {d.C_y2})")
+    g.add_argument("--nes-linear-stiffness", type=real(0.0, 1e9), default=d.k_n0,
+                   help="linear stiffness k_n0 [N/m] in [0, 1e9]; with --nes-stiffness 0 a "
+                        "linear tuned-mass damper (default 0)")
     for name in _WING_OVERRIDES:
-        g.add_argument(option_name(name), type=float, default=None,
-                       help=f"override the preset's {name} (see README glossary)")
+        r = RANGES[name]
+        g.add_argument(option_name(name), type=_ranged(name), default=None,
+                       help=f"override the preset's {name} in [{r.low:g}, {r.high:g}] "
+                            f"{r.unit} (see README glossary)")
     g.add_argument("--model", choices=MODELS, default="exact",
                    help="exact trigonometry (Eqs. 1-3) or small-angle form (Eqs. 10-12)")
 
@@ -148,7 +201,7 @@ def _cmd_replay(args: argparse.Namespace) -> dict | None:
     from .recording import summarize
 
     path = Path(args.path)
-    if not path.exists():
+    if not path.is_file():
         raise ParameterError("path", args.path, "an existing .rrd file")
     if not args.summary:
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -201,9 +254,30 @@ def _parse_speeds(text: str):
         start, stop, step = (float(v) for v in text.split(":"))
     except ValueError:
         raise ParameterError("speeds", text, "START:STOP:STEP in m/s") from None
-    if not (0 < start < stop and step > 0) or (stop - start) / step > 10_000:
-        raise ParameterError("speeds", text, "0 < START < STOP, STEP > 0, ≤ 10000 speeds")
+    valid = "START:STOP:STEP with 1 ≤ START < STOP ≤ 100 m/s, STEP > 0, ≤ 1000 speeds"
+    if not all(math.isfinite(v) for v in (start, stop, step)) or not (
+            1.0 <= start < stop <= 100.0 and step > 0) or (stop - start) / step > 999:
+        raise ParameterError("speeds", text, valid)
     return np.arange(start, stop + 0.5 * step, step)
+
+
+def _parse_amplitudes(text: str) -> list[float]:
+    valid = "1 to 10 comma-separated θ0 in (0, 3] rad"
+    try:
+        values = [float(a) for a in text.split(",")]
+    except ValueError:
+        raise ParameterError("amplitudes", text, valid) from None
+    if not 1 <= len(values) <= 10 or not all(math.isfinite(v) and 0 < v <= 3 for v in values):
+        raise ParameterError("amplitudes", text, valid)
+    return values
+
+
+_POSITIONAL = ("path",)  # arguments given without an option name
+# The second parameters a fold of cycles can be continued in (wing and NES fields).
+FOLD_PARAMETERS = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2", "C_h", "C_theta", "k_n2",
+                   "C_y2", "k_n0")
+# A sweep flies every speed up and down for each amplitude: at most this much simulated time.
+MAX_SWEEP_SECONDS = 1e6
 
 
 def _cmd_bifurcation(args: argparse.Namespace) -> dict:
@@ -213,13 +287,12 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
     system = system_from_args(args)
     speeds = _parse_speeds(args.speeds)
     out = _output_path("out", args.out, args.overwrite)
-    try:
-        amplitudes = [float(a) for a in args.amplitudes.split(",")]
-    except ValueError:
-        raise ParameterError("amplitudes", args.amplitudes, "comma-separated θ0 [rad]") from None
-    for name in ("settle", "window"):
-        if not getattr(args, name) > 0:
-            raise ParameterError(name, getattr(args, name), "(0, ∞) s")
+    amplitudes = _parse_amplitudes(args.amplitudes)
+    flown = 2 * len(speeds) * len(amplitudes) * (args.settle + args.window)
+    if flown > MAX_SWEEP_SECONDS:
+        raise ParameterError("speeds", args.speeds, f"a sweep of at most {MAX_SWEEP_SECONDS:g} "
+                             f"simulated seconds (speeds × amplitudes × 2 × (settle + window) "
+                             f"= {flown:g} s): fewer speeds or amplitudes, or shorter windows")
     points = sweep(system, speeds, amplitudes=amplitudes, settle=args.settle,
                    window=args.window)
     changes = []
@@ -266,11 +339,17 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
         p_lo, p_hi = (float(v) for v in args.range.split(":"))
     except ValueError:
         raise ParameterError("range", args.range, "LOW:HIGH") from None
-    try:
-        with_parameter(system, args.parameter, 0.0)
-    except ValueError:
-        raise ParameterError("parameter", args.parameter,
-                             "a WingParams or NESParams field (cs, k_theta2, C_y2, ...)") from None
+    if not (math.isfinite(p_lo) and math.isfinite(p_hi) and p_lo < p_hi):
+        raise ParameterError("range", args.range, "LOW:HIGH, finite, LOW < HIGH")
+    if args.parameter in ("k_n2", "C_y2", "k_n0") and not system.nes.active:
+        raise ParameterError("parameter", args.parameter, "a wing field without an NES "
+                             "(--nes-mass-ratio 0)")
+    for value in (p_lo, p_hi):
+        try:
+            with_parameter(system, args.parameter, value)
+        except ParameterError as err:
+            raise ParameterError("range", args.range, f"values where {err.name} is valid: "
+                                 f"{err.valid}") from None
     orbits = continue_orbits(system, u_min=1.0, u_max=60.0)
     speeds = [orbits[i].speed for i in folds(orbits)]
     if not -len(speeds) <= args.fold < len(speeds):
@@ -313,8 +392,8 @@ def _cmd_figures(args: argparse.Namespace) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="nes-env", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = OneLineParser(prog="nes-env", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     p = sub.add_parser("flutter", help="linear flutter speed and frequency")
     add_system_options(p)
@@ -327,13 +406,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="integrate one response")
     add_system_options(p)
-    p.add_argument("--speed", type=float, required=True, help="flight speed U [m/s]")
-    for name, unit in (("h0", "m"), ("theta0", "rad"), ("y20", "m"), ("h_dot0", "m/s"),
-                       ("theta_dot0", "rad/s"), ("y2_dot0", "m/s")):
-        p.add_argument(option_name(name), type=float, default=0.0,
-                       help=f"initial {name[:-1]} [{unit}] (default 0)")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step / output step [s]")
+    p.add_argument("--speed", type=_ranged("speed_range"), required=True,
+                   help="flight speed U [m/s] in [1, 100]")
+    bounds = DivergenceBounds().as_array()  # an initial state inside the kernel's bounds
+    for name, unit, bound in zip(("h0", "theta0", "y20", "h_dot0", "theta_dot0", "y2_dot0"),
+                                 ("m", "rad", "m", "m/s", "rad/s", "m/s"), bounds, strict=True):
+        p.add_argument(option_name(name), type=real(-bound, bound, unit=unit), default=0.0,
+                       help=f"initial {name[:-1]} [{unit}] in [{-bound:g}, {bound:g}] "
+                            "(default 0)")
+    p.add_argument("--duration", type=real(0.0, 3600.0, low_open=True, unit="s"),
+                   default=10.0, help="simulated time [s] in (0, 3600] (default 10)")
+    p.add_argument("--dt", type=real(1e-5, 0.05, unit="s"), default=1e-3,
+                   help="RK4 step / output step [s] in [1e-5, 0.05]; at most 2e6 steps")
     p.add_argument("--integrator", choices=("rk4", "dop853"), default="rk4")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--record", metavar="RRD", help="record the response to a rerun .rrd file")
@@ -350,8 +434,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds", required=True, metavar="START:STOP:STEP", help="speeds [m/s]")
     p.add_argument("--amplitudes", default="0.01",
                    help="initial pitch amplitudes θ0 [rad] of the sweep chains (default 0.01)")
-    p.add_argument("--settle", type=float, default=60.0, help="settling time per speed [s]")
-    p.add_argument("--window", type=float, default=10.0, help="measured window per speed [s]")
+    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=60.0,
+                   help="settling time per speed [s] in (0, 600]")
+    p.add_argument("--window", type=real(0.0, 600.0, low_open=True, unit="s"), default=10.0,
+                   help="measured window per speed [s] in (0, 600]")
     p.add_argument("--continuation", action="store_true",
                    help="also continue the LCO branch from the Hopf point (shooting)")
     add_figure_options(p, "save the diagram")
@@ -359,22 +445,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fold", help="continue the fold of cycles in (U, a second parameter)")
     add_system_options(p)
-    p.add_argument("--parameter", default="cs",
+    p.add_argument("--parameter", default="cs", choices=FOLD_PARAMETERS,
                    help="the second parameter: a wing or NES field (default cs)")
     p.add_argument("--range", default="0:0.3", metavar="LOW:HIGH",
-                   help="range of the second parameter (default 0:0.3)")
-    p.add_argument("--fold", type=int, default=0,
+                   help="range of the second parameter, LOW < HIGH (default 0:0.3)")
+    p.add_argument("--fold", type=integer(-100, 100), default=0,
                    help="which fold along the branch from U_f: 0 the first (default), "
                         "-1 the last")
-    p.add_argument("--max-points", type=int, default=60, help="points each way (default 60)")
-    p.add_argument("--ds", type=float, default=0.05,
-                   help="arclength step in (x0, T, U, parameter) (default 0.05)")
+    p.add_argument("--max-points", type=integer(1, 1000), default=60,
+                   help="points each way, in [1, 1000] (default 60)")
+    p.add_argument("--ds", type=real(0.0, 1.0, low_open=True), default=0.05,
+                   help="arclength step in (x0, T, U, parameter), in (0, 1] (default 0.05)")
     add_figure_options(p, "save the fold curve")
     p.set_defaults(run=_cmd_fold)
 
     p = sub.add_parser("figures", help="reproduce the paper's Figs. 3-7 and 10-13 as PNG")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--settle", type=float, default=60.0, help="settling time per speed [s]")
+    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=60.0,
+                   help="settling time per speed [s] in (0, 600]")
     p.add_argument("--overwrite", action="store_true", help="write into a non-empty folder")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_figures)
@@ -389,12 +477,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
+        return int(stop.code or 0)
     try:
         result = args.run(args)
     except ParameterError as err:
-        print(f"nes-env {args.command}: error: {option_name(err.name)}: {err}", file=sys.stderr)
+        where = err.name if err.name in _POSITIONAL else option_name(err.name)
+        print(f"nes-env {args.command}: error: {where}: {err}", file=sys.stderr)
         return 2
     except ValueError as err:
         print(f"nes-env {args.command}: error: {err}", file=sys.stderr)
@@ -402,8 +493,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileExistsError, FileNotFoundError) as err:
         print(f"nes-env {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except ShootingError as err:  # valid input, but the computation did not converge
-        print(f"nes-env {args.command}: failed: {err}", file=sys.stderr)
+    except (ShootingError, FloatingPointError, np.linalg.LinAlgError) as err:
+        # valid input, but the computation did not converge
+        print(f"nes-env {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     if args.json and result is not None:
         print(json.dumps(result))

@@ -6,6 +6,8 @@ The gust velocity w_g [m/s] is vertical, positive up, and enters the aerodynamic
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
 
@@ -130,38 +132,127 @@ class Turbulence:
         return self.psd(np.zeros(1))[0] * np.abs(shape) ** 2
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C) of the continuous filter driven by unit white noise, output w_g."""
-        from scipy import signal
+        """(A, B, C) of the continuous filter driven by unit white noise, output w_g.
 
-        gain = np.sqrt(np.pi * self.psd(np.zeros(1))[0])
-        num = np.array([1.0])
-        for z in self._zeros:
-            num = np.polymul(num, [1.0 / z, 1.0])
-        den = np.array([1.0])
-        for p in self._poles:
-            den = np.polymul(den, [1.0 / p, 1.0])
-        A, B, C, _ = signal.tf2ss(gain * num, den)
-        return A, B[:, 0], C[0]
+        Realised as a cascade of first-order sections (every corner is real), a lower-
+        triangular A with the poles on its diagonal: well conditioned, unlike the companion
+        form, whose coefficients span twelve decades for the von Kármán fit. Everything
+        scales with r = U/L: A = r Â, B = r B̂, C = (σ/√r) Ĉ for the normalised filter
+        (r = 1, σ = 1), whose realisation is computed once per model (cached)."""
+        r = self.speed / self.scale
+        A_hat, B_hat, C_hat, _ = _cascade(type(self).__name__, self._unit_corners())
+        return r * A_hat, r * B_hat, (self.sigma / np.sqrt(r)) * C_hat
+
+    def _unit_corners(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Corner frequencies of zeros and poles in units of U/L (the normalised filter)."""
+        raise NotImplementedError
 
     def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(Φ, chol Q, C, chol P) of the exact discretisation with period ``dt`` [s]."""
-        from scipy.linalg import expm, solve_continuous_lyapunov
+        """(Φ, chol Q, C, chol P) of the exact discretisation with period ``dt`` [s].
 
-        A, B, C = self.state_space()
-        P = solve_continuous_lyapunov(A, -np.outer(B, B))
-        Phi = expm(A * dt)
+        The stationary covariance is speed-independent up to the factor r (P = r P̂, P̂ of
+        the normalised filter, cached), so a reset at a new speed costs one small expm."""
+        r = self.speed / self.scale
+        model, corners = type(self).__name__, self._unit_corners()
+        P_hat = _cascade(model, corners)[3]
+        _, _, C = self.state_space()
+        P = r * P_hat
+        Phi = _expm_unit(model, corners, r * dt)
         Q = P - Phi @ P @ Phi.T
-        return Phi, _psd_cholesky(Q), C, _psd_cholesky(P)
+        return Phi, _factor(Q), C, np.sqrt(r) * _factor_cached(model, corners)
 
     def variance(self) -> float:
         """Stationary variance of the generated signal [(m/s)²] (≈ σ²)."""
-        from scipy.linalg import solve_continuous_lyapunov
-
-        A, B, C = self.state_space()
-        return float(C @ solve_continuous_lyapunov(A, -np.outer(B, B)) @ C)
+        r = self.speed / self.scale
+        *_, P_hat = _cascade(type(self).__name__, self._unit_corners())
+        _, _, C = self.state_space()
+        return float(C @ (r * P_hat) @ C)
 
     def stream(self, dt: float, rng: np.random.Generator) -> TurbulenceStream:
         return TurbulenceStream(self, dt, rng)
+
+
+@lru_cache(maxsize=32)
+def _cascade(model: str, corners: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+    """(Â, B̂, Ĉ, P̂) of the normalised filter Π(1 + s/z_k) / Π(1 + s/p_k) (unit gain at
+    s = 0, r = 1) as a cascade of first-order sections, and its stationary covariance
+    under unit white noise (Â P̂ + P̂ Âᵀ + B̂ B̂ᵀ = 0). Section 1 is 1/(1 + s/p₁); section k
+    adds the zero z_{k−1} and the pole p_k: (p/z)(1 + (z − p)/(s + p))."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    zeros, poles = (np.asarray(c, dtype=np.float64) for c in corners)
+    n = len(poles)
+    if len(zeros) != n - 1:
+        raise ValueError(f"{model}: a cascade needs one zero fewer than poles")
+    A = np.zeros((n, n))
+    B = np.zeros(n)
+    A[0, 0], B[0] = -poles[0], poles[0]
+    c = np.zeros(n)
+    c[0] = 1.0  # output of section 1
+    for k in range(1, n):
+        p, z = poles[k], zeros[k - 1]
+        A[k] += c            # input of section k: the previous output
+        A[k, k] = -p
+        e = np.zeros(n)
+        e[k] = 1.0
+        c = (p / z) * (c + (z - p) * e)
+    P = solve_continuous_lyapunov(A, -np.outer(B, B))
+    # gain: |H(0)|² / π must be the spectrum's Φ(0) = σ² L/(π U); at r = σ = 1 that is 1/π,
+    # so the unit-gain cascade needs the factor 1 (H(0) = 1 by construction)
+    for m in (A, B, c, P):
+        m.flags.writeable = False
+    return A, B, c, P
+
+
+@lru_cache(maxsize=32)
+def _eigen(model: str, corners: tuple):
+    """How to exponentiate Â for any x, computed once: ("distinct", λ, V, V⁻¹) with
+    e^{Â x} = V diag(e^{λ x}) V⁻¹; ("repeated", λ, N) when every pole is the same
+    (Â = λ I + N, N nilpotent: the Dryden filter's double pole); else None."""
+    A_hat = _cascade(model, corners)[0]
+    diag = np.diag(A_hat)
+    if np.all(diag == diag[0]):
+        return ("repeated", float(diag[0]), A_hat - diag[0] * np.eye(len(diag)))
+    if len(set(np.round(diag, 12))) == len(diag):
+        lam, V = np.linalg.eig(A_hat)
+        return ("distinct", lam, V, np.linalg.inv(V))
+    return None
+
+
+def _expm_unit(model: str, corners: tuple, x: float) -> np.ndarray:
+    """e^{Â x} in microseconds (see :func:`_eigen`), scipy's expm otherwise."""
+    how = _eigen(model, corners)
+    if how is None:
+        from scipy.linalg import expm
+
+        return expm(_cascade(model, corners)[0] * x)
+    if how[0] == "repeated":
+        _, lam, N = how
+        out, term = np.eye(len(N)), np.eye(len(N))
+        for k in range(1, len(N)):  # N^n = 0: the series ends
+            term = term @ N * (x / k)
+            out = out + term
+        return np.exp(lam * x) * out
+    _, lam, V, V_inv = how
+    return np.real((V * np.exp(lam * x)) @ V_inv)
+
+
+@lru_cache(maxsize=32)
+def _factor_cached(model: str, corners: tuple) -> np.ndarray:
+    """A factor of P̂ (the normalised stationary covariance), computed once."""
+    out = _psd_cholesky(_cascade(model, corners)[3])
+    out.flags.writeable = False
+    return out
+
+
+def _factor(M: np.ndarray) -> np.ndarray:
+    """A factor L with L Lᵀ = M: Cholesky where M is positive definite (fast), else the
+    eigen-based factor of a semi-definite M."""
+    try:
+        return np.linalg.cholesky(0.5 * (M + M.T))
+    except np.linalg.LinAlgError:
+        return _psd_cholesky(M)
 
 
 def _psd_cholesky(M: np.ndarray) -> np.ndarray:
@@ -181,6 +272,9 @@ class DrydenTurbulence(Turbulence):
         r = self.speed / self.scale
         return (r / np.sqrt(3.0),), (r, r)
 
+    def _unit_corners(self):
+        return (1.0 / np.sqrt(3.0),), (1.0, 1.0)
+
     def psd(self, omega):
         x = self.scale * np.asarray(omega, dtype=np.float64) / self.speed
         return (self.sigma**2 * self.scale / (np.pi * self.speed)
@@ -197,6 +291,9 @@ class VonKarmanTurbulence(Turbulence):
     def _corners(self):
         r = self.speed / self.scale
         return tuple(z * r for z in _VK_ZEROS), tuple(p * r for p in _VK_POLES)
+
+    def _unit_corners(self):
+        return _VK_ZEROS, _VK_POLES
 
     def psd(self, omega):
         x = 1.339 * self.scale * np.asarray(omega, dtype=np.float64) / self.speed

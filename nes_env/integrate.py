@@ -21,6 +21,7 @@ from scipy.integrate import solve_ivp
 
 from .dynamics import accelerations_and_loads, derivative, power_terms
 from .params import N_PARAMS, DivergenceBounds, ParameterError, System, check_value
+from .threads import threads_for
 
 __all__ = [
     "LEDGER_AERO_WORK",
@@ -42,7 +43,7 @@ __all__ = [
 ]
 
 # Values this small are flushed to zero: a decayed response otherwise reaches subnormal
-# floats, where arithmetic is ~20x slower (see MODEL.md, numerics notes).
+# floats, where arithmetic is ~20x slower (docs/model.md, Numerics).
 _TINY = 1e-200
 
 # Why a trajectory stopped (kernel status codes).
@@ -260,12 +261,19 @@ def final_window(samples: np.ndarray, fraction: float = 0.25) -> np.ndarray:
     return samples[max(0, n - max(1, round(fraction * n))):]
 
 
+# Steps one simulate / simulate_batch call may take (a record of 2e6 states is 96 MB).
+MAX_STEPS = 2_000_000
+
+
 def _steps(duration: float, dt: float) -> int:
-    check_value("duration", duration, low=0.0, low_open=True, unit="s")
-    check_value("dt", dt, low=0.0, low_open=True, high=0.05, unit="s")
+    check_value("duration", duration, low=0.0, low_open=True, high=3600.0, unit="s")
+    check_value("dt", dt, low=1e-5, high=0.05, unit="s")
     n = round(duration / dt)
     if n < 1:
         raise ParameterError("duration", duration, f"at least one step of dt = {dt:g}", "s")
+    if n > MAX_STEPS:
+        raise ParameterError("duration", duration, f"at most {MAX_STEPS:g} steps of dt = "
+                             f"{dt:g} s (duration / dt)", "s")
     return n
 
 
@@ -373,6 +381,7 @@ def advance_batch(states: np.ndarray, params: np.ndarray, dt: float, n_steps: in
     records = np.zeros((n, n_records, 6))
     done = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
+    threads_for(n)
     _advance_batch(states, Pm, float(dt), int(n_steps), g, bnd, act, records,
                    int(record_every), done, status)
     return BatchResult(states, done, ~act, records if n_records else None, float(dt), status)

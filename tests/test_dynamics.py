@@ -38,7 +38,7 @@ def test_state_matrix_without_nes_is_the_wing_block():
 
 
 def test_mass_matrix_form_is_satisfied(subcritical_nes):
-    """The reduced 2x2 solve reproduces M(θ) q̈ = f of the Lagrangian (MODEL.md)."""
+    """The reduced 2x2 solve reproduces M(θ) q̈ = f of the Lagrangian (docs/model.md)."""
     s = subcritical_nes
     p = s.pack(17.0)
     y = np.array([0.01, 0.4, -0.02, 0.3, -2.0, 0.5])

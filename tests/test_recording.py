@@ -207,6 +207,19 @@ def test_recorder_never_overwrites_and_needs_a_target(tmp_path):
         RrdRecorder()
 
 
+def test_recorder_keeps_a_file_that_appeared_while_it_recorded(tmp_path):
+    """The check at creation is not enough: the file is moved into place without
+    replacing anything, so a file created meanwhile survives and the recorder says so."""
+    path = tmp_path / "late.rrd"
+    env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **ENV_KW), path)
+    run(env, [1])
+    path.write_bytes(b"someone else's")
+    with pytest.raises(FileExistsError, match="late.rrd"):
+        env.close()
+    assert path.read_bytes() == b"someone else's"
+    assert [p.name for p in tmp_path.iterdir()] == ["late.rrd"]  # no temporary file left
+
+
 def test_missing_rerun_names_the_extra(monkeypatch):
     from gymnasium.error import DependencyNotInstalled
 

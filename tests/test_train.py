@@ -64,22 +64,86 @@ def test_second_run_into_the_same_folder_is_refused(quick_run, capsys):
     assert (quick_run / "results.json").read_text() == before
 
 
-def test_resume_continues_from_the_checkpoint_step(tmp_path):
+def _rows(path):
+    return [line for line in path.read_text().splitlines() if line and not line.startswith("#")]
+
+
+def test_resume_continues_from_the_checkpoint_and_keeps_the_curves(tmp_path, capsys):
     run_dir = tmp_path / "resume"
     assert main(["--quick", "--no-progress", "--timesteps", "8192", "--run-dir",
                  str(run_dir)]) == 0
     _, steps = latest_checkpoint(run_dir)
     assert steps == 8192
-    cfg = json.loads((run_dir / "config.json").read_text())
-    cfg["n_timesteps"] = 16384  # as if the run had been interrupted half-way
-    (run_dir / "config.json").write_text(json.dumps(cfg))
-    assert main(["--resume", str(run_dir), "--no-progress"]) == 0
+    progress, monitor = _rows(run_dir / "progress.csv"), _rows(run_dir / "monitor.csv")
+    assert len(progress) > 1 and len(monitor) > 1
+    # options that would change the run are refused alongside --resume, in one line
+    assert main(["--resume", str(run_dir), "--algo", "sac"]) == 2
+    assert "--algo" in capsys.readouterr().err
+    # --timesteps with --resume: the new total (recorded in config.json)
+    assert main(["--resume", str(run_dir), "--timesteps", "16384", "--no-progress"]) == 0
+    assert json.loads((run_dir / "config.json").read_text())["n_timesteps"] == 16384
     results = json.loads((run_dir / "results.json").read_text())
     assert results["resumed_from_step"] == 8192
     from stable_baselines3 import PPO
 
     assert PPO.load(run_dir / "model.zip", device="cpu").num_timesteps == 16384
     assert latest_checkpoint(run_dir)[1] == 16384
+    # the learning curve is whole: the earlier rows are kept, the new ones appended
+    after_p, after_m = _rows(run_dir / "progress.csv"), _rows(run_dir / "monitor.csv")
+    assert after_p[:len(progress)] == progress and len(after_p) > len(progress)
+    assert after_m[:len(monitor)] == monitor and len(after_m) > len(monitor)
+    steps_col = after_p[0].split(",").index("time/total_timesteps")
+    totals = [float(r.split(",")[steps_col]) for r in after_p[1:]]
+    assert totals == sorted(totals) and totals[-1] == 16384
+    # resuming a finished run trains nothing more and keeps the curves
+    assert main(["--resume", str(run_dir), "--no-progress"]) == 0
+    assert _rows(run_dir / "progress.csv") == after_p
+
+
+def test_an_interrupt_saves_a_checkpoint_and_says_how_to_resume(tmp_path, capsys,
+                                                                monkeypatch):
+    from stable_baselines3 import PPO
+
+    calls = {"n": 0}
+    real_learn = PPO.learn
+
+    def learn(self, *args, **kwargs):
+        callback = kwargs["callback"]
+
+        class Stop(type(callback.callbacks[0])):
+            def _on_step(inner):
+                calls["n"] += 1
+                if calls["n"] > 300:
+                    raise KeyboardInterrupt
+                return True
+
+        kwargs["callback"] = [*callback.callbacks, Stop()]
+        return real_learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(PPO, "learn", learn)
+    run_dir = tmp_path / "stopped"
+    assert main(["--quick", "--no-progress", "--run-dir", str(run_dir)]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--resume" in err[0] and "Traceback" not in err[0]
+    ckpt, steps = latest_checkpoint(run_dir)
+    assert ckpt.exists() and 0 < steps < 16384
+    monkeypatch.undo()
+    assert main(["--resume", str(run_dir), "--no-progress"]) == 0
+    assert (run_dir / "results.md").exists()
+
+
+def test_a_run_folder_evaluates_to_what_its_results_say(quick_run):
+    """`python -m baselines evaluate --policy RUN_DIR` reads the run's env keywords and
+    normalisation and scores exactly what results.md reports."""
+    from baselines.__main__ import main as baselines_main
+    from baselines.evaluate import evaluate
+
+    results = json.loads((quick_run / "results.json").read_text())
+    ev = evaluate(quick_run, "test")
+    assert ev.aggregate["return"]["mean"] == results["rl"]["return"]["mean"]
+    assert ev.aggregate["rms_theta"]["mean"] == results["rl"]["rms_theta"]["mean"]
+    assert ev.note == ""
+    assert baselines_main(["evaluate", "--policy", str(quick_run), "--suite", "test"]) == 0
 
 
 def test_design_env_trains_with_sac(tmp_path):

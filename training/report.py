@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from gymnasium.error import DependencyNotInstalled
 from scipy import stats
 
 from baselines.evaluate import Evaluation
@@ -159,7 +160,10 @@ def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress:
     learning_curve(run_dir, run_dir / "learning_curve.png")
     comparison_chart(run_dir / "comparison.png", [rl, *evals], overwrite=True)
     _, scenario = timeseries_plot(rl, best_passive, run_dir / "timeseries.png")
-    record_evaluations(run_dir / "rollouts.rrd", [rl, best_passive], overwrite=True)
+    try:
+        record_evaluations(run_dir / "rollouts.rrd", [rl, best_passive], overwrite=True)
+    except DependencyNotInstalled as err:  # the logging extra is optional
+        print(f"train.py: rollouts.rrd not written: {err}")
     return {
         "config": cfg.as_dict(), "policy_evaluated": "best_model.zip",
         "resumed_from_step": start_steps,

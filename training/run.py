@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nes_env.cli import OneLineParser, integer
 from nes_env.files import OutputError, atomic_output, check_output, write_text
 from nes_env.params import ParameterError
 
@@ -193,13 +194,8 @@ def _save_checkpoint(run_dir: Path, model, save_replay_buffer: bool) -> None:
             model.get_vec_normalize_env().save(str(tmp))
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="train.py", description=__doc__.splitlines()[0])
+    p = OneLineParser(prog="train.py", description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=ALGOS, default=None,
                    help="default: ppo for the semi-active env, sac for the design env")
     p.add_argument("--env", choices=sorted(ENV_IDS), default="semi-active",
@@ -207,10 +203,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--variant", default=None,
                    help="a named variant of the entry (hyperparameter file, train.py "
                         "section), e.g. damping-only, ideal")
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--timesteps", type=integer(1, 10**11), default=None,
                    help="override n_timesteps (with --resume: the new total to train to)")
-    p.add_argument("--n-envs", type=int, default=None, help="override n_envs")
-    p.add_argument("--seed", type=int, default=0, help="a non-negative integer (default 0)")
+    p.add_argument("--n-envs", type=integer(1, 100_000), default=None, help="override n_envs")
+    p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
+                   help="an integer in [0, 2^32) (default 0)")
     p.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda[:N]")
     p.add_argument("--run-dir", default=None,
                    help="default: runs/<algo>-<env>[-<variant>]-seed<seed>")
@@ -275,8 +272,6 @@ def _resumed_config(args) -> tuple[RunConfig, Path]:
 
 
 def _new_config(args) -> tuple[RunConfig, Path]:
-    if args.seed < 0 or args.seed >= 2**32:
-        raise ParameterError("seed", args.seed, "an integer in [0, 2^32)")
     _check_device(args.device)
     cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
@@ -291,7 +286,10 @@ def _new_config(args) -> tuple[RunConfig, Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
+        return int(stop.code or 0)
     try:
         cfg, run_dir = _resumed_config(args) if args.resume else _new_config(args)
         check_output(run_dir / "results.json", overwrite=True, name="run_dir")

@@ -26,9 +26,13 @@ from .common import (
     warn_no_render_mode,
 )
 
-__all__ = ["DEVICE_KEYWORDS", "AirfoilNESDesignEnv", "design_from_action"]
+__all__ = ["DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "AirfoilNESDesignEnv",
+           "design_from_action"]
 
 _FEATURE_CLIP = 10.0
+# The design env's own keywords (not EnvConfig's).
+DESIGN_ONLY_KEYWORDS = ("mass_ratio_range", "location_range", "response_duration",
+                        "mass_penalty")
 # Keywords of the semi-active device and its observation: meaningless for a passive design.
 DEVICE_KEYWORDS = ("tunable", "actuation", "actuator_time_constant", "storage_efficiency",
                    "storage_capacity", "observe_nes", "observe_gust", "change_weight",

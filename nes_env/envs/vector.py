@@ -35,6 +35,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..params import ParameterError, check_value
+from ..threads import threads_for
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
@@ -176,6 +177,7 @@ class AirfoilNESVectorEnv(VectorEnv):
                 self._gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
         self._steps[stepping] += 1
         self._status[~stepping] = 0
+        threads_for(self.num_envs)
         env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
                        self._rewards, self._status, stepping)
 

@@ -14,17 +14,25 @@ __all__ = ["list_recordings", "load_episode", "summarize"]
 
 
 def _reader(path: str | Path):
+    """A reader of the file with its recordings listed, or one clear error (a missing,
+    empty, truncated or foreign file, a folder)."""
     require_rerun()
     from rerun.chunk import RrdReader
 
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise FileNotFoundError(f"{path}: no such recording file")
-    with warnings.catch_warnings():
-        # a stream saved by a viewer (`rerun --save`) has no footer: rerun scans the whole
-        # file instead, which is what this reader does anyway
-        warnings.filterwarnings("ignore", message="RRD file has no footer")
-        return RrdReader(str(path))
+    try:
+        with warnings.catch_warnings():
+            # a stream saved by a viewer (`rerun --save`) has no footer: rerun scans the
+            # whole file instead, which is what this reader does anyway
+            warnings.filterwarnings("ignore", message="RRD file has no footer")
+            reader = RrdReader(str(path))
+            reader.recordings()
+    except Exception as err:  # rerun raises its own exception types for bad files
+        raise ValueError(f"{path}: not a readable .rrd recording ({type(err).__name__}: "
+                         f"{str(err).splitlines()[0][:160] if str(err) else ''})") from None
+    return reader
 
 
 def list_recordings(path: str | Path) -> list[str]:
@@ -47,6 +55,8 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
     """
     reader = _reader(path)
     stores = reader.recordings()
+    if not stores:
+        raise ValueError(f"{path}: holds no recording")
     if isinstance(recording, int):
         if not 0 <= recording < len(stores):
             raise IndexError(f"recording = {recording} is invalid: valid 0..{len(stores) - 1}")

@@ -11,7 +11,6 @@ timelines, ``step`` and ``time`` (simulated seconds), written in whole columns
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 from functools import lru_cache
 import sys
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import atomic_output, check_output
 from ..tasks.step import INFO, INFO_BLOCKS
 from .episode import EpisodeData
 
@@ -169,14 +169,9 @@ class RrdRecorder:
         require_rerun()
         if path is None and not spawn and connect is None:
             raise ValueError("RrdRecorder needs a path, spawn=True or connect=URL")
-        self.path = Path(path) if path is not None else None
-        if self.path is not None:
-            if self.path.suffix != ".rrd":
-                raise ValueError(f"path = {str(path)!r} is invalid: valid a file name ending "
-                                 "in .rrd")
-            if self.path.exists() and not overwrite:
-                raise FileExistsError(f"{self.path} exists: pass overwrite=True (--overwrite) "
-                                      "to replace it")
+        self.path = None if path is None else check_output(path, overwrite=overwrite,
+                                                            suffix=".rrd", name="path")
+        self.overwrite = overwrite
         self.spawn, self.connect = spawn, connect
         self._parts: list[Path] = []
         self._tmp = tempfile.TemporaryDirectory(prefix="nes_env_rrd_") if self.path else None
@@ -215,11 +210,13 @@ class RrdRecorder:
             if self._tmp is not None:
                 self._tmp.cleanup()
             return None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp_out = Path(self._tmp.name) / "merged.rrd"
-        self._join(tmp_out)
-        shutil.move(tmp_out, self.path)
-        self._tmp.cleanup()
+        try:
+            # joined next to the target, then moved into place whole; without overwrite a
+            # file that appeared at the path meanwhile is kept (OutputError)
+            with atomic_output(self.path, overwrite=self.overwrite, name="path") as out:
+                self._join(out)
+        finally:
+            self._tmp.cleanup()
         return self.path
 
     def _join(self, out: Path) -> None:

@@ -91,6 +91,8 @@ RANGES: dict[str, Range] = {
     "mass_penalty": Range(0.0, 1e6),
 }
 MAX_SCHEDULED_GUSTS = 100
+# Keywords for which None is a value: "the preset's" (wing) or "the default" (reward).
+OPTIONAL = ("k_h1", "k_h2", "k_theta1", "k_theta2", "failure_cost", "horizon_steps")
 DEFAULT_HORIZON = 1000  # steps: the registered time limit of the semi-active task (10 s)
 
 
@@ -193,9 +195,10 @@ class EnvConfig:
             raise ParameterError("horizon_steps", self.horizon_steps,
                                  "an integer in [1, 1e+06]")
         for f in fields(self):
-            if f.name in RANGES and not f.name.endswith("_range") and \
-                    getattr(self, f.name) is not None:
-                value = RANGES[f.name].check(f.name, getattr(self, f.name))
+            value = getattr(self, f.name)
+            if f.name in RANGES and not f.name.endswith("_range") and not (
+                    value is None and f.name in OPTIONAL):
+                value = RANGES[f.name].check(f.name, value)
                 set_(self, f.name, int(value) if f.name == "horizon_steps" else value)
         set_(self, "nes_location", check_value("nes_location", self.nes_location,
                                                unit="semichords"))

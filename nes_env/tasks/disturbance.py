@@ -13,7 +13,7 @@ from ..gusts import TURBULENCE_MODELS, GustSchedule
 
 __all__ = ["Disturbance", "response_gust"]
 
-CHUNK_STEPS = 100
+CHUNK_STEPS = 10  # a small first chunk keeps a turbulent reset cheap
 
 
 class Disturbance:

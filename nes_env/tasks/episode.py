@@ -136,8 +136,13 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
     else:
         system = System(config.wing_params(), nes, config.model)
     p = system.pack(condition.speed)
-    if nes is None:
-        p[P["k_n2"]], p[P["C_y2"]] = initial_physical_settings(config)
+    if nes is None:  # a tunable setting starts where its action maps the initial value;
+        # a setting that is not tunable is used exactly as given
+        k0, c0 = initial_physical_settings(config)
+        if "stiffness" in config.tunable:
+            p[P["k_n2"]] = k0
+        if "damping" in config.tunable:
+            p[P["C_y2"]] = c0
     state = np.zeros(6)
     duration, diverged = 0.0, False
     if config.reset_mode == "gust":

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..threads import threads_for
 from .config import EnvConfig
 from .episode import EpisodeStart, start_workspace
 from .observation import observation_layout
@@ -64,6 +65,7 @@ def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
     status = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
     first = np.array([1 if s.gust_diverged else 0 for s in starts], dtype=np.int64)
+    threads_for(n)
     run_held(WS, consts, G, n_steps, first, n_obs, states, infos, rewards, returns, status,
              steps)
     return HeldEpisodes(states, infos, rewards, returns, status, steps)

@@ -1,0 +1,70 @@
+"""How many threads the parallel kernels use, so that they degrade gracefully on a busy
+machine.
+
+A parallel step ends at a barrier: every thread must finish before the step returns. On a
+machine whose cores are shared with other jobs a thread is often descheduled, and the
+barrier then waits for it — a small batch, split across threads, can run a hundred times
+slower than on one. So:
+
+- a batch runs on ``threads_for(rows)`` threads: one for small batches (fewer than
+  :data:`ROWS_PER_THREAD` rows a thread), at most the configured number;
+- the number is the user's to set: :func:`set_num_threads` (or the environment variable
+  ``NES_ENV_NUM_THREADS``), by default all of numba's (``NUMBA_NUM_THREADS``, the cores);
+- waiting threads sleep instead of spinning: ``OMP_WAIT_POLICY=PASSIVE`` is set for
+  numba's OpenMP layer unless the user set it (importing ``nes_env`` sets it before numba
+  starts its threads).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba loads its OpenMP layer
+
+import numba  # noqa: E402
+
+from .params import ParameterError  # noqa: E402
+
+__all__ = ["ROWS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_for"]
+
+# Rows (env steps, trajectories) a thread must have before a batch is split across threads:
+# below this the barrier costs more than it saves (benchmarks/bench_envs.py, busy machine).
+ROWS_PER_THREAD = 128
+
+_num_threads: int | None = None
+
+
+def _from_environment() -> int | None:
+    text = os.environ.get("NES_ENV_NUM_THREADS")
+    if not text:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        raise ParameterError("NES_ENV_NUM_THREADS", text, "an integer ≥ 1") from None
+    return max(1, min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def set_num_threads(n: int | None) -> None:
+    """Use at most ``n`` threads in the parallel kernels (None: all of numba's)."""
+    global _num_threads
+    if n is not None:
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n:
+            raise ParameterError("num_threads", n, "an integer ≥ 1, or None")
+        n = min(n, numba.config.NUMBA_NUM_THREADS)
+    _num_threads = n
+
+
+def get_num_threads() -> int:
+    """The most threads a parallel kernel may use now."""
+    if _num_threads is not None:
+        return _num_threads
+    return _from_environment() or numba.config.NUMBA_NUM_THREADS
+
+
+def threads_for(rows: int) -> int:
+    """Threads for a batch of ``rows`` (and sets numba's count for the next parallel call)."""
+    n = max(1, min(get_num_threads(), rows // ROWS_PER_THREAD))
+    if numba.get_num_threads() != n:
+        numba.set_num_threads(n)
+    return n
