@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -73,7 +74,17 @@ def _n_steps(scenario: Scenario, cfg: EnvConfig) -> int:
 
 
 def _config(scenario: Scenario, env_kwargs: dict) -> EnvConfig:
-    return EnvConfig.from_kwargs(**{**env_kwargs, **scenario.env_kwargs()})
+    kwargs = {**env_kwargs, **scenario.env_kwargs()}
+    try:
+        return _cached_config(tuple(sorted(kwargs.items())))
+    except TypeError:  # a value that cannot be hashed (a list): build it anew
+        return EnvConfig.from_kwargs(**kwargs)
+
+
+@lru_cache(maxsize=256)
+def _cached_config(items: tuple) -> EnvConfig:
+    """EnvConfig of the keyword items (validated once: the search asks again and again)."""
+    return EnvConfig.from_kwargs(**dict(items))
 
 
 def passive_rollouts(nes: NESParams | Sequence[NESParams], scenarios: Sequence[Scenario],

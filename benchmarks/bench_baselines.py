@@ -14,6 +14,7 @@ from baselines.configs import passive_config
 from baselines.evaluate import passive_rollouts, policy_rollouts
 from baselines.suites import load_suite
 from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.device import initial_settings
 
 
 def best_of(fn, repeat=3):
@@ -30,7 +31,7 @@ def main() -> None:
     scenarios, _ = load_suite("test")
     env_kwargs = {"nes_mass_ratio": nes.mass_ratio, "nes_location": nes.location,
                   "nes_stiffness": nes.k_n2, "nes_damping": nes.C_y2, "change_weight": 0.0}
-    hold = EnvConfig(**env_kwargs).initial_settings().astype(np.float32)
+    hold = initial_settings(EnvConfig(**env_kwargs)).astype(np.float32)
     passive_rollouts(nes, scenarios[:2])          # compile / load caches
     policy_rollouts(lambda obs: hold, scenarios[:1], env_kwargs)
     t_batch = best_of(lambda: passive_rollouts(nes, scenarios))

@@ -34,13 +34,13 @@ def rollout(env, actions) -> int:
 def main() -> None:
     actions = np.random.default_rng(0).uniform(-1, 1, size=(1000, 2)).astype(np.float32)
     kwargs = {"speed_range": (16.0, 17.5)}  # mostly full-length episodes
-    rollout(gym.make("nes_env/AirfoilNES-v0", **kwargs), actions[:10])  # warm caches
+    rollout(gym.make("nes_env/AirfoilNES-v1", **kwargs), actions[:10])  # warm caches
     t0 = time.perf_counter()
-    steps = rollout(gym.make("nes_env/AirfoilNES-v0", **kwargs), actions)
+    steps = rollout(gym.make("nes_env/AirfoilNES-v1", **kwargs), actions)
     t_plain = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.rrd"
-        env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v0", **kwargs), path)
+        env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **kwargs), path)
         t0 = time.perf_counter()
         steps_rec = rollout(env, actions)
         env.close()

@@ -52,9 +52,11 @@ NON_FINITE = 2
 
 
 @njit(cache=True, inline="always")
-def _rk4_step_ledger(y, p, dt, w0, wm, w1):
-    """One classical RK4 step; also the step's aerodynamic work and damper dissipations
-    [J/m], integrated with the same stages (RK4 on the augmented system, fourth order)."""
+def _rk4_core(y, p, dt, w0, wm, w1, with_ledger):
+    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt) and, if
+    ``with_ledger`` (a constant at each call site, so the other branch compiles away), the
+    step's aerodynamic work and damper dissipations [J/m] integrated with the same stages
+    (RK4 on the augmented system: fourth order)."""
     h, th, y2, hd, td, yd = y
     a1 = accelerations_and_loads(h, th, y2, hd, td, yd, p, w0)
     hdt = 0.5 * dt
@@ -74,20 +76,16 @@ def _rk4_step_ledger(y, p, dt, w0, wm, w1):
            hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
            td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
            yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
-    p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
-    p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
-    p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
-    p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
-    work = (k * (p1[0] + 2.0 * p2[0] + 2.0 * p3[0] + p4[0]),
-            k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
-            k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
+    work = (0.0, 0.0, 0.0)
+    if with_ledger:
+        p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
+        p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
+        p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
+        p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
+        work = (k * (p1[0] + 2.0 * p2[0] + 2.0 * p3[0] + p4[0]),
+                k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
+                k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
     return new, work
-
-
-@njit(cache=True, inline="always")
-def _rk4_step(y, p, dt, w0, wm, w1):
-    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt)."""
-    return _rk4_step_ledger(y, p, dt, w0, wm, w1)[0]
 
 
 # Entries of the energy ledger that :func:`rk4_advance` can accumulate [J/m].
@@ -124,9 +122,9 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
             wm = gust[2 * step + 1]
             w1 = gust[2 * step + 2]
         if has_ledger:
-            new, work = _rk4_step_ledger(state, p, dt, w0, wm, w1)
+            new, work = _rk4_core(state, p, dt, w0, wm, w1, True)
         else:
-            new = _rk4_step(state, p, dt, w0, wm, w1)
+            new, _ = _rk4_core(state, p, dt, w0, wm, w1, False)
         for j in range(6):
             v = new[j]
             if not math.isfinite(v):
@@ -381,7 +379,7 @@ def advance_batch(states: np.ndarray, params: np.ndarray, dt: float, n_steps: in
     records = np.zeros((n, n_records, 6))
     done = np.zeros(n, dtype=np.int64)
     status = np.zeros(n, dtype=np.int64)
-    threads_for(n)
+    threads_for(n, int(n_steps))
     _advance_batch(states, Pm, float(dt), int(n_steps), g, bnd, act, records,
                    int(record_every), done, status)
     return BatchResult(states, done, ~act, records if n_records else None, float(dt), status)

@@ -6,8 +6,9 @@ machine whose cores are shared with other jobs a thread is often descheduled, an
 barrier then waits for it — a small batch, split across threads, can run a hundred times
 slower than on one. So:
 
-- a batch runs on ``threads_for(rows)`` threads: one for small batches (fewer than
-  :data:`ROWS_PER_THREAD` rows a thread), at most the configured number;
+- a batch runs on ``threads_for(rows, steps)`` threads: one for small batches (less than
+  :data:`STEPS_PER_THREAD` RK4 steps of work a thread, ~0.3 ms), never more threads than
+  rows, at most the configured number;
 - the number is the user's to set: :func:`set_num_threads` (or the environment variable
   ``NES_ENV_NUM_THREADS``), by default all of numba's (``NUMBA_NUM_THREADS``, the cores);
 - waiting threads sleep instead of spinning: ``OMP_WAIT_POLICY=PASSIVE`` is set for
@@ -25,11 +26,12 @@ import numba  # noqa: E402
 
 from .params import ParameterError  # noqa: E402
 
-__all__ = ["ROWS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_for"]
+__all__ = ["STEPS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_for"]
 
-# Rows (env steps, trajectories) a thread must have before a batch is split across threads:
-# below this the barrier costs more than it saves (benchmarks/bench_envs.py, busy machine).
-ROWS_PER_THREAD = 128
+# RK4 steps of work a thread must have before a batch is split across threads (128 env
+# steps of 10 RK4 steps, ~0.3 ms): below this the barrier costs more than it saves on a
+# busy machine (benchmarks/bench_envs.py).
+STEPS_PER_THREAD = 1280
 
 _num_threads: int | None = None
 
@@ -62,9 +64,10 @@ def get_num_threads() -> int:
     return _from_environment() or numba.config.NUMBA_NUM_THREADS
 
 
-def threads_for(rows: int) -> int:
-    """Threads for a batch of ``rows`` (and sets numba's count for the next parallel call)."""
-    n = max(1, min(get_num_threads(), rows // ROWS_PER_THREAD))
+def threads_for(rows: int, steps_per_row: int) -> int:
+    """Threads for a batch of ``rows`` of ``steps_per_row`` RK4 steps each (and sets
+    numba's count for the next parallel call)."""
+    n = max(1, min(get_num_threads(), rows, rows * steps_per_row // STEPS_PER_THREAD))
     if numba.get_num_threads() != n:
         numba.set_num_threads(n)
     return n

@@ -177,7 +177,7 @@ class AirfoilNESVectorEnv(VectorEnv):
                 self._gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
         self._steps[stepping] += 1
         self._status[~stepping] = 0
-        threads_for(self.num_envs)
+        threads_for(self.num_envs, self._n_sub)
         env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
                        self._rewards, self._status, stepping)
 

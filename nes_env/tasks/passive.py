@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -38,6 +39,12 @@ class HeldEpisodes:
     steps: np.ndarray
 
 
+@lru_cache(maxsize=256)
+def _held(config: EnvConfig) -> EnvConfig:
+    """The configuration with nothing tunable: every setting held exactly as given."""
+    return replace(config, tunable=())
+
+
 def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
                 gusts: Sequence[np.ndarray], n_steps: Sequence[int]) -> HeldEpisodes:
     """Fly each start for up to its ``n_steps`` control steps with its NES held as in its
@@ -45,7 +52,7 @@ def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
     An episode whose reset gust already broke the wing ends at its first step."""
     n = len(starts)
     n_steps = np.asarray(n_steps, dtype=np.int64)
-    passive = [replace(c, tunable=()) for c in configs]
+    passive = [_held(c) for c in configs]
     # the terminal cost counts to each episode's end
     consts = np.array([c.const_array(int(k)) for c, k in zip(passive, n_steps, strict=True)])
     WS = np.zeros((n, WORKSPACE.size))
@@ -65,7 +72,7 @@ def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
     status = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
     first = np.array([1 if s.gust_diverged else 0 for s in starts], dtype=np.int64)
-    threads_for(n)
+    threads_for(n, int(n_steps.max()) * max(c.substeps for c in passive))
     run_held(WS, consts, G, n_steps, first, n_obs, states, infos, rewards, returns, status,
              steps)
     return HeldEpisodes(states, infos, rewards, returns, status, steps)
