@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from nes_env.cli import OneLineParser, integer, real
+from nes_env.cli import OneLineParser, integer, real, run_reporting
 from nes_env.envs import SEMI_ACTIVE_ID
 from nes_env.files import OutputError, check_output, write_text
 from nes_env.params import ParameterError
@@ -16,7 +16,6 @@ from nes_env.params import ParameterError
 from .configs import all_config_names, env_keywords, save_config
 from .evaluate import evaluate
 from .report import comparison_chart, markdown_table, write_json
-from .suites import SuiteError
 
 
 def _new_path(path: str | None, overwrite: bool, option: str,
@@ -208,18 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
-        return int(stop.code or 0)
-    try:
-        return args.run(args)
-    except ParameterError as err:
-        print(f"baselines {args.command}: error: --{err.name.replace('_', '-')}: {err}",
-              file=sys.stderr)
-    except (SuiteError, ValueError, FileExistsError, FileNotFoundError) as err:
-        print(f"baselines {args.command}: error: {err}", file=sys.stderr)
-    return 2
+    args = build_parser().parse_or_code(argv)
+    if isinstance(args, int):
+        return args
+    code, result = run_reporting(f"baselines {args.command}", lambda: args.run(args))
+    return result if code is None else code
 
 
 if __name__ == "__main__":

@@ -26,9 +26,18 @@ import numpy as np
 from nes_env.analysis.flutter import flutter_speed, state_matrix
 from nes_env.params import NES_TABLE2, NO_NES, NESParams, ParameterError, System, wing_preset
 
-__all__ = ["CONFIG_DIR", "PASSIVE_CONFIGS", "all_config_names", "load_config", "named_config",
-           "env_keywords", "passive_config", "placement_kwargs", "save_config",
-           "tuned_mass_damper"]
+__all__ = [
+    "CONFIG_DIR",
+    "PASSIVE_CONFIGS",
+    "all_config_names",
+    "env_keywords",
+    "load_config",
+    "named_config",
+    "passive_config",
+    "placement_kwargs",
+    "save_config",
+    "tuned_mass_damper",
+]
 
 CONFIG_DIR = Path(__file__).with_name("configs")
 _LOCATIONS = {"front": -0.3, "center": 0.0, "back": 0.3}

@@ -12,12 +12,11 @@ from .params import (
 )
 
 from .envs import ENV_IDS, register_envs
+from .threads import get_num_threads, set_num_threads
 
 __version__ = "0.1.0"
 
 register_envs()
-
-from .threads import get_num_threads, set_num_threads
 
 __all__ = ["ENV_IDS", "NES_TABLE2", "NO_NES", "DivergenceBounds", "NESParams", "System",
            "WingParams", "__version__", "get_num_threads", "register_envs", "set_num_threads",

@@ -32,7 +32,8 @@ from .params import (
     wing_preset,
 )
 
-__all__ = ["OneLineParser", "build_parser", "integer", "main", "real", "system_from_args"]
+__all__ = ["OneLineParser", "build_parser", "integer", "main", "real", "run_reporting",
+           "system_from_args"]
 
 # Wing fields that can be overridden from the command line (option = field with '-').
 _WING_OVERRIDES = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2")
@@ -43,6 +44,14 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def parse_or_code(self, argv):
+        """The parsed arguments, or the exit code argparse chose (0 after --help, 2 after
+        its one-line error) — so a command's ``main`` returns a code instead of exiting."""
+        try:
+            return self.parse_args(argv)
+        except SystemExit as stop:
+            return int(stop.code or 0)
 
     def parse_known_args(self, args=None, namespace=None):
         # argparse drops a value "--" given as --option=-- and passes the option no value at
@@ -476,27 +485,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def run_reporting(prog: str, fn, *, failures: tuple = (), positional: tuple = ()):
+    """Call ``fn()``; return (None, its result), or (exit code, None) after one line on
+    stderr: 2 for bad input (a ParameterError names its option; other bad values, files
+    that cannot be read or written), 1 for a valid computation that failed (``failures``)."""
     try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
-        return int(stop.code or 0)
-    try:
-        result = args.run(args)
+        return None, fn()
     except ParameterError as err:
-        where = err.name if err.name in _POSITIONAL else option_name(err.name)
-        print(f"nes-env {args.command}: error: {where}: {err}", file=sys.stderr)
-        return 2
-    except ValueError as err:
-        print(f"nes-env {args.command}: error: {err}", file=sys.stderr)
-        return 2
-    except (FileExistsError, FileNotFoundError) as err:
-        print(f"nes-env {args.command}: error: {err}", file=sys.stderr)
-        return 2
-    except (ShootingError, FloatingPointError, np.linalg.LinAlgError) as err:
-        # valid input, but the computation did not converge
-        print(f"nes-env {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
-        return 1
+        where = err.name if err.name in positional else option_name(err.name)
+        print(f"{prog}: error: {where}: {err}", file=sys.stderr)
+    except failures as err:
+        print(f"{prog}: failed: {type(err).__name__}: {err}", file=sys.stderr)
+        return 1, None
+    except (ValueError, FileExistsError, FileNotFoundError, IsADirectoryError) as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+    return 2, None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_or_code(argv)
+    if isinstance(args, int):
+        return args
+    code, result = run_reporting(f"nes-env {args.command}", lambda: args.run(args),
+                                 failures=(ShootingError, FloatingPointError,
+                                           np.linalg.LinAlgError), positional=_POSITIONAL)
+    if code is not None:
+        return code
     if args.json and result is not None:
         print(json.dumps(result))
     return 0

@@ -23,7 +23,8 @@ from pathlib import Path
 
 from .params import ParameterError
 
-__all__ = ["OutputError", "OutputExistsError", "atomic_output", "check_output", "save_figure", "write_text"]
+__all__ = ["OutputError", "OutputExistsError", "atomic_output", "check_output", "save_figure",
+           "write_text"]
 
 
 class OutputError(ParameterError):

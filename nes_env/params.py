@@ -25,10 +25,10 @@ __all__ = [
     "DivergenceBounds",
     "NESParams",
     "ParameterError",
-    "check_value",
-    "interval_text",
     "System",
     "WingParams",
+    "check_value",
+    "interval_text",
     "wing_preset",
 ]
 

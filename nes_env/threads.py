@@ -22,9 +22,9 @@ import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba loads its OpenMP layer
 
-import numba  # noqa: E402
+import numba
 
-from .params import ParameterError  # noqa: E402
+from .params import ParameterError
 
 __all__ = ["STEPS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_for"]
 

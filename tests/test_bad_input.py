@@ -18,7 +18,7 @@ from nes_env.cli import main as cli_main
 from nes_env.envs.airfoil_nes import AirfoilNESEnv
 from nes_env.envs.design import AirfoilNESDesignEnv
 from nes_env.envs.vector import AirfoilNESVectorEnv
-from nes_env.tasks.config import OPTIONAL, RANGES
+from nes_env.tasks.config import OPTIONAL, PAIRS, RANGES
 from training.run import main as train_main
 
 
@@ -208,7 +208,7 @@ BAD_ENV_VALUES = [
     ("nes_damping", "0.5"), ("cs", "1e300"), ("cs", 1e300), ("failure_cost", 1e306),
     ("pitch_weight", 1e308), ("control_dt", 1e-12), ("max_substep", 0.1),
     ("speed_range", (1e-4, 1.0)), ("gust_length_range", (1.0, 1e6)),
-    ("initial_pitch_range", 5.0), ("tunable", 5), ("tunable", "damping"),
+    ("initial_pitch_range", 50.0), ("tunable", 5), ("tunable", "damping"),
     ("actuation", "magic"), ("storage_efficiency", 1.5), ("actuator_time_constant", -1.0),
     ("storage_capacity", 0.0), ("gust_schedule", [(0, 1)]), ("turbulence", "hurricane"),
     ("nes_location", 1.7), ("bogus", 1),
@@ -222,6 +222,16 @@ def test_env_keywords_are_checked_with_one_line(name, value):
         with pytest.raises(ValueError, match=name) as err:
             make()
         assert "\n" not in str(err.value)
+
+
+def test_a_random_start_must_lie_inside_the_limits():
+    """reset_mode="random_state" with initial_pitch_range=5 would start outside the
+    observation space: refused."""
+    with pytest.raises(ValueError, match="initial_pitch_range"):
+        AirfoilNESEnv(reset_mode="random_state", initial_pitch_range=5.0)
+    env = AirfoilNESEnv(reset_mode="random_state", initial_pitch_range=0.9)
+    for seed in range(20):
+        assert env.observation_space.contains(env.reset(seed=seed)[0])
 
 
 def test_vector_and_design_counts_and_ranges():
@@ -280,17 +290,16 @@ def test_stepping_a_finished_episode_raises():
 def test_terminal_cost_counts_to_the_episode_limit():
     """With gym.make(..., max_episode_steps=100) a termination at step k costs
     failure_cost × (100 − k), not × (1000 − k)."""
-    for limit in (100, 1000):
-        env = gym.make("nes_env/AirfoilNES-v1", actuation="ideal", max_episode_steps=limit,
-                       speed_range=(19.0, 19.5), gust_amplitude_range=(4.0, 4.0))
+    for limit in (100, 1000, 250):
+        env = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=limit, pitch_limit=0.08,
+                       speed_range=(19.0, 19.5), gust_amplitude_range=(1.5, 1.5))
         env.reset(seed=1)
-        rng = np.random.default_rng(0)
-        for k in range(1, limit + 1):
-            _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-            if term or trunc:
-                break
-        if term:
-            assert info["reward_terminal"] == pytest.approx(-2.0 * (limit - k))
+        term = trunc = False
+        while not (term or trunc):
+            _, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+        k = round(info["time"] / 0.01)  # the step it ended at
+        assert term and k < 100  # it did terminate, early
+        assert info["reward_terminal"] == pytest.approx(-2.0 * (limit - k))
     venv = AirfoilNESVectorEnv(num_envs=1, max_episode_steps=100)
     from nes_env.tasks.config import CONST
 
@@ -307,7 +316,7 @@ def _outside(r):
                      st.none(), st.lists(st.integers(), max_size=3))
 
 
-NUMERIC = [n for n in RANGES if not n.endswith("_range") and n not in (
+NUMERIC = [n for n in RANGES if n not in PAIRS and n not in (
     "gust_start", "response_duration", "mass_penalty")]
 
 

@@ -79,7 +79,7 @@ def test_gymnasium_vector_wrappers_run_on_the_native_vector_env(wrapper):
     env = getattr(vw, wrapper)(venv, *args)
     env.reset(seed=0)
     for _ in range(90):
-        obs, r, term, trunc, _ = env.step(np.zeros((3, 2), dtype=np.float32))
+        obs = env.step(np.zeros((3, 2), dtype=np.float32))[0]
     assert np.all(np.isfinite(obs)) and obs.shape[0] == 3
 
 

@@ -5,7 +5,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import nes_env  # noqa: F401  (registers the ids)
+import nes_env
 from nes_env.envs.vector import AirfoilNESVectorEnv
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import damping_of, stiffness_of
@@ -27,8 +27,7 @@ def device_at(y2, **kwargs):
 
 def step(cfg, ws, const, action):
     obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
-    reward, status = step_one(ws, np.asarray(action, dtype=np.float64), 1, const, np.empty(0),
-                              obs)
+    step_one(ws, np.asarray(action, dtype=np.float64), 1, const, np.empty(0), obs)
     return INFO.unpack(ws[WORKSPACE.slice("info")]), obs
 
 

@@ -214,7 +214,7 @@ def test_recorder_keeps_a_file_that_appeared_while_it_recorded(tmp_path):
     env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **ENV_KW), path)
     run(env, [1])
     path.write_bytes(b"someone else's")
-    with pytest.raises(FileExistsError, match="late.rrd"):
+    with pytest.raises(FileExistsError, match=r"late\.rrd"):
         env.close()
     assert path.read_bytes() == b"someone else's"
     assert [p.name for p in tmp_path.iterdir()] == ["late.rrd"]  # no temporary file left

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nes_env.cli import OneLineParser, integer
-from nes_env.files import OutputError, atomic_output, check_output, write_text
+from nes_env.cli import OneLineParser, integer, run_reporting
+from nes_env.files import atomic_output, check_output, write_text
 from nes_env.params import ParameterError
 
 from .config import ALGOS, ENV_IDS, RunConfig, build_config, resolve_env_kwargs
@@ -286,23 +286,19 @@ def _new_config(args) -> tuple[RunConfig, Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as stop:  # argparse: --help (0) or a bad option (2, one line said)
-        return int(stop.code or 0)
-    try:
+    args = build_parser().parse_or_code(argv)
+    if isinstance(args, int):
+        return args
+
+    def run():
         cfg, run_dir = _resumed_config(args) if args.resume else _new_config(args)
         check_output(run_dir / "results.json", overwrite=True, name="run_dir")
         t0 = time.perf_counter()
         results = train(cfg, run_dir, resume=bool(args.resume), progress=not args.no_progress)
-    except OutputError as err:
-        print(f"train.py: error: --{err.name.replace('_', '-')}: {err}", file=sys.stderr)
-        return 2
-    except (ParameterError, FileExistsError) as err:
-        name = getattr(err, "name", "")
-        print(f"train.py: error: {'--' + name.replace('_', '-') + ': ' if name else ''}{err}",
-              file=sys.stderr)
-        return 2
+        return run_dir, results, time.perf_counter() - t0
+
+    try:
+        code, done = run_reporting("train.py", run)
     except Interrupted as stop:
         print(f"train.py: {stop}", file=sys.stderr)
         return 130
@@ -310,7 +306,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("train.py: interrupted before training started; nothing to resume",
               file=sys.stderr)
         return 130
-    wall = time.perf_counter() - t0
+    if code is not None:
+        return code
+    run_dir, results, wall = done
     results["wall_seconds"] = round(wall, 1)
     write_text(run_dir / "results.json", json.dumps(results, indent=1) + "\n", overwrite=True)
     print((run_dir / "results.md").read_text())

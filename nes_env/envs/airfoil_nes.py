@@ -258,7 +258,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         values = self._info.tolist()
         values += (self._steps * self._control_dt, self._start.speed,
                    self._start.flutter_speed, STATUS[status])
-        return dict(zip(self._INFO_KEYS, values))
+        return dict(zip(self._INFO_KEYS, values, strict=True))
 
     def render(self):
         if self.render_mode is None:

@@ -10,8 +10,15 @@ from gymnasium import utils
 
 from ..tasks.step import valid_action
 
-__all__ = ["EpisodePickle", "checked_action", "check_render_mode", "enclosing_time_limit",
-           "human_window", "show_frame", "warn_no_render_mode"]
+__all__ = [
+    "EpisodePickle",
+    "check_render_mode",
+    "checked_action",
+    "enclosing_time_limit",
+    "human_window",
+    "show_frame",
+    "warn_no_render_mode",
+]
 
 
 class EpisodePickle(utils.EzPickle):

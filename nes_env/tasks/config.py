@@ -28,8 +28,8 @@ from ..params import (
     wing_preset,
 )
 
-__all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "LIGHT_TURBULENCE", "MODERATE_TURBULENCE", "RANGES",
-           "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range"]
+__all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "LIGHT_TURBULENCE", "MODERATE_TURBULENCE",
+           "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range"]
 
 TUNABLE = ("stiffness", "damping")
 TURBULENCE = (None, "dryden", "von_karman")
@@ -91,6 +91,9 @@ RANGES: dict[str, Range] = {
     "mass_penalty": Range(0.0, 1e6),
 }
 MAX_SCHEDULED_GUSTS = 100
+# Keywords that are (low, high) pairs: both ends in the keyword's range, low ≤ high.
+PAIRS = ("stiffness_range", "damping_range", "speed_range", "gust_amplitude_range",
+         "gust_length_range")
 # Keywords for which None is a value: "the preset's" (wing) or "the default" (reward).
 OPTIONAL = ("k_h1", "k_h2", "k_theta1", "k_theta2", "failure_cost", "horizon_steps")
 DEFAULT_HORIZON = 1000  # steps: the registered time limit of the semi-active task (10 s)
@@ -186,8 +189,7 @@ class EnvConfig:
         set_(self, "tunable", _tunable(self.tunable))
         for name in ("observe_nes", "observe_gust"):
             set_(self, name, _flag(name, getattr(self, name)))
-        for name in ("stiffness_range", "damping_range", "speed_range", "gust_amplitude_range",
-                     "gust_length_range"):
+        for name in PAIRS:
             set_(self, name, check_range(name, getattr(self, name)))
         if self.horizon_steps is not None and (isinstance(self.horizon_steps, bool) or
                                                not isinstance(self.horizon_steps,
@@ -196,7 +198,7 @@ class EnvConfig:
                                  "an integer in [1, 1e+06]")
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in RANGES and not f.name.endswith("_range") and not (
+            if f.name in RANGES and f.name not in PAIRS and not (
                     value is None and f.name in OPTIONAL):
                 value = RANGES[f.name].check(f.name, value)
                 set_(self, f.name, int(value) if f.name == "horizon_steps" else value)
@@ -204,7 +206,7 @@ class EnvConfig:
                                                unit="semichords"))
         for name, limit in (("initial_pitch_range", "pitch_limit"),
                             ("initial_plunge_range", "plunge_limit")):
-            if getattr(self, name) >= getattr(self, limit):
+            if self.reset_mode == "random_state" and getattr(self, name) >= getattr(self, limit):
                 raise ParameterError(name, getattr(self, name),
                                      f"[0, {limit} = {getattr(self, limit):g}) (a random "
                                      "start inside the structural limits)")
@@ -218,7 +220,8 @@ class EnvConfig:
                      if getattr(self, n) is not None}
         return wing_preset(self.wing, cs=self.cs, **overrides)
 
-    def nes_params(self, mass_ratio: float | None = None, location: float | None = None) -> NESParams:
+    def nes_params(self, mass_ratio: float | None = None,
+                   location: float | None = None) -> NESParams:
         return NESParams.from_keywords(
             nes_mass_ratio=self.nes_mass_ratio if mass_ratio is None else mass_ratio,
             nes_location=self.nes_location if location is None else location,

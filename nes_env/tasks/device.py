@@ -217,5 +217,5 @@ def check_tunable_start(config: EnvConfig) -> None:
         lo, hi = config.damping_range
         check_value("nes_damping", config.nes_damping, low=lo, high=hi, unit="N s/m")
     if not config.tunable:
-        raise ParameterError("tunable", config.tunable, f"non-empty, distinct entries of "
+        raise ParameterError("tunable", config.tunable, "non-empty, distinct entries of "
                              "('stiffness', 'damping')")

@@ -63,4 +63,5 @@ def response_gust(config, speed: float, rng: np.random.Generator, n_steps: int) 
     d = Disturbance(config, speed, rng)
     if not d:
         return np.empty(0)
-    return np.concatenate([*(d.samples(k)[:-1] for k in range(n_steps)), d.samples(n_steps - 1)[-1:]])
+    return np.concatenate([*(d.samples(k)[:-1] for k in range(n_steps)),
+                           d.samples(n_steps - 1)[-1:]])

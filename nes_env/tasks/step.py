@@ -10,10 +10,11 @@ passive baselines and the search). All of them therefore compute the same number
 same code.
 
 A step's ``info`` values are the blocks of :data:`INFO`: the reward terms
-(:data:`~nes_env.tasks.reward.REWARD_INFO`), the device (:data:`~nes_env.tasks.device.
-DEVICE_INFO`), the energy flows (:data:`ENERGY_INFO`) and the flight (:data:`FLIGHT_INFO`). With these, the change of the
-mechanical energy over a step is exactly (to integration accuracy) ``aero_work −
-structural_dissipation − nes_dissipation + actuator_work``.
+(:data:`~nes_env.tasks.reward.REWARD_INFO`), the device
+(:data:`~nes_env.tasks.device.DEVICE_INFO`), the energy flows (:data:`ENERGY_INFO`) and the
+flight (:data:`FLIGHT_INFO`). With these, the change of the mechanical energy over a step is
+exactly (to integration accuracy) ``aero_work − structural_dissipation − nes_dissipation +
+actuator_work``.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from .config import CONST
 from .observation import observe
 from .reward import REWARD_INFO, reward_terms
 
-__all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS", "WORKSPACE",
-           "env_start", "env_step", "env_step_batch", "run_held", "status_code",
+__all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
+           "WORKSPACE", "env_start", "env_step", "env_step_batch", "run_held", "status_code",
            "step_one", "termination_reason", "valid_action"]
 
 ENERGY_INFO = Layout("energy_info", [
