@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from nes_env.envs import DESIGN_ID, design_kwargs
 from nes_env.params import NESParams
 
 from .metrics import EpisodeResult, aggregate, episode_metrics
@@ -82,9 +83,9 @@ def record_evaluations(path: str | Path, evaluations: Sequence[Evaluation], *,
 
 
 def design_choices(policy: DesignPolicy, scenarios: Sequence[Scenario],
-                   env_kwargs: dict | None = None) -> list[NESParams]:
+                   env_kwargs: dict | None = None, env_id: str = DESIGN_ID) -> list[NESParams]:
     """The NES the design policy picks for each scenario (its flight condition as observed
-    by the design env, reset with the scenario's seed and options)."""
+    by the design env ``env_id``, reset with the scenario's seed and options)."""
     from nes_env.envs.design import AirfoilNESDesignEnv
 
     envs: dict[tuple, AirfoilNESDesignEnv] = {}
@@ -92,13 +93,14 @@ def design_choices(policy: DesignPolicy, scenarios: Sequence[Scenario],
     for sc in scenarios:
         key = repr(sorted(sc.env_kwargs().items()))
         if key not in envs:
-            envs[key] = AirfoilNESDesignEnv(**{**(env_kwargs or {}), **sc.env_kwargs()})
+            envs[key] = AirfoilNESDesignEnv(**design_kwargs(
+                env_id, **{**(env_kwargs or {}), **sc.env_kwargs()}))
         obs.append(envs[key].reset(seed=sc.seed, options=sc.options())[0])
         owners.append(envs[key])
+    k = owners[0].action_space.shape[0]
     actions = np.broadcast_to(np.asarray(policy(np.array(obs)), dtype=np.float64),
-                              (len(scenarios), 4))
-    return [env.design_from_action(np.clip(a, -1, 1)) for env, a in
-            zip(owners, actions, strict=True)]
+                              (len(scenarios), k))
+    return [env.design_from_action(a) for env, a in zip(owners, actions, strict=True)]
 
 
 def _design_env_kwargs(env_kwargs: dict | None) -> dict:
@@ -123,7 +125,8 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
     if resolved.kind == "passive":
         rollouts = passive_rollouts(resolved.policy, scenarios, env_kwargs)
     elif resolved.kind == "design":
-        designs = design_choices(resolved.policy, scenarios, kwargs)
+        designs = design_choices(resolved.policy, scenarios, kwargs,
+                                 env_id or resolved.env_id)
         rollouts = passive_rollouts(designs, scenarios, _design_env_kwargs(kwargs))
     else:
         rollouts = policy_rollouts(resolved.policy, scenarios, kwargs,

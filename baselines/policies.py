@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
+from nes_env.envs import DESIGN_ID, DESIGN_VERSIONS, SEMI_ACTIVE_ID
 from nes_env.params import NESParams, ParameterError
 
 from .configs import env_keywords, load_config, named_config
@@ -128,7 +128,7 @@ def _acting(model, norm, name: str):
 def _from_model(model, norm, name: str, env_id: str, env_kwargs: dict,
                 note: str) -> ResolvedPolicy:
     act = _acting(model, norm, name)
-    if model.action_space.shape == (4,) and env_id == DESIGN_ID:
+    if env_id in DESIGN_VERSIONS:
         return ResolvedPolicy(name, "design", DesignPolicy(act, name), env_id, env_kwargs, note)
     return ResolvedPolicy(name, "semi-active", act, env_id, env_kwargs, note)
 
@@ -139,6 +139,7 @@ def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy
         cfg = json.loads((run_dir / "config.json").read_text())
         algo, env_id = str(cfg["algo"]), str(cfg["env_id"])
         env_kwargs = env_keywords(cfg.get("env_kwargs") or {})
+        name = f"rl-{algo}" + (f"-{cfg['variant']}" if cfg.get("variant") else "")
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise ValueError(f"{run_dir}/config.json: not a run configuration "
                          f"({type(err).__name__}: {err})") from None
@@ -149,7 +150,7 @@ def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy
     if not model_path.exists():
         raise ParameterError("policy", str(run_dir), "a run folder with best_model.zip")
     model = load_model(model_path, algo)
-    return _from_model(model, _normaliser(stats), f"rl-{algo}", env_id, env_kwargs, "")
+    return _from_model(model, _normaliser(stats), name, env_id, env_kwargs, "")
 
 
 def _zoo_yaml(path: Path) -> dict:

@@ -94,3 +94,13 @@ def test_console_script_entry_point():
 
     (ep,) = [e for e in entry_points(group="console_scripts") if e.name == "nes-env"]
     assert ep.value == "nes_env.cli:main"
+
+
+def test_simulate_record_without_json_writes_the_file_and_exits_0(tmp_path, capsys):
+    """The README's own command: a valid file, exit 0, the path printed (it used to crash
+    formatting the path as a number)."""
+    out = tmp_path / "response.rrd"
+    assert main(["simulate", "--speed", "18.4", "--theta0", "0.05", "--duration", "1",
+                 "--record", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert out.exists() and str(out) in printed and "rms_theta" in printed

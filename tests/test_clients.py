@@ -104,3 +104,109 @@ def test_native_next_step_mode_is_bit_for_bit_the_sync_vector_env():
             np.testing.assert_array_equal(x[4][key], y[4][key])
         ends += int((x[2] | x[3]).sum())
     assert ends >= 6  # terminations and truncations both happened and reset alike
+
+
+def test_copies_made_mid_episode_continue_exactly():
+    """copy.deepcopy and pickle carry the episode (state, generator, disturbance)."""
+    import copy
+    import pickle
+
+    for env_id, kw in (("nes_env/AirfoilNES-v1", {"turbulence": "dryden"}),
+                       ("nes_env/AirfoilNES-v0", {})):
+        env = gym.make(env_id, **kw)
+        env.reset(seed=4)
+        env.action_space.seed(4)
+        for _ in range(25):
+            env.step(env.action_space.sample())
+        copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+        actions = [env.action_space.sample() for _ in range(60)]
+        ref = [env.step(a) for a in actions]
+        for c in copies:
+            out = [c.step(a) for a in actions]
+            for (o1, r1, *_), (o2, r2, *_) in zip(ref, out, strict=True):
+                np.testing.assert_array_equal(o1, o2)
+                assert r1 == r2
+
+
+def test_sb3_adapter_passes_each_sub_env_its_options_and_honours_indices():
+    from nes_env.envs.sb3 import SB3VecEnv
+
+    venv = SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3))
+    venv.set_options([{"speed": 17.5}, {"speed": 18.5}, {"speed": 19.0}])
+    venv.reset()
+    assert [i["speed"] for i in venv.reset_infos] == [17.5, 18.5, 19.0]
+    starts = venv.env_method("episode_start", indices=[0, 2])
+    assert [s.speed for s in starts] == [17.5, 19.0]
+    assert len(venv.get_attr("num_envs", indices=[1])) == 1
+    assert venv.env_method("render", indices=[0, 1]) == [None, None]  # called once
+    with pytest.raises(ValueError, match="indices"):
+        venv.set_attr("max_episode_steps", 10, indices=[1])
+    venv.set_attr("max_episode_steps", 10)
+    assert venv.venv.max_episode_steps == 10
+
+
+def test_recordings_of_every_env_and_vectorisation_mode(tmp_path):
+    from nes_env.recording import RecordEpisodes, RecordVectorEpisodes, list_recordings
+
+    env = RecordEpisodes(gym.make("nes_env/AirfoilNESDesign-v1"), tmp_path / "design.rrd")
+    env.reset(seed=0)
+    env.step(np.zeros(4, dtype=np.float32))
+    env.close()
+    assert list_recordings(tmp_path / "design.rrd") == ["episode-0000-seed-0"]
+    for mode, kw in (("sync", {"vectorization_mode": "sync"}),
+                     ("next", {"autoreset_mode": AutoresetMode.NEXT_STEP})):
+        venv = RecordVectorEpisodes(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=2,
+                                                 max_episode_steps=20, **kw),
+                                    tmp_path / f"{mode}.rrd")
+        venv.reset(seed=0)
+        for _ in range(45):
+            venv.step(np.zeros((2, 2), dtype=np.float32))
+        venv.close()
+        assert len(list_recordings(tmp_path / f"{mode}.rrd")) == 4
+    with pytest.raises(ValueError, match="async"):
+        RecordVectorEpisodes(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=2,
+                                          vectorization_mode="async"), tmp_path / "a.rrd")
+
+
+def test_evaluation_recordings_hold_what_the_env_computed_in_turbulence(tmp_path):
+    """The change penalty and the turbulent gust velocity are recorded as computed."""
+    import json as _json
+
+    from nes_env.recording import load_episode
+    from nes_env.recording.writer import INFO_SERIES
+
+    suite = tmp_path / "suite.json"
+    suite.write_text(_json.dumps({"version": 1, "suites": {"x": [
+        {"name": "a", "wing": "subcritical", "cs": 0.0, "speed": 18.0, "gust_amplitude": 1.0,
+         "gust_length": 2.0, "duration": 1.0, "seed": 1,
+         "turbulence": {"model": "von_karman", "intensity": 1.0, "scale": 30.0}}]}}))
+
+    def wiggle(obs):
+        return np.sin(30 * obs[:, :2]).astype(np.float32)
+
+    ev = evaluate(wiggle, "x", suite_path=suite, keep_rollouts=True)
+    ev.record(tmp_path / "ev.rrd")
+    ep = load_episode(tmp_path / "ev.rrd", 0)
+    r = ev.rollouts[0]
+    for name in ("reward_change", "gust_velocity", "actuator_work", "aero_work"):
+        np.testing.assert_allclose(ep["series"][INFO_SERIES[name]][1], r.info(name),
+                                   rtol=1e-12, atol=1e-15)
+    assert np.any(r.info("gust_velocity") != 0.0) and np.any(r.info("reward_change") != 0.0)
+
+
+def test_the_thread_count_is_the_users_to_set():
+    import nes_env as ne
+
+    ne.set_num_threads(1)
+    try:
+        assert ne.get_num_threads() == 1
+        venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=512)
+        venv.reset(seed=0)
+        venv.step(np.zeros((512, 2), dtype=np.float32))
+        import numba
+
+        assert numba.get_num_threads() == 1
+    finally:
+        ne.set_num_threads(None)
+    with pytest.raises(ValueError, match="num_threads"):
+        ne.set_num_threads(0)

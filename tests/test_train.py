@@ -146,12 +146,27 @@ def test_a_run_folder_evaluates_to_what_its_results_say(quick_run):
     assert baselines_main(["evaluate", "--policy", str(quick_run), "--suite", "test"]) == 0
 
 
-def test_design_env_trains_with_sac(tmp_path):
+def test_design_env_and_the_scheduled_nes_train_with_sac(tmp_path):
+    from baselines.evaluate import evaluate
+
     run_dir = tmp_path / "design"
     assert main(["--env", "design", "--quick", "--no-progress", "--run-dir", str(run_dir)]) == 0
     results = json.loads((run_dir / "results.json").read_text())
     assert results["config"]["algo"] == "sac" and results["config"]["env"] == "design"
+    assert results["config"]["env_id"] == "nes_env/AirfoilNESDesign-v1"
     assert (run_dir / "best_model.zip").exists()
+    sched = tmp_path / "scheduled"
+    assert main(["--env", "design", "--variant", "scheduled", "--quick", "--no-progress",
+                 "--run-dir", str(sched)]) == 0
+    cfg = json.loads((sched / "config.json").read_text())
+    assert cfg["env_wrapper"] == "training.wrappers.LogCostReward"
+    assert cfg["env_kwargs"]["design"] == ["stiffness", "damping"]
+    ev = evaluate(sched, "test", keep_rollouts=True)
+    assert ev.kind == "design"
+    # the placement is held: every scenario flew the optimized-passive mass and location
+    for r in ev.rollouts:
+        assert (r.system.nes.mass_ratio, r.system.nes.location) == (
+            cfg["env_kwargs"]["nes_mass_ratio"], cfg["env_kwargs"]["nes_location"])
 
 
 def test_bad_arguments(tmp_path, capsys):

@@ -31,7 +31,7 @@ DEFAULT_ALGO = {"semi-active": "ppo", "design": "sac"}
 HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the package
 TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
-             "noise_std")
+             "noise_std", "env_wrapper")
 _TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants")
 
 
@@ -54,6 +54,7 @@ class RunConfig:
     quick: bool = False
     hyperparams_file: str = ""
     variant: str | None = None
+    env_wrapper: str | None = None  # "module.Class" applied to each env (the zoo's key)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -145,7 +146,7 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         checkpoint_freq=int(float(quick_train.get("checkpoint_freq",
                                                   options.get("checkpoint_freq", 50_000)))),
         algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
-        variant=variant)
+        variant=variant, env_wrapper=zoo.get("env_wrapper"))
 
 
 def _normalize(value) -> dict | None:

@@ -34,9 +34,13 @@ def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> d
     n = len(diffs)
     half = float(stats.t.ppf(0.975, n - 1) * diffs.std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
     base = float(np.mean([e.metrics[metric] for e in b.episodes]))
+    wins, losses = int(np.sum(diffs > 0)), int(np.sum(diffs < 0))
+    # the sign test asks only how often a beats b: robust to the heavy tails (a structural
+    # failure costs a hundred times a decayed episode) that widen the t interval
+    sign_p = float(stats.binomtest(wins, wins + losses).pvalue) if wins + losses else 1.0
     return {"against": b.policy, "metric": metric, "mean_difference": float(diffs.mean()),
             "ci95": half, "n": n, "relative": float(diffs.mean() / abs(base)) if base else None,
-            "wins": int(np.sum(diffs > 0)), "losses": int(np.sum(diffs < 0))}
+            "wins": wins, "losses": losses, "sign_test_p": sign_p}
 
 
 def _paired_line(d: dict, label: str) -> str:
@@ -45,7 +49,7 @@ def _paired_line(d: dict, label: str) -> str:
         else ""
     return (f"- RL − {label} (`{d['against']}`), {d['metric']}, paired over {d['n']} test "
             f"episodes: {d['mean_difference']:+.4g} ± {d['ci95']:.4g}{rel}, {better} in "
-            f"{d['wins']}, lower in {d['losses']}.")
+            f"{d['wins']}, lower in {d['losses']} (sign test p = {d['sign_test_p']:.2g}).")
 
 
 def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation],

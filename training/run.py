@@ -56,17 +56,37 @@ def make_vec_env(cfg: RunConfig, run_dir: Path, resume: bool = False):
     from .callbacks import appending_monitor
 
     env_kwargs = resolve_env_kwargs(cfg.env_kwargs)
+    wrapper = _wrapper_class(cfg.env_wrapper)
     if cfg.env == "semi-active":
+        if wrapper is not None:
+            raise ParameterError("env_wrapper", cfg.env_wrapper, "none for the semi-active env "
+                                 "(trained through the native vector env)")
         venv = SB3VecEnv(gym.make_vec(cfg.env_id, num_envs=cfg.n_envs, **env_kwargs))
     else:
-        venv = DummyVecEnv([lambda: gym.make(cfg.env_id, **env_kwargs).unwrapped]
-                           * cfg.n_envs)
+        def make():
+            env = gym.make(cfg.env_id, **env_kwargs).unwrapped
+            return wrapper(env) if wrapper is not None else env
+
+        venv = DummyVecEnv([make] * cfg.n_envs)
     venv = appending_monitor(venv, run_dir / "monitor.csv", resume)
     venv.seed(cfg.seed)
     if cfg.normalize is not None:
         venv = VecNormalize(venv, gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
                             **cfg.normalize)
     return venv
+
+
+def _wrapper_class(name: str | None):
+    """The env wrapper a hyperparameter entry names ("module.Class", as rl_zoo3 does)."""
+    if name is None:
+        return None
+    import importlib
+
+    module, _, cls = str(name).rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError, ValueError):
+        raise ParameterError("env_wrapper", name, "a class as module.Class") from None
 
 
 def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = False):
@@ -131,6 +151,8 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
     from .report import report
 
     t0 = time.perf_counter()
+    if not (run_dir / "config.json").exists():  # what the run folder is (the report reads it)
+        write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
     venv = make_vec_env(cfg, run_dir, resume)
     start_steps = 0
     if resume:

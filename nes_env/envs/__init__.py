@@ -3,7 +3,8 @@
 Each id's semantics is fixed by its registered keyword arguments: ``AirfoilNES-v0`` keeps
 the original instantaneous, freely powered device (its numbers are reproduced exactly);
 ``AirfoilNES-v1`` is the self-powered device with a first-order response (the class
-defaults).
+defaults). ``AirfoilNESDesign-v0`` maps its action over the whole design ranges;
+``AirfoilNESDesign-v1`` around a reference design (the class defaults).
 """
 
 from __future__ import annotations
@@ -11,13 +12,19 @@ from __future__ import annotations
 import gymnasium as gym
 
 SEMI_ACTIVE_ID = "nes_env/AirfoilNES-v1"
-DESIGN_ID = "nes_env/AirfoilNESDesign-v0"
+DESIGN_ID = "nes_env/AirfoilNESDesign-v1"
 # The registered keyword arguments of each version of the semi-active task.
 SEMI_ACTIVE_VERSIONS = {
     "nes_env/AirfoilNES-v0": {"actuation": "ideal", "actuator_time_constant": 0.0},
     "nes_env/AirfoilNES-v1": {},
 }
-ENV_IDS = (*SEMI_ACTIVE_VERSIONS, DESIGN_ID)
+# ... and of the passive-design task: v0 maps an action over the whole ranges, v1 around the
+# reference design (the env's nes_* keywords).
+DESIGN_VERSIONS = {
+    "nes_env/AirfoilNESDesign-v0": {"centered": False},
+    "nes_env/AirfoilNESDesign-v1": {},
+}
+ENV_IDS = (*SEMI_ACTIVE_VERSIONS, *DESIGN_VERSIONS)
 
 
 def register_envs() -> None:
@@ -31,8 +38,18 @@ def register_envs() -> None:
                 max_episode_steps=1000,
                 kwargs=dict(kwargs),
             )
-    if DESIGN_ID not in gym.registry:
-        gym.register(id=DESIGN_ID, entry_point="nes_env.envs.design:AirfoilNESDesignEnv")
+    for env_id, kwargs in DESIGN_VERSIONS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="nes_env.envs.design:AirfoilNESDesignEnv",
+                         kwargs=dict(kwargs))
+
+
+def design_kwargs(env_id: str, **overrides) -> dict:
+    """The keyword arguments that ``gym.make(env_id, **overrides)`` builds a design env with."""
+    if env_id not in DESIGN_VERSIONS:
+        raise ValueError(f"env_id = {env_id!r} is invalid: valid values "
+                         + ", ".join(DESIGN_VERSIONS))
+    return {**DESIGN_VERSIONS[env_id], **overrides}
 
 
 def semi_active_kwargs(env_id: str, **overrides) -> dict:
@@ -43,5 +60,5 @@ def semi_active_kwargs(env_id: str, **overrides) -> dict:
     return {**SEMI_ACTIVE_VERSIONS[env_id], **overrides}
 
 
-__all__ = ["DESIGN_ID", "ENV_IDS", "SEMI_ACTIVE_ID", "SEMI_ACTIVE_VERSIONS", "register_envs",
-           "semi_active_kwargs"]
+__all__ = ["DESIGN_ID", "DESIGN_VERSIONS", "ENV_IDS", "SEMI_ACTIVE_ID", "SEMI_ACTIVE_VERSIONS",
+           "design_kwargs", "register_envs", "semi_active_kwargs"]

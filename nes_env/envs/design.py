@@ -13,6 +13,7 @@ from gymnasium import spaces, utils
 
 from ..params import NESParams, ParameterError, System
 from ..tasks.config import RANGES, EnvConfig, Range, check_range
+from ..tasks.design import DESIGN_VARIABLES, KEYWORD, DesignSpace, design_variables
 from ..tasks.disturbance import response_gust
 from ..tasks.episode import bare_flutter_speed, draw_condition, start_episode
 from ..tasks.passive import run_passive
@@ -26,33 +27,16 @@ from .common import (
     warn_no_render_mode,
 )
 
-__all__ = ["DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "AirfoilNESDesignEnv",
-           "design_from_action"]
+__all__ = ["DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "AirfoilNESDesignEnv"]
 
 _FEATURE_CLIP = 10.0
 # The design env's own keywords (not EnvConfig's).
-DESIGN_ONLY_KEYWORDS = ("mass_ratio_range", "location_range", "response_duration",
-                        "mass_penalty")
+DESIGN_ONLY_KEYWORDS = ("design", "centered", "mass_ratio_range", "location_range",
+                        "response_duration", "mass_penalty")
 # Keywords of the semi-active device and its observation: meaningless for a passive design.
 DEVICE_KEYWORDS = ("tunable", "actuation", "actuator_time_constant", "storage_efficiency",
                    "storage_capacity", "observe_nes", "observe_gust", "change_weight",
-                   "work_weight", "nes_mass_ratio", "nes_location", "nes_stiffness",
-                   "nes_damping")
-
-
-def design_from_action(action: np.ndarray, mass_ratio_range, location_range,
-                       config: EnvConfig) -> NESParams:
-    """The physical NES an action in [-1, 1]⁴ chooses (each entry mapped linearly onto its
-    range; the stiffness in log10)."""
-    u = 0.5 * (np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) + 1.0)
-    lo_m, hi_m = mass_ratio_range
-    lo_d, hi_d = location_range
-    lk_lo, lk_hi = np.log10(config.stiffness_range)
-    c_lo, c_hi = config.damping_range
-    return NESParams(mass_ratio=float(np.clip(lo_m + u[0] * (hi_m - lo_m), lo_m, hi_m)),
-                     location=float(np.clip(lo_d + u[1] * (hi_d - lo_d), lo_d, hi_d)),
-                     k_n2=float(10.0 ** (lk_lo + u[2] * (lk_hi - lk_lo))),
-                     C_y2=float(c_lo + u[3] * (c_hi - c_lo)))
+                   "work_weight")
 
 
 class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
@@ -60,12 +44,16 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     ## Description
     Passive NES design as a one-step (contextual bandit) problem. `reset` draws a flight
     condition — speed and 1-cosine gust, as in `nes_env/AirfoilNES-v1` — and shows it; the
-    action chooses the NES mass ratio, location, cubic stiffness and damping; `step` flies the
-    wing through the gust and a `response_duration` response with that fixed NES, returns
-    one reward and ends the episode. The NES never changes: it is passive and needs no power.
+    action chooses the NES (its mass ratio, location, cubic stiffness and damping, or the
+    subset `design`); `step` flies the wing through the gust and a `response_duration`
+    response with that fixed NES, returns one reward and ends the episode. The NES never
+    changes: it is passive and needs no power. With `design=("stiffness", "damping")` and
+    the placement of a good passive NES it is the **scheduled NES**: settings tuned to the
+    observed flight condition, held through it.
 
     ## Action Space
-    `Box(-1, 1, (4,), float32)`, each mapped linearly (stiffness: in log10) onto its range:
+    `Box(-1, 1, (k,), float32)`, one entry per variable of `design` in this order (stiffness
+    mapped in log10):
 
     | Num | Action | Min | Max | Unit |
     |-----|--------|-----|-----|------|
@@ -73,6 +61,12 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     | 1 | NES location d (`location_range`, default: the whole chord) | −1−a | 1−a | semichords from the elastic axis |
     | 2 | NES cubic stiffness k_n2 (`stiffness_range`, log scale) | 1e3 | 1e6 | N/m³ |
     | 3 | NES damping C_y2 (`damping_range`) | 0.01 | 2 | N s/m |
+
+    `centered=True` (v1): a = 0 is the reference design — the `nes_mass_ratio`,
+    `nes_location`, `nes_stiffness`, `nes_damping` keywords — and a = ±1 the ends of each
+    range, linearly on either side; a policy that starts near zero starts at the reference.
+    `centered=False` (v0): each variable linearly over its whole range. Variables not in
+    `design` are held at the reference values.
 
     ## Observation Space
     `Box(low, high, float32)`:
@@ -104,42 +98,64 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     Always terminated after the one step; a second step raises `RuntimeError` until `reset`.
 
     ## Arguments
-    `mass_ratio_range` ((0, 0.1)), `location_range` (None: the chord), `response_duration`
-    (10 s, in (0, 600]), `mass_penalty` (2.0), `render_mode` (None, "rgb_array", or
-    "human": a pygame window, the `render` extra), and the wing, reset, limit, reward and
+    `design` (all four variables), `centered` (True), `mass_ratio_range` ((0, 0.1)),
+    `location_range` (None: the chord), `response_duration` (10 s, in (0, 600]),
+    `mass_penalty` (2.0), `render_mode` (None, "rgb_array", or "human": a pygame window, the
+    `render` extra), the reference design `nes_mass_ratio`, `nes_location`,
+    `nes_stiffness`, `nes_damping` (with `centered=False` a keyword of a variable the action
+    chooses is refused: it would be ignored), and the wing, reset, limit, reward and
     disturbance keywords of `AirfoilNES-v1` (the device keywords — `tunable`, `actuation`,
-    ..., `nes_*` — are refused: the action chooses the NES).
+    ... — are refused: the NES is passive).
 
     ## Version History
-    * v0: initial version.
+    * v1: the action is centred on the reference design (`centered=True`); `design` chooses
+      which variables the action sets (the scheduled NES: stiffness and damping).
+    * v0: each variable mapped over its whole range, all four chosen (`centered=False`).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1}
 
-    def __init__(self, *, mass_ratio_range=(0.0, 0.1), location_range=None,
+    def __init__(self, *, design=DESIGN_VARIABLES, centered: bool = True,
+                 mass_ratio_range=(0.0, 0.1), location_range=None,
                  response_duration: float = 10.0, mass_penalty: float = 2.0,
                  render_mode: str | None = None, **kwargs: Any):
-        utils.EzPickle.__init__(self, mass_ratio_range=mass_ratio_range,
+        utils.EzPickle.__init__(self, design=design, centered=centered,
+                                mass_ratio_range=mass_ratio_range,
                                 location_range=location_range,
                                 response_duration=response_duration, mass_penalty=mass_penalty,
                                 render_mode=render_mode, **kwargs)
         refused = sorted(set(kwargs) & set(DEVICE_KEYWORDS))
         if refused:
             raise ParameterError(refused[0], kwargs[refused[0]],
-                                 "not a keyword of the design env (the action chooses the NES)")
+                                 "not a keyword of the design env (the NES is passive)")
+        if not isinstance(centered, bool | np.bool_):
+            raise ParameterError("centered", centered, "True or False")
+        variables = design_variables(design)
+        if not centered:  # a keyword of a chosen variable would be ignored: refuse it
+            unused = sorted(k for v, k in KEYWORD.items() if v in variables and k in kwargs)
+            if unused:
+                raise ParameterError(unused[0], kwargs[unused[0]], "not given for a variable "
+                                     "the action chooses over its whole range "
+                                     "(centered=False)")
         self.config = EnvConfig.from_kwargs(**kwargs)
         wing = self.config.wing_params()
         chord = wing.nes_location_range
-        self.mass_ratio_range = check_range("mass_ratio_range", mass_ratio_range,
-                                            RANGES["nes_mass_ratio"])
-        self.location_range = chord if location_range is None else check_range(
+        mass_ratio_range = check_range("mass_ratio_range", mass_ratio_range,
+                                       RANGES["nes_mass_ratio"])
+        location_range = chord if location_range is None else check_range(
             "location_range", location_range, Range(chord[0], chord[1], "semichords"))
+        self.space = DesignSpace(
+            variables, {"mass_ratio": mass_ratio_range, "location": location_range,
+                        "stiffness": self.config.stiffness_range,
+                        "damping": self.config.damping_range},
+            self.config.nes_params(), bool(centered))
+        self.mass_ratio_range, self.location_range = mass_ratio_range, location_range
         self.response_duration = RANGES["response_duration"].check("response_duration",
                                                                    response_duration)
         self.mass_penalty = RANGES["mass_penalty"].check("mass_penalty", mass_penalty)
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
-        self._window = human_window(self, "nes-env: AirfoilNESDesign-v0")
-        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._window = human_window(self, "nes-env: AirfoilNESDesign")
+        self.action_space = spaces.Box(-1.0, 1.0, (len(variables),), np.float32)
         high = np.array([3.0, 1.0, 1.0] + [_FEATURE_CLIP] * 3, dtype=np.float32)
         low = np.array([0.0, -1.0, 0.0] + [-_FEATURE_CLIP] * 3, dtype=np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -151,9 +167,8 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
         self._last = None
 
     def design_from_action(self, action: np.ndarray) -> NESParams:
-        """The physical NES an action in [-1, 1]⁴ chooses."""
-        return design_from_action(action, self.mass_ratio_range, self.location_range,
-                                  self.config)
+        """The physical NES an action (one entry per chosen variable) chooses."""
+        return self.space.nes(action)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -29,7 +29,7 @@ nes_env/AirfoilNES-v1:
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
 
-nes_env/AirfoilNESDesign-v0:
+nes_env/AirfoilNESDesign-v1:
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -62,7 +62,7 @@ train.py:
         env_kwargs: {tunable: [damping]}
       ideal:           # any change, its work supplied for free (active-equivalent bound)
         env_kwargs: {actuation: ideal}
-  nes_env/AirfoilNESDesign-v0:
+  nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000
     quick:

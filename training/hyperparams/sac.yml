@@ -1,6 +1,8 @@
 # SAC hyperparameters in rl-baselines3-zoo format (see ppo.yml); the default algorithm for the
-# passive-design env (one decision per episode: gamma = 0).
-nes_env/AirfoilNESDesign-v0:
+# passive-design env (one decision per episode: gamma = 0). The design env's action is
+# centred on the best passive design (optimized-passive, spelled out as for AirfoilNES-v1):
+# an untrained policy starts there and learns how to depart from it.
+nes_env/AirfoilNESDesign-v1:
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -15,6 +17,10 @@ nes_env/AirfoilNESDesign-v0:
   normalize: {norm_obs: false, norm_reward: true}
   policy_kwargs: {net_arch: [64, 64]}
   env_kwargs:
+    nes_mass_ratio: 0.05
+    nes_location: 1.6846953040188868
+    nes_stiffness: 69365.93093530522
+    nes_damping: 0.9011520674942305
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
@@ -43,7 +49,7 @@ nes_env/AirfoilNES-v1:
     gust_length_range: [1.0, 2.5]
 
 train.py:
-  nes_env/AirfoilNESDesign-v0:
+  nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000
     quick:
@@ -52,6 +58,12 @@ train.py:
       batch_size: 64
       eval_freq: 300
       checkpoint_freq: 300
+    variants:
+      scheduled:       # the scheduled NES: the placement fixed, k_n2 and C_y2 per condition
+        env_kwargs: {design: [stiffness, damping], mass_penalty: 0.0}
+        env_wrapper: training.wrappers.LogCostReward   # learn from log cost (same optimum)
+        ent_coef: 0.01
+        n_timesteps: 30000
   nes_env/AirfoilNES-v1:
     eval_freq: 50000
     checkpoint_freq: 100000

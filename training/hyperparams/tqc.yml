@@ -1,6 +1,6 @@
 # TQC (sb3-contrib) hyperparameters in rl-baselines3-zoo format (see ppo.yml): SAC with a
 # distributional critic (truncated quantiles), as the zoo trains it.
-nes_env/AirfoilNESDesign-v0:
+nes_env/AirfoilNESDesign-v1:
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -43,7 +43,7 @@ nes_env/AirfoilNES-v1:
     gust_length_range: [1.0, 2.5]
 
 train.py:
-  nes_env/AirfoilNESDesign-v0:
+  nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000
     quick:

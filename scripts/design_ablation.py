@@ -1,0 +1,60 @@
+"""What made the design agent work: the same SAC budget with the first release's action
+mapping (AirfoilNESDesign-v0: each variable over its whole range) and with v1's (centred on
+the best passive design), with and without learning from the log cost, and the scheduled
+NES with and without it.
+
+Run: ``python scripts/design_ablation.py [--out DIR]`` (about 13 minutes on 2 cores: five
+trainings of 20k–30k steps); prints one line per variant of its test-suite result.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from training.config import build_config
+from training.rundir import prepare_run_folder
+from training.run import train
+
+PLACEMENT = ("nes_mass_ratio", "nes_location", "nes_stiffness", "nes_damping")
+
+
+def variants():
+    design = build_config(algo="sac", env="design", seed=0, device="cpu", timesteps=None,
+                          n_envs=None, quick=False)
+    plain = {k: v for k, v in design.env_kwargs.items() if k not in PLACEMENT}
+    yield "v0 mapping (whole ranges)", dataclasses.replace(
+        design, env_id="nes_env/AirfoilNESDesign-v0", env_kwargs=plain)
+    yield "v1 mapping (centred on the best passive design)", design
+    yield "v1 mapping, log cost", dataclasses.replace(
+        design, env_wrapper="training.wrappers.LogCostReward")
+    sched = build_config(algo="sac", env="design", seed=0, device="cpu", timesteps=None,
+                         n_envs=None, quick=False, variant="scheduled")
+    yield "scheduled NES, raw reward", dataclasses.replace(sched, env_wrapper=None)
+    yield "scheduled NES, log cost", sched
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", default=None, help="keep the runs in this folder")
+    args = p.parse_args()
+    root = Path(args.out or tempfile.mkdtemp(prefix="design-ablation-"))
+    rows = []
+    for k, (label, cfg) in enumerate(variants()):
+        run_dir = root / f"run{k}"
+        prepare_run_folder(run_dir, overwrite=True)
+        res = train(cfg, run_dir, progress=False)["rl"]
+        rows.append((label, res))
+        print(f"{label:52s} return {res['return']['mean']:8.1f} ± {res['return']['ci95']:6.1f}  "
+              f"RMS θ {res['rms_theta']['mean']:.4f}  diverged {res['n_diverged']}", flush=True)
+    print(f"runs in {root}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
