@@ -30,6 +30,7 @@ import numpy as np
 from scipy import stats
 
 from nes_env.integrate import final_window
+from nes_env.tasks.episode import wing_flutter_speed
 
 from .rollouts import Rollout
 
@@ -52,6 +53,7 @@ class EpisodeResult:
     steps: int
     outcome: str
     metrics: dict[str, float | None]
+    wing: dict[str, float] | None = None  # the wing drawn (wing_uncertainty), its bare U_f
 
 
 def _envelope(x: np.ndarray, width: int) -> np.ndarray:
@@ -97,8 +99,11 @@ def episode_metrics(r: Rollout) -> EpisodeResult:
         "nes_dissipation": d_nes,
         "nes_dissipation_share": d_nes / (d_nes + d_struct) if d_nes + d_struct > 0 else 0.0,
     }
+    wing = None
+    if r.start.wing:
+        wing = {**r.start.wing, "bare_flutter_speed": wing_flutter_speed(r.config, r.start)}
     return EpisodeResult(r.scenario.name, r.scenario.seed, r.scenario.speed,
-                         r.scenario.gust_amplitude, n - 1, outcome, metrics)
+                         r.scenario.gust_amplitude, n - 1, outcome, metrics, wing)
 
 
 def aggregate(episodes: Sequence[EpisodeResult]) -> dict[str, Any]:

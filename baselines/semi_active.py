@@ -52,6 +52,9 @@ LAWS = {
                            "log_stiffness_high": ("log10 N/m³", None),
                            "damping": ("N s/m", (0.01, 2.0))},
 }
+# What each law reads from the observation (switched-stiffness needs only the NES transducer).
+_OBSERVED = {"groundhook": ("theta", "h_dot", "theta_dot", "y2", "y2_dot"),
+             "switched-stiffness": ("y2", "y2_dot")}
 _SWITCHED = {"groundhook": ("damping_low", "damping_high"),
              "switched-stiffness": ("log_stiffness_low", "log_stiffness_high")}
 
@@ -88,7 +91,11 @@ class SemiActiveLaw:
             raise ParameterError(high, gains[high], f"≥ {low} = {gains[low]} (the law's form)")
         self.__name__ = law
         names = [e.name for e in observation_layout(self.config)]
-        self._col = {k: names.index(k) for k in ("theta", "h_dot", "theta_dot", "y2", "y2_dot")}
+        missing = [k for k in _OBSERVED[law] if k not in names]
+        if missing:
+            raise ParameterError("env_kwargs", self.env_kwargs, f"an observation with "
+                                 f"{', '.join(missing)} for {law} (observation='state')")
+        self._col = {k: names.index(k) for k in _OBSERVED[law]}
         c = self.config
         self._scale = {"h_dot": c.plunge_limit * c.rate_reference,
                        "theta_dot": c.pitch_limit * c.rate_reference,

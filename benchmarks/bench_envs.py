@@ -6,6 +6,8 @@ Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``
 - steps/s of ``gym.make`` single envs (v1: self-powered device with its first-order
   response; v0: the instantaneous ideal device) against ``CartPole-v1``;
 - env-steps/s of the native vector env at 8, 64 and 1024 envs;
+- the same out of the lab (accelerometers, sensor noise, a two-step delay), single and
+  1024 envs, against the state observation;
 - the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
 
 each measured twice: on a quiet machine, and with one busy-looping process per core
@@ -49,8 +51,12 @@ def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
     return n_steps / (time.perf_counter() - t0)
 
 
-def vector_env_rate(num_envs: int, n_steps: int) -> float:
-    venv = gym.make_vec(V1, num_envs=num_envs)
+# A controller out of the lab: accelerometers, sensor noise, a delay of two control steps.
+OUT_OF_LAB = {"observation": "sensors", "sensor_noise": 0.01, "observation_delay": 2}
+
+
+def vector_env_rate(num_envs: int, n_steps: int, **kwargs) -> float:
+    venv = gym.make_vec(V1, num_envs=num_envs, **kwargs)
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float32)
@@ -90,10 +96,12 @@ def measure(quick: bool) -> dict[str, float]:
     n = 5_000 if quick else 30_000
     out = {"CartPole-v1": single_env_rate("CartPole-v1", n),
            f"{V1} (single)": single_env_rate(V1, n),
-           f"{V0} (single)": single_env_rate(V0, n)}
+           f"{V0} (single)": single_env_rate(V0, n),
+           f"{V1} out of lab (single)": single_env_rate(V1, n, **OUT_OF_LAB)}
     for num_envs in (8, 64, 1024):
         steps = max(20, (20_000 if quick else 200_000) // num_envs)
         out[f"vector env, {num_envs} envs"] = vector_env_rate(num_envs, steps)
+    out["vector env, 1024 out of lab"] = vector_env_rate(1024, steps, **OUT_OF_LAB)
     k = 50 if quick else 300
     out["reset, calm [us]"] = 1e6 * reset_cost(k)
     out["reset, Dryden [us]"] = 1e6 * reset_cost(k, turbulence="dryden")
@@ -140,13 +148,16 @@ def main() -> None:
     quiet = measure(args.quick)
     with busy_machine():
         busy = measure(args.quick)
-    print(f"{'':34s} {'quiet':>12s} {'busy':>12s}   busy/quiet")
+    print(f"{'':42s} {'quiet':>12s} {'busy':>12s}   busy/quiet")
     for key in quiet:
         unit = "" if "[us]" in key else " /s"
-        print(f"{key:34s} {quiet[key]:12,.0f} {busy[key]:12,.0f}   {busy[key] / quiet[key]:6.2f}"
+        print(f"{key:42s} {quiet[key]:12,.0f} {busy[key]:12,.0f}   {busy[key] / quiet[key]:6.2f}"
               f"{unit}")
     print(f"single v1 / CartPole (quiet) {quiet[f'{V1} (single)'] / quiet['CartPole-v1']:.2f}, "
           f"v0 / CartPole {quiet[f'{V0} (single)'] / quiet['CartPole-v1']:.2f}")
+    print(f"out of the lab / state observation (quiet): single "
+          f"{quiet[f'{V1} out of lab (single)'] / quiet[f'{V1} (single)']:.2f}, vector 1024 "
+          f"{quiet['vector env, 1024 out of lab'] / quiet['vector env, 1024 envs']:.2f}")
     print(f"reset in turbulence / calm (quiet): Dryden "
           f"{quiet['reset, Dryden [us]'] / quiet['reset, calm [us]']:.2f}, von Karman "
           f"{quiet['reset, von Karman [us]'] / quiet['reset, calm [us]']:.2f}")

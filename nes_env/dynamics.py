@@ -42,6 +42,7 @@ __all__ = [
     "nes_power",
     "nes_power_one",
     "power_terms",
+    "station_accelerations",
 ]
 
 _M1, _IE, _B, _A, _E = P["m1"], P["I_e"], P["b"], P["a"], P["e"]
@@ -121,6 +122,17 @@ def accelerations(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
     """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²]) from Eqs. 1–3 (or 10–12 with p[exact] = 0)."""
     a = accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust)
     return a[0], a[1], a[2]
+
+
+@njit(cache=True)
+def station_accelerations(x_front, x_back, y, p, w_gust):
+    """Vertical accelerations [m/s², positive down] of two chord points ``x_front``,
+    ``x_back`` [m aft of the elastic axis]: what accelerometers there measure. A point at x
+    is at h + x sin θ, so its acceleration is ḧ + x (θ̈ cos θ − θ̇² sin θ)."""
+    h_ddot, theta_ddot, _ = accelerations(y[0], y[1], y[2], y[3], y[4], y[5], p, w_gust)
+    c, s = _trig(y[1], p)
+    rotation = theta_ddot * c - y[4] * y[4] * s
+    return h_ddot + x_front * rotation, h_ddot + x_back * rotation
 
 
 @njit(cache=True, inline="always")

@@ -256,3 +256,16 @@ def test_evaluation_recording(tmp_path):
     assert len(ids) == 24 and ids[0] == "paper-5pct-front-test-00-seed-5000"
     rows = summarize(path)
     assert all(r["length"] >= 1 for r in rows)
+
+
+def test_a_recording_keeps_the_drawn_wing(tmp_path):
+    path = tmp_path / "wing.rrd"
+    env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", wing_uncertainty=0.1,
+                                  max_episode_steps=5), path)
+    _, info = env.reset(seed=2)
+    for _ in range(5):
+        env.step(np.zeros(2, dtype=np.float32))
+    env.close()
+    (rid,) = list_recordings(path)
+    meta = load_episode(path, rid)["meta"]
+    assert meta["wing_k_h0"] == info["wing_k_h0"] and meta["wing_C_theta"] == info["wing_C_theta"]

@@ -15,6 +15,7 @@ from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode, start_workspace
 from ..tasks.observation import observation_bounds
+from ..tasks.sensing import SensorModel
 from ..tasks.step import INFO, INVALID_ACTION, STATUS, WORKSPACE, env_start, env_step
 from .common import (
     EpisodePickle,
@@ -27,6 +28,8 @@ from .common import (
 )
 
 __all__ = ["AirfoilNESEnv", "semi_active_spaces"]
+
+_ROW0 = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its sensor model
 
 
 def semi_active_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
@@ -86,6 +89,24 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     | next | NES damping setting now (normalised as the action) | -1 | 1 | - |
     | last | energy in the store / `storage_capacity` (only if self-powered) | 0 | 1 | J/m |
 
+    With `observation="sensors"` (what is measured on a real section) entries 0–3 are
+    replaced by two accelerometers, A_ref = L_h ω_r² (80 m/s²), z̈ positive down:
+
+    | Num | Observation | Min | Max | Unit before scaling |
+    |-----|-------------|-----|-----|---------------------|
+    | 0 | z̈ at the leading edge (x = −(1 + a) b aft of the elastic axis) / A_ref, clipped | -5 | 5 | m/s² |
+    | 1 | z̈ at the trailing edge (x = (1 − a) b) / A_ref, clipped | -5 | 5 | m/s² |
+
+    and the rest follows as above (y2, ẏ2 from a displacement transducer on the NES). A
+    point x aft of the elastic axis is at h + x sin θ: z̈ = ḧ + x (θ̈ cos θ − θ̇² sin θ).
+    `sensor_noise` σ adds Gaussian noise N(0, σ²) to every measured entry (all but the
+    settings and the store, which the device knows), in the scaled units above, i.e. σ
+    times each sensor's reference scale (L_h, L_θ, L_h ω_r, L_θ ω_r, A_ref, L_y, L_y ω_r,
+    U_f), then clips to the bounds; the noise comes from a child of `self.np_random`
+    spawned at each reset, so it never changes the wing's trajectory or the turbulence.
+    `observation_delay` d: each observation is the one measured d control steps earlier
+    (the episode's first until then).
+
     ## Rewards
     Computed in one place (:func:`nes_env.tasks.reward.reward_terms`), each term in `info`:
     `reward_pitch = −pitch_weight (θ/pitch_limit)²`, `reward_plunge = −plunge_weight
@@ -115,7 +136,12 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     device's store starts empty. `reset_mode="random_state"` instead draws
     h0 ~ U(±initial_plunge_range), θ0 ~ U(±initial_pitch_range), the rest at rest.
     `options` may fix `speed` [1, 100] m/s, `gust_amplitude` [−20, 20] m/s, `gust_length`
-    [0.05, 50] m, `nes_mass_ratio`, `nes_location` for the episode. During the episode (not
+    [0.05, 50] m, `nes_mass_ratio`, `nes_location` for the episode. With
+    `wing_uncertainty` u > 0, each of the wing's m1, I_e, k_h0, k_h1, k_h2, k_θ0, k_θ1, k_θ2,
+    C_h, C_θ, c_s is then multiplied by its own factor ~ U(1 − u, 1 + u) (after the other
+    draws, which are therefore unchanged); the drawn values are in the reset info
+    (`wing_k_h0`, ...), while `flutter_speed` and the observed U/U_f stay the nominal
+    wing's (what the controller knows). During the episode (not
     during the reset gust) the wing flies through `turbulence` ("dryden" or "von_karman",
     σ_w = `turbulence_intensity`, L = `turbulence_scale`; None by default) and any
     `gust_schedule` of 1-cosine gusts [(start s, U_ds m/s, H m), ...]; the turbulence is
@@ -139,7 +165,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     initial settings). Device: `tunable`, `stiffness_range`, `damping_range`, `actuation`
     ("self-powered" or "ideal"), `actuator_time_constant` [s] (default 1/190 s, the
     current-driver response of an MR damper; 0: instantaneous), `storage_efficiency` η
-    (0.8), `storage_capacity` [J/m] (0.5). Observation: `observe_nes`, `observe_gust`.
+    (0.8), `storage_capacity` [J/m] (0.5). Observation: `observe_nes`, `observe_gust`,
+    `observation` ("state" or "sensors"), `sensor_noise` [0, 1], `observation_delay`
+    [0, 100] control steps. Wing uncertainty: `wing_uncertainty` [0, 0.3].
     Integration: `control_dt` (0.01 s), `max_substep` (1 ms). Reset: `speed_range`,
     `gust_amplitude_range`, `gust_length_range`, `reset_mode`, `initial_pitch_range`,
     `initial_plunge_range`. Limits and reward: `pitch_limit`, `plunge_limit`, `nes_stroke`,
@@ -170,7 +198,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         damping_range: tuple[float, float] = (0.01, 2.0),
         actuation: str = "self-powered", actuator_time_constant: float = MR_TIME_CONSTANT,
         storage_efficiency: float = 0.8, storage_capacity: float = 0.5,
-        observe_nes: bool = True, observe_gust: bool = False,
+        observe_nes: bool = True, observe_gust: bool = False, observation: str = "state",
+        sensor_noise: float = 0.0, observation_delay: int = 0,
+        wing_uncertainty: float = 0.0,
         control_dt: float = 0.01, max_substep: float = 1e-3,
         speed_range: tuple[float, float] = (17.5, 19.0),
         gust_amplitude_range: tuple[float, float] = (0.5, 4.0),
@@ -205,6 +235,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._bind_views()
         self._shape = self.action_space.shape
         self._obs_shape = self.observation_space.shape
+        self._sensors = SensorModel(self.config)
         self._control_dt = self.config.control_dt
         self._started = False
         self._terminated = False
@@ -229,6 +260,8 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._windy = bool(self._disturbance)
         obs = np.empty(self._obs_shape, dtype=np.float32)
         env_start(self._ws, self._disturbance.value(0), self._const, obs)
+        if self._sensors:
+            self._sensors.start(0, obs, self.np_random)
         if self._window is not None:
             self.render()
         return obs, {**self._start.info(), **self._step_info(0)}
@@ -247,6 +280,8 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         if status == INVALID_ACTION:
             self._steps -= 1
             checked_action(action, self._shape)  # raises, naming the action
+        if self._sensors:
+            self._sensors.step(_ROW0, obs.reshape(1, -1))
         self._terminated = status != 0
         if self._window is not None:
             self.render()

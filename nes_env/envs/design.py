@@ -35,8 +35,8 @@ DESIGN_ONLY_KEYWORDS = ("design", "centered", "mass_ratio_range", "location_rang
                         "response_duration", "mass_penalty")
 # Keywords of the semi-active device and its observation: meaningless for a passive design.
 DEVICE_KEYWORDS = ("tunable", "actuation", "actuator_time_constant", "storage_efficiency",
-                   "storage_capacity", "observe_nes", "observe_gust", "change_weight",
-                   "work_weight")
+                   "storage_capacity", "observe_nes", "observe_gust", "observation",
+                   "sensor_noise", "observation_delay", "change_weight", "work_weight")
 
 
 class AirfoilNESDesignEnv(gym.Env, EpisodePickle):

@@ -40,6 +40,7 @@ from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode, start_workspace
+from ..tasks.sensing import SensorModel
 from ..tasks.step import INFO, WORKSPACE, env_start, env_step_batch, termination_reason
 from .airfoil_nes import AirfoilNESEnv, semi_active_spaces
 from .common import check_render_mode, checked_action
@@ -103,6 +104,7 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._rewards = np.zeros(n)
         self._status = np.zeros(n, dtype=np.int64)
         self._to_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset at the next step
+        self._sensors = SensorModel(self.config, n)
     # -- one sub-env ----------------------------------------------------------------------
     def _reset_one(self, i: int, options: dict | None) -> None:
         start = sample_episode(self.config, self._rngs[i], options)
@@ -111,6 +113,8 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._disturbances[i] = Disturbance(self.config, start.speed, self._rngs[i])
         env_start(self._WS[i], self._disturbances[i].value(0), self._const, self._obs[i])
+        if self._sensors:
+            self._sensors.start(i, self._obs[i], self._rngs[i])
 
     def _infos(self, index: np.ndarray, status: np.ndarray) -> dict[str, Any]:
         """Gymnasium vector info: one array per key (rows ``index``) and its ``_key`` mask."""
@@ -180,6 +184,8 @@ class AirfoilNESVectorEnv(VectorEnv):
         threads_for(self.num_envs, self._n_sub)
         env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
                        self._rewards, self._status, stepping)
+        if self._sensors:
+            self._sensors.step(np.nonzero(stepping)[0], self._obs)
 
     def _step_same(self, a: np.ndarray):
         n = self.num_envs

@@ -98,6 +98,7 @@ def episode_meta(start, reason: str, meta: dict) -> dict:
     return {**meta, "speed": start.speed, "flutter_speed": start.flutter_speed,
             "gust_amplitude": start.gust_amplitude, "gust_length": start.gust_length,
             "nes_mass_ratio": start.nes_mass_ratio, "nes_location": start.nes_location,
+            **{f"wing_{k}": v for k, v in (start.wing or {}).items()},
             "termination": reason}
 
 

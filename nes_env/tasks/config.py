@@ -29,11 +29,13 @@ from ..params import (
 )
 
 __all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "LIGHT_TURBULENCE", "MODERATE_TURBULENCE",
-           "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range"]
+           "OBSERVATIONS", "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig",
+           "Range", "check_range"]
 
 TUNABLE = ("stiffness", "damping")
 TURBULENCE = (None, "dryden", "von_karman")
 ACTUATION = ("ideal", "self-powered")
+OBSERVATIONS = ("state", "sensors")
 LIGHT_TURBULENCE = 0.5     # σ_w [m/s], light turbulence at low altitude (default)
 MODERATE_TURBULENCE = 1.5  # σ_w [m/s], moderate turbulence
 RESET_MODES = ("gust", "random_state")
@@ -87,6 +89,9 @@ RANGES: dict[str, Range] = {
     "turbulence_intensity": Range(0.0, 10.0, "m/s"),
     "turbulence_scale": Range(1.0, 1e4, "m"),
     "gust_start": Range(0.0, 3600.0, "s"),
+    "sensor_noise": Range(0.0, 1.0, "of each sensor's full scale"),
+    "observation_delay": Range(0, 100, "control steps"),
+    "wing_uncertainty": Range(0.0, 0.3, "relative"),
     "response_duration": Range(0.0, 600.0, "s", low_open=True),
     "mass_penalty": Range(0.0, 1e6),
 }
@@ -156,6 +161,10 @@ class EnvConfig:
     storage_capacity: float = 0.5
     observe_nes: bool = True
     observe_gust: bool = False
+    observation: str = "state"
+    sensor_noise: float = 0.0
+    observation_delay: int = 0
+    wing_uncertainty: float = 0.0
     control_dt: float = 0.01
     max_substep: float = 1e-3
     speed_range: tuple[float, float] = (17.5, 19.0)
@@ -186,6 +195,11 @@ class EnvConfig:
         _choice("reset_mode", self.reset_mode, RESET_MODES)
         _choice("actuation", self.actuation, ACTUATION)
         _choice("turbulence", self.turbulence, TURBULENCE)
+        _choice("observation", self.observation, OBSERVATIONS)
+        if isinstance(self.observation_delay, bool) or not isinstance(self.observation_delay,
+                                                                      int | np.integer):
+            raise ParameterError("observation_delay", self.observation_delay,
+                                 "an integer number of control steps in [0, 100]")
         set_(self, "tunable", _tunable(self.tunable))
         for name in ("observe_nes", "observe_gust"):
             set_(self, name, _flag(name, getattr(self, name)))
@@ -201,7 +215,8 @@ class EnvConfig:
             if f.name in RANGES and f.name not in PAIRS and not (
                     value is None and f.name in OPTIONAL):
                 value = RANGES[f.name].check(f.name, value)
-                set_(self, f.name, int(value) if f.name == "horizon_steps" else value)
+                set_(self, f.name, int(value) if f.name in ("horizon_steps", "observation_delay")
+                     else value)
         set_(self, "nes_location", check_value("nes_location", self.nes_location,
                                                unit="semichords"))
         for name, limit in (("initial_pitch_range", "pitch_limit"),
@@ -212,6 +227,16 @@ class EnvConfig:
                                      "start inside the structural limits)")
         set_(self, "gust_schedule", _schedule(self.gust_schedule))
         self.system()  # validates the wing, NES, model and NES location
+        self._check_uncertain_wing()
+
+    def _check_uncertain_wing(self) -> None:
+        """Every wing ``wing_uncertainty`` can draw has a positive-definite mass matrix:
+        I_e (1 − u) > m1 (1 + u) e² (the springs stay positive since u < 1)."""
+        u, wing = self.wing_uncertainty, self.wing_params()
+        if wing.I_e * (1.0 - u) <= wing.m1 * (1.0 + u) * wing.e ** 2:
+            limit = (wing.I_e - wing.m1 * wing.e ** 2) / (wing.I_e + wing.m1 * wing.e ** 2)
+            raise ParameterError("wing_uncertainty", u, f"[0, {limit:.4g}) for this wing "
+                                 "(I_e (1 − u) > m1 (1 + u) e²)")
 
     # -- derived -------------------------------------------------------------------------
     def wing_params(self) -> WingParams:
@@ -274,6 +299,7 @@ class EnvConfig:
         limited to ``episode_limit`` steps (None: unknown)."""
         lk_lo, lk_hi = np.log10(self.stiffness_range)
         tau = self.actuator_time_constant
+        wing = self.wing_params()
         return CONST.pack(
             tune_stiffness="stiffness" in self.tunable, tune_damping="damping" in self.tunable,
             log_stiffness_low=lk_lo, log_stiffness_high=lk_hi,
@@ -285,7 +311,10 @@ class EnvConfig:
             failure_step_cost=self.failure_step_cost,
             horizon_steps=self.horizon(episode_limit),
             observe_nes=self.observe_nes, observe_gust=self.observe_gust,
-            observe_store=self.observe_store, self_powered=self.self_powered,
+            observe_store=self.observe_store, observe_sensors=self.observation == "sensors",
+            station_front=(-1.0 - wing.a) * wing.b, station_back=(1.0 - wing.a) * wing.b,
+            acceleration_reference=self.plunge_limit * self.rate_reference ** 2,
+            self_powered=self.self_powered,
             storage_efficiency=self.storage_efficiency,
             storage_capacity=self.storage_capacity,
             actuator_decay=math.exp(-self.dt / tau) if tau > 0.0 else 0.0,
@@ -351,6 +380,10 @@ CONST = Layout("const", [
     Field("failure_step_cost", doc="cost of each step of the horizon lost to a termination"),
     Field("horizon_steps", doc="the steps the terminal cost counts to"),
     Field("observe_nes"), Field("observe_gust"), Field("observe_store"),
+    Field("observe_sensors", doc="1: accelerometers at two chord stations, not the state"),
+    Field("station_front", "m", "the front accelerometer, aft of the elastic axis"),
+    Field("station_back", "m", "the back accelerometer, aft of the elastic axis"),
+    Field("acceleration_reference", "m/s²", "the accelerations' scale"),
     Field("self_powered", doc="1: stiffening is paid from the device's store"),
     Field("storage_efficiency", doc="share of the absorbed work that reaches the store"),
     Field("storage_capacity", "J/m"),

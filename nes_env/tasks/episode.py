@@ -10,7 +10,7 @@ with s reproduces the single env seeded with s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -18,15 +18,21 @@ import numpy as np
 from ..analysis.flutter import flutter_speed
 from ..gusts import OneMinusCosineGust
 from ..integrate import advance, gust_samples
-from ..params import P, NESParams, ParameterError, System, check_value
+from ..params import NO_NES, P, NESParams, ParameterError, System, WingParams, check_value
 from .config import RANGES, EnvConfig
 from .device import initial_physical_settings, initial_settings
 from .step import WORKSPACE
 
-__all__ = ["OPTION_KEYS", "EpisodeStart", "FlightCondition", "bare_flutter_speed",
-           "draw_condition", "sample_episode", "start_episode", "start_workspace"]
+__all__ = ["OPTION_KEYS", "UNCERTAIN_WING", "EpisodeStart", "FlightCondition",
+           "bare_flutter_speed", "draw_condition", "episode_wing", "sample_episode",
+           "start_episode", "start_workspace", "wing_flutter_speed"]
 
 OPTION_KEYS = ("speed", "gust_amplitude", "gust_length", "nes_mass_ratio", "nes_location")
+# The wing's structural parameters that ``wing_uncertainty`` spreads, each by an independent
+# factor U(1 − u, 1 + u) drawn at every reset: masses, springs, damping, c_s. (The NES mass
+# m2 stays as designed, mass_ratio × the nominal m1.)
+UNCERTAIN_WING = ("m1", "I_e", "k_h0", "k_h1", "k_h2", "k_theta0", "k_theta1", "k_theta2",
+                  "C_h", "C_theta", "cs")
 _OPTION_RANGES = {"speed": RANGES["speed_range"], "gust_amplitude": RANGES["gust_amplitude_range"],
                   "gust_length": RANGES["gust_length_range"],
                   "nes_mass_ratio": RANGES["nes_mass_ratio"]}
@@ -56,8 +62,10 @@ class EpisodeStart:
     state: np.ndarray
     gust_duration: float
     gust_diverged: bool
+    wing: dict[str, float] | None = None  # the drawn wing (wing_uncertainty > 0), else None
 
     def info(self) -> dict[str, float | bool]:
+        wing = {f"wing_{k}": v for k, v in self.wing.items()} if self.wing else {}
         return {
             "speed": self.speed,
             "flutter_speed": self.flutter_speed,
@@ -68,13 +76,15 @@ class EpisodeStart:
             "gust_diverged": self.gust_diverged,
             "nes_mass_ratio": self.nes_mass_ratio,
             "nes_location": self.nes_location,
+            **wing,
         }
 
 
 @dataclass(frozen=True)
 class FlightCondition:
     """What ``reset`` draws: speed [m/s], gust peak [m/s] and gradient [m], NES placement,
-    and the uniform numbers in [-1, 1] for a random initial (h, θ)."""
+    the uniform numbers in [-1, 1] for a random initial (h, θ) and the factors of the
+    :data:`UNCERTAIN_WING` parameters (empty: the nominal wing)."""
 
     speed: float
     gust_amplitude: float
@@ -82,6 +92,7 @@ class FlightCondition:
     nes_mass_ratio: float
     nes_location: float
     unit_start: tuple[float, float]
+    wing_factors: tuple[float, ...] = ()
 
 
 def _option(options: dict, key: str, default: float) -> float:
@@ -98,7 +109,8 @@ def draw_condition(config: EnvConfig, rng: np.random.Generator,
     """Draw speed and gust from ``rng``; ``options`` fix any of them, or the NES placement.
 
     The draws are made in the same order whatever the options, so fixing one quantity does
-    not shift the others.
+    not shift the others; the wing's factors (``wing_uncertainty`` > 0 only) come last, so
+    a nominal wing draws exactly what it always did.
     """
     if options is not None and not isinstance(options, dict):
         raise ParameterError("options", options, "a dict of reset options ("
@@ -112,13 +124,16 @@ def draw_condition(config: EnvConfig, rng: np.random.Generator,
     amplitude = rng.uniform(*config.gust_amplitude_range)
     length = rng.uniform(*config.gust_length_range)
     unit_start = rng.uniform(-1.0, 1.0, size=2)
+    u = config.wing_uncertainty
+    factors = rng.uniform(1.0 - u, 1.0 + u, size=len(UNCERTAIN_WING)) if u > 0.0 else ()
     return FlightCondition(
         speed=_option(options, "speed", float(speed)),
         gust_amplitude=_option(options, "gust_amplitude", float(amplitude)),
         gust_length=_option(options, "gust_length", float(length)),
         nes_mass_ratio=_option(options, "nes_mass_ratio", config.nes_mass_ratio),
         nes_location=_option(options, "nes_location", config.nes_location),
-        unit_start=(float(unit_start[0]), float(unit_start[1])))
+        unit_start=(float(unit_start[0]), float(unit_start[1])),
+        wing_factors=tuple(float(f) for f in factors))
 
 
 def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams | None = None,
@@ -129,13 +144,19 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
     with the NES at its initial settings, or the physical ``nes`` (passive designs); the
     episode starts when the gust has passed. ``"random_state"``: h0 ~ U(±initial_plunge_range),
     θ0 ~ U(±initial_pitch_range), all else at rest. ``flutter``: the U_f [m/s] to report;
-    by default that of the NES at this placement with the constructor's settings (cached).
+    by default that of the NES at this placement with the constructor's settings (cached),
+    on the nominal wing: what the controller is told, whatever wing the episode draws.
     """
     if nes is None:
         system = config.system(condition.nes_mass_ratio, condition.nes_location)
     else:
         system = System(config.wing_params(), nes, config.model)
     p = system.pack(condition.speed)
+    wing = None
+    if condition.wing_factors:
+        for name, factor in zip(UNCERTAIN_WING, condition.wing_factors, strict=True):
+            p[P[name]] *= factor
+        wing = {name: float(p[P[name]]) for name in UNCERTAIN_WING}
     if nes is None:  # a tunable setting starts where its action maps the initial value;
         # a setting that is not tunable is used exactly as given
         k0, c0 = initial_physical_settings(config)
@@ -162,7 +183,21 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
                         flutter_speed=flutter if flutter is not None else _flutter_speed(
                             config.system(system.nes.mass_ratio, system.nes.location)),
                         params=p, state=state,
-                        gust_duration=duration, gust_diverged=bool(diverged))
+                        gust_duration=duration, gust_diverged=bool(diverged), wing=wing)
+
+
+def episode_wing(config: EnvConfig, start: EpisodeStart) -> WingParams:
+    """The wing an episode flies: the configured one, or the one ``wing_uncertainty`` drew."""
+    wing = config.wing_params()
+    return replace(wing, **start.wing) if start.wing else wing
+
+
+def wing_flutter_speed(config: EnvConfig, start: EpisodeStart) -> float:
+    """U_f [m/s] of the episode's wing without NES: the nominal :func:`bare_flutter_speed`,
+    or that of the wing drawn by ``wing_uncertainty`` (computed anew: ~20 ms)."""
+    if not start.wing:
+        return bare_flutter_speed(config)
+    return flutter_speed(System(episode_wing(config, start), NO_NES, config.model)).speed
 
 
 def sample_episode(config: EnvConfig, rng: np.random.Generator,

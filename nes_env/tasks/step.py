@@ -72,7 +72,7 @@ _R0, _R1 = INFO_BLOCKS["reward"].start, INFO_BLOCKS["reward"].stop
 _D0, _D1 = INFO_BLOCKS["device"].start, INFO_BLOCKS["device"].stop
 _LEDGER0 = _I.aero_work  # aero_work, structural_dissipation, nes_dissipation: the ledger
 _Y0, _P0, _S0, _M0 = _W.state, _W.params, _W.settings, _W.command
-_U, _KN2, _CY2 = P["U"], P["k_n2"], P["C_y2"]
+_KN2, _CY2 = P["k_n2"], P["C_y2"]
 _N_INFO = INFO.size
 
 
@@ -137,7 +137,7 @@ def step_one(ws, action, steps_done, const, gust, obs):
     device.settle(p, settings, cmd, at_command, const)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
-    observe(y, settings, store[0], ws[_W.speed_ratio], w_end / p[_U], const, obs)
+    observe(y, p, settings, store[0], ws[_W.speed_ratio], w_end, const, obs)
     reward = reward_terms(y, change, dev[_I.actuator_work_injected - _D0], status != 0,
                           steps_done, const, info[_R0:_R1])
     energy_terms(y, p, w_end, info)
@@ -151,7 +151,7 @@ def env_start(ws, w_gust, const, obs):
     info = ws[_W.info:_W.info + _N_INFO]
     info[:] = 0.0
     store = ws[_W.store:_W.store + 1]
-    observe(y, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_gust / p[_U], const, obs)
+    observe(y, p, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_gust, const, obs)
     device.report(p, store, info[_D0:_D1])
     energy_terms(y, p, w_gust, info)
 
