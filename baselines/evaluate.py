@@ -86,15 +86,16 @@ def design_choices(policy: DesignPolicy, scenarios: Sequence[Scenario],
                    env_kwargs: dict | None = None, env_id: str = DESIGN_ID) -> list[NESParams]:
     """The NES the design policy picks for each scenario (its flight condition as observed
     by the design env ``env_id``, reset with the scenario's seed and options)."""
-    from nes_env.envs.design import AirfoilNESDesignEnv
+    from nes_env.envs.design import DEVICE_KEYWORDS, AirfoilNESDesignEnv
 
     envs: dict[tuple, AirfoilNESDesignEnv] = {}
     obs, owners = [], []
     for sc in scenarios:
         key = repr(sorted(sc.env_kwargs().items()))
-        if key not in envs:
-            envs[key] = AirfoilNESDesignEnv(**design_kwargs(
-                env_id, **{**(env_kwargs or {}), **sc.env_kwargs()}))
+        if key not in envs:  # the design is passive: a scenario's sensor noise does not apply
+            kwargs = {k: v for k, v in {**(env_kwargs or {}), **sc.env_kwargs()}.items()
+                      if k not in DEVICE_KEYWORDS}
+            envs[key] = AirfoilNESDesignEnv(**design_kwargs(env_id, **kwargs))
         obs.append(envs[key].reset(seed=sc.seed, options=sc.options())[0])
         owners.append(envs[key])
     k = owners[0].action_space.shape[0]

@@ -2,8 +2,11 @@
 
 A suite file (JSON) holds ``{"version": int, "suites": {name: [scenario, ...]}}``; each
 scenario fixes the wing preset, c_s, flight speed [m/s], 1-cosine gust peak [m/s] and
-gradient [m], turbulence (null until turbulence models exist), duration [s] and seed. The
-package ships ``baselines/suites/v1.json`` with a ``train`` and a ``test`` suite.
+gradient [m], turbulence (null, or a model, σ_w and L), duration [s] and seed, and
+optionally (0 when absent) the spread of the wing drawn from the seed and the sensors'
+noise. The package ships ``baselines/suites/v2.json`` (the default: ``train`` and
+``test``, and the ``stress`` suite, written by ``scripts/make_suites.py``) and ``v1.json``
+(the same ``train`` and ``test``, as first released).
 """
 
 from __future__ import annotations
@@ -14,10 +17,14 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from nes_env.params import WING_PRESETS
+from nes_env.tasks.config import RANGES
 
 __all__ = ["DEFAULT_SUITE_FILE", "Scenario", "SuiteError", "load_suite"]
 
-DEFAULT_SUITE_FILE = Path(__file__).with_name("suites") / "v1.json"
+DEFAULT_SUITE_FILE = Path(__file__).with_name("suites") / "v2.json"
+# Optional scenario fields (0 when absent: the v1 scenarios), with their env keyword's range.
+OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
+              "sensor_noise": RANGES["sensor_noise"]}
 
 
 class SuiteError(ValueError):
@@ -35,14 +42,20 @@ class Scenario:
     duration: float        # [s]
     seed: int
     turbulence: dict | None = None
+    wing_uncertainty: float = 0.0  # relative spread of the wing drawn from the seed
+    sensor_noise: float = 0.0      # on an active policy's measured observations
 
     def env_kwargs(self) -> dict:
-        """Env keyword arguments this scenario fixes: wing, c_s and its turbulence."""
+        """Env keyword arguments this scenario fixes: wing, c_s, its turbulence, and (when
+        not zero) the spread of its wing and the noise of the sensors."""
         kw = {"wing": self.wing, "cs": self.cs}
         if self.turbulence is not None:
             kw.update(turbulence=self.turbulence["model"],
                       turbulence_intensity=float(self.turbulence["intensity"]),
                       turbulence_scale=float(self.turbulence["scale"]))
+        for name in OUT_OF_LAB:
+            if getattr(self, name):
+                kw[name] = getattr(self, name)
         return kw
 
     def options(self) -> dict[str, float]:
@@ -70,7 +83,7 @@ def _scenario(where: str, raw: dict) -> Scenario:
     if not isinstance(raw, dict):
         raise SuiteError(f"{where}: a scenario must be an object, got {raw!r}")
     known = {"name", "wing", "cs", "speed", "gust_amplitude", "gust_length", "duration", "seed",
-             "turbulence"}
+             "turbulence", *OUT_OF_LAB}
     unknown = sorted(set(raw) - known)
     if unknown:
         raise SuiteError(f"{where}: unknown field '{unknown[0]}' "
@@ -103,7 +116,20 @@ def _scenario(where: str, raw: dict) -> Scenario:
                               "in (0, 600] s")),
         seed=int(_field(where, raw, "seed", int, lambda v: v >= 0, "a non-negative integer")),
         turbulence=dict(turbulence) if turbulence is not None else None,
+        **{name: _out_of_lab(where, raw, name) for name in OUT_OF_LAB},
     )
+
+
+def _out_of_lab(where: str, raw: dict, name: str) -> float:
+    """An optional out-of-the-lab field: 0 when absent, else within its env keyword's range."""
+    if name not in raw:
+        return 0.0
+    valid = OUT_OF_LAB[name]
+    try:
+        return valid.check(name, raw[name])
+    except ValueError:
+        raise SuiteError(f"{where}: field '{name}' = {raw[name]!r} is invalid: valid "
+                         f"[{valid.low:g}, {valid.high:g}]") from None
 
 
 def load_suite(name: str, path: str | Path | None = None) -> tuple[list[Scenario], int]:

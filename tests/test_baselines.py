@@ -27,7 +27,7 @@ from nes_env.params import NO_NES, NESParams, System, wing_preset
 def test_shipped_suites_are_distinct_and_cover_the_regimes():
     train, v = load_suite("train")
     test, _ = load_suite("test")
-    assert v == 1 and len(train) >= 20 and len(test) >= 20
+    assert v == 2 and len(train) >= 20 and len(test) >= 20
     assert not {s.seed for s in train} & {s.seed for s in test}
     u_f = flutter_speed(System(wing_preset("subcritical"))).speed
     for suite in (train, test):
@@ -35,6 +35,39 @@ def test_shipped_suites_are_distinct_and_cover_the_regimes():
         assert min(speeds) < u_f < max(speeds)  # bistable region and flutter
         amps = [s.gust_amplitude for s in suite]
         assert min(amps) <= 1.0 and max(amps) >= 3.5  # small to large gusts
+
+
+def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
+    """v2 is what scripts/make_suites.py writes; its train and test are v1's bit for bit
+    (their env keywords too); the stress suite leaves the training conditions."""
+    import importlib.util
+    from pathlib import Path
+
+    from baselines.suites import DEFAULT_SUITE_FILE
+
+    script = Path(__file__).parents[1] / "scripts" / "make_suites.py"
+    spec = importlib.util.spec_from_file_location("make_suites", script)
+    make = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make)
+    assert json.loads(DEFAULT_SUITE_FILE.read_text()) == make.suites_v2()
+    v1 = DEFAULT_SUITE_FILE.with_name("v1.json")
+    for name in ("train", "test"):
+        old, new = load_suite(name, v1)[0], load_suite(name)[0]
+        assert old == new and [s.env_kwargs() for s in old] == [s.env_kwargs() for s in new]
+        assert all(set(s.env_kwargs()) == {"wing", "cs"} for s in new)
+    stress, version = load_suite("stress")
+    train = load_suite("train")[0]
+    train_speeds = [s.speed for s in train]
+    assert version == 2 and len(stress) == 24
+    assert all(s.duration == 20.0 and s.turbulence is not None for s in stress)
+    speeds = [s.speed for s in stress]
+    assert min(speeds) < min(train_speeds) and max(speeds) > max(train_speeds)
+    assert {s.turbulence["model"] for s in stress} == {"dryden", "von_karman"}
+    assert {s.turbulence["intensity"] for s in stress} == {0.5, 1.0, 1.5}
+    perturbed = [s for s in stress if s.wing_uncertainty > 0]
+    assert len(perturbed) == 12 and all(s.sensor_noise > 0 for s in perturbed)
+    assert perturbed[0].env_kwargs()["wing_uncertainty"] == 0.1
+    assert not {s.seed for s in stress} & {s.seed for s in train + load_suite("test")[0]}
 
 
 def _write_suite(tmp_path, scenario_patch=None, drop=None):
@@ -54,7 +87,9 @@ def _write_suite(tmp_path, scenario_patch=None, drop=None):
     [({"speed": -3.0}, None, "speed"), ({"wing": "glider"}, None, "wing"),
      ({"seed": 1.5}, None, "seed"), ({}, "gust_length", "gust_length"),
      ({"speeed": 1.0}, None, "speeed"), ({"duration": "long"}, None, "duration"),
-     ({"turbulence": {"kind": "dryden"}}, None, "turbulence")],
+     ({"turbulence": {"kind": "dryden"}}, None, "turbulence"),
+     ({"sensor_noise": 2.0}, None, "sensor_noise"),
+     ({"wing_uncertainty": "some"}, None, "wing_uncertainty")],
 )
 def test_bad_suite_file_names_the_field(tmp_path, patch, drop, field):
     path = _write_suite(tmp_path, patch, drop)

@@ -229,5 +229,5 @@ def test_classical_laws_read_only_what_the_sensors_give():
     env = gym.make(ID, **sensors)
     obs, _ = env.reset(seed=1)
     assert env.action_space.contains(law(obs)[0])
-    with pytest.raises(ValueError, match="h_dot.*groundhook"):
+    with pytest.raises(ValueError, match=r"h_dot.*groundhook"):
         SemiActiveLaw("groundhook", named_config("groundhook")["gains"], sensors)

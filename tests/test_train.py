@@ -9,6 +9,7 @@ from training.run import latest_checkpoint, main
 
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
+           "evaluations_test.json", "evaluations_stress.json",
            "learning_curve.png", "comparison.png", "timeseries.png", "rollouts.rrd")
 
 
@@ -31,9 +32,14 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",
                                          "optimized-passive"}
     assert results["improvement_over_best_passive"]["n"] == 24
+    stress = results["stress"]  # the same comparisons, against the same best passive NES
+    assert stress["improvement_over_best_passive"]["n"] == 24
+    assert stress["improvement_over_best_passive"]["against"] == results["best_passive"]
+    assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
     assert "| rl-ppo |" in table and "best passive baseline" in table
+    assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
 

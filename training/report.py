@@ -2,8 +2,8 @@
 
 :func:`report` evaluates the run's best model (as ``python -m baselines evaluate --policy
 RUN_DIR`` does) and every named baseline — passive NES and classical semi-active laws — on
-the test suite, and writes ``results.md``, ``results.json``, ``evaluations_test.json``, the
-plots and ``rollouts.rrd``, each atomically.
+the test and the stress suites, and writes ``results.md``, ``results.json``,
+``evaluations_{test,stress}.json``, the plots and ``rollouts.rrd``, each atomically.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from baselines.evaluate import Evaluation
 from baselines.report import markdown_table
 from nes_env.files import save_figure, write_text
 
-__all__ = ["learning_curve", "paired_difference", "report", "results_markdown",
-           "timeseries_plot"]
+__all__ = ["REPORT_SUITES", "learning_curve", "paired_difference", "report",
+           "results_markdown", "timeseries_plot"]
 
 
 def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> dict:
@@ -43,11 +43,11 @@ def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> d
             "wins": wins, "losses": losses, "sign_test_p": sign_p}
 
 
-def _paired_line(d: dict, label: str) -> str:
+def _paired_line(d: dict, label: str, suite: str = "test") -> str:
     better = "RL better" if d["metric"] == "return" else "RL higher"
     rel = f" ({100 * d['relative']:+.1f} % of its magnitude)" if d["relative"] is not None \
         else ""
-    return (f"- RL − {label} (`{d['against']}`), {d['metric']}, paired over {d['n']} test "
+    return (f"- RL − {label} (`{d['against']}`), {d['metric']}, paired over {d['n']} {suite} "
             f"episodes: {d['mean_difference']:+.4g} ± {d['ci95']:.4g}{rel}, {better} in "
             f"{d['wins']}, lower in {d['losses']} (sign test p = {d['sign_test_p']:.2g}).")
 
@@ -57,7 +57,7 @@ def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation],
     lines = [header, "", markdown_table([rl, *baselines])]
     if rl.note:
         lines.append(f"Note: {rl.note}.")
-    lines += [_paired_line(d, label) for label, d in comparisons]
+    lines += [_paired_line(d, label, rl.suite) for label, d in comparisons]
     return "\n".join(lines) + "\n"
 
 
@@ -126,41 +126,79 @@ def timeseries_plot(rl: Evaluation, best: Evaluation, path: Path) -> tuple[Path,
     return save_figure(fig, path, overwrite=True), sc.name
 
 
-def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress: bool) -> dict:
-    """Evaluate the best model and every baseline on the test suite; write the outputs."""
-    from tqdm.auto import tqdm
+# The suites a run is reported on: the test suite (the run's headline) and the stress suite
+# (longer episodes, speeds outside training, turbulence, perturbed wings, noisy sensors).
+REPORT_SUITES = ("test", "stress")
 
+
+def _suite_evaluations(run_dir: Path, cfg, suite: str, bar) -> tuple[Evaluation, list]:
+    """The run's best model and every named baseline on one suite."""
     from baselines.configs import all_config_names
-    from baselines.evaluate import evaluate, record_evaluations
-    from baselines.report import comparison_chart, write_json
+    from baselines.evaluate import evaluate
 
     from .run import rl_name
 
-    t0 = time.perf_counter()
-    names = all_config_names()
-    bar = tqdm(total=len(names) + 1, desc="evaluating on the test suite", disable=not progress)
-    rl = evaluate(run_dir, "test", name=rl_name(cfg), keep_rollouts=True)
+    rl = evaluate(run_dir, suite, name=rl_name(cfg), keep_rollouts=suite == "test")
     bar.update()
     evals = []
-    for name in names:
-        evals.append(evaluate(name, "test", keep_rollouts=True))
+    for name in all_config_names():
+        evals.append(evaluate(name, suite, keep_rollouts=suite == "test"))
         bar.update()
+    return rl, evals
+
+
+def _comparisons(rl: Evaluation, evals: Sequence[Evaluation], best_passive: str
+                 ) -> list[tuple[str, dict]]:
+    """RL against the best passive NES (return and RMS θ), no NES, and each law."""
+    by_name = {e.policy: e for e in evals}
+    out = [("the best passive baseline", paired_difference(rl, by_name[best_passive])),
+           ("the best passive baseline",
+            paired_difference(rl, by_name[best_passive], "rms_theta")),
+           ("no NES", paired_difference(rl, by_name["no-nes"]))]
+    out += [(f"the {e.policy} law", paired_difference(rl, e)) for e in evals
+            if e.kind == "semi-active"]
+    return out
+
+
+def _summary(rl: Evaluation, evals: Sequence[Evaluation], comparisons: list) -> dict:
+    laws = [e for e in evals if e.kind == "semi-active"]
+    return {"rl": rl.aggregate,
+            "improvement_over_best_passive": comparisons[0][1],
+            "rms_theta_vs_best_passive": comparisons[1][1],
+            "improvement_over_no_nes": comparisons[2][1],
+            "vs_semi_active_laws": {e.policy: d for (_, d), e in zip(comparisons[3:], laws,
+                                                                     strict=True)},
+            "baselines": {e.policy: e.aggregate for e in evals}}
+
+
+def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress: bool) -> dict:
+    """Evaluate the best model and every baseline on the test and the stress suites; write
+    the outputs. The best passive baseline is chosen on the test suite and compared with
+    on both (choosing it on the stress suite would pick with hindsight)."""
+    from tqdm.auto import tqdm
+
+    from baselines.configs import all_config_names
+    from baselines.evaluate import record_evaluations
+    from baselines.report import comparison_chart, write_json
+
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(REPORT_SUITES) * (len(all_config_names()) + 1),
+               desc="evaluating on the test and stress suites", disable=not progress)
+    suites = {suite: _suite_evaluations(run_dir, cfg, suite, bar) for suite in REPORT_SUITES}
     bar.close()
+    rl, evals = suites["test"]
     passive = [e for e in evals if e.kind == "passive" and e.policy != "no-nes"]
     best_passive = max(passive, key=lambda e: e.aggregate["return"]["mean"])
-    none = next(e for e in evals if e.policy == "no-nes")
-    laws = [e for e in evals if e.kind == "semi-active"]
-    comparisons = [("the best passive baseline", paired_difference(rl, best_passive)),
-                   ("the best passive baseline",
-                    paired_difference(rl, best_passive, "rms_theta")),
-                   ("no NES", paired_difference(rl, none))]
-    comparisons += [(f"the {e.policy} law", paired_difference(rl, e)) for e in laws]
     device = f"{cfg.env_id}" + (f", variant {cfg.variant}" if cfg.variant else "")
     header = (f"# {cfg.algo.upper()} on `{device}` (seed {cfg.seed}, {cfg.n_timesteps} steps, "
               f"{cfg.n_envs} envs) vs the passive NES and the classical semi-active laws")
-    write_text(run_dir / "results.md", results_markdown(rl, evals, comparisons, header),
-               overwrite=True)
-    write_json(run_dir / "evaluations_test.json", [rl, *evals], overwrite=True)
+    sections, summaries = [header], {}
+    for suite, (rl_s, evals_s) in suites.items():
+        comparisons = _comparisons(rl_s, evals_s, best_passive.policy)
+        summaries[suite] = _summary(rl_s, evals_s, comparisons)
+        sections.append(results_markdown(rl_s, evals_s, comparisons, f"## The {suite} suite"))
+        write_json(run_dir / f"evaluations_{suite}.json", [rl_s, *evals_s], overwrite=True)
+    write_text(run_dir / "results.md", "\n".join(sections), overwrite=True)
     learning_curve(run_dir, run_dir / "learning_curve.png")
     comparison_chart(run_dir / "comparison.png", [rl, *evals], overwrite=True)
     _, scenario = timeseries_plot(rl, best_passive, run_dir / "timeseries.png")
@@ -173,12 +211,7 @@ def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress:
         "resumed_from_step": start_steps,
         "train_seconds": round(train_seconds, 1),
         "report_seconds": round(time.perf_counter() - t0, 1),
-        "rl": rl.aggregate, "best_passive": best_passive.policy,
-        "improvement_over_best_passive": comparisons[0][1],
-        "rms_theta_vs_best_passive": comparisons[1][1],
-        "improvement_over_no_nes": comparisons[2][1],
-        "vs_semi_active_laws": {e.policy: d for (_, d), e in zip(comparisons[3:], laws,
-                                                                 strict=True)},
-        "baselines": {e.policy: e.aggregate for e in evals},
+        **summaries["test"], "best_passive": best_passive.policy,
+        "stress": summaries["stress"],
         "timeseries_scenario": scenario,
     }

@@ -89,9 +89,9 @@ RANGES: dict[str, Range] = {
     "turbulence_intensity": Range(0.0, 10.0, "m/s"),
     "turbulence_scale": Range(1.0, 1e4, "m"),
     "gust_start": Range(0.0, 3600.0, "s"),
-    "sensor_noise": Range(0.0, 1.0, "of each sensor's full scale"),
+    "sensor_noise": Range(0.0, 1.0),  # in the scaled observation units
     "observation_delay": Range(0, 100, "control steps"),
-    "wing_uncertainty": Range(0.0, 0.3, "relative"),
+    "wing_uncertainty": Range(0.0, 0.3),  # relative
     "response_duration": Range(0.0, 600.0, "s", low_open=True),
     "mass_penalty": Range(0.0, 1e6),
 }
