@@ -116,10 +116,13 @@ def _normaliser(path: Path):
 
 
 def _acting(model, norm, name: str):
+    from .acting import deterministic_actor
+
+    forward = deterministic_actor(model)  # = model.predict(..., deterministic=True)[0]
+
     def act(obs):
         obs = np.asarray(obs, dtype=np.float32)
-        return model.predict(norm.normalize_obs(obs) if norm is not None else obs,
-                             deterministic=True)[0]
+        return forward(norm.normalize_obs(obs) if norm is not None else obs)
 
     act.__name__ = name
     return act

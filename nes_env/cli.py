@@ -289,14 +289,83 @@ FOLD_PARAMETERS = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2", "C_h", "C_theta
 MAX_SWEEP_SECONDS = 1e6
 
 
+# A closed-loop diagram steps the policy every control step: at most this much simulated
+# time (start branch and sweeps together; 12–22 m/s in 0.1 m/s steps is 1.8e4 s).
+MAX_CLOSED_LOOP_SECONDS = 2e5
+
+
+def _system_options_given(args: argparse.Namespace) -> list[str]:
+    """The wing/NES options set to something other than their defaults."""
+    parser = argparse.ArgumentParser()
+    add_system_options(parser)
+    defaults = vars(parser.parse_args([]))
+    return [k for k, v in defaults.items() if getattr(args, k) != v]
+
+
+def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
+    """``bifurcation --policy``: the diagram with the policy in the loop."""
+    from .analysis.figures import plot_bifurcation
+
+    given = _system_options_given(args)
+    if given:
+        raise ParameterError(given[0], getattr(args, given[0]), "its default with --policy "
+                             "(the policy's task fixes the wing and the NES: its run's "
+                             "config.json, its law's file)")
+    if args.continuation:
+        raise ParameterError("continuation", True, "off with --policy (continuation is for "
+                             "the passive wing; the closed loop is swept)")
+    amplitudes = _parse_amplitudes(args.amplitudes or "0.01,0.3")
+    settle = 20.0 if args.settle is None else args.settle
+    flown = 3 * len(speeds) * len(amplitudes) * (settle + args.window)
+    if flown > MAX_CLOSED_LOOP_SECONDS:
+        raise ParameterError("speeds", args.speeds, f"a closed-loop diagram of at most "
+                             f"{MAX_CLOSED_LOOP_SECONDS:g} simulated seconds (speeds × "
+                             f"amplitudes × 3 × (settle + window) = {flown:g} s): fewer speeds "
+                             f"or amplitudes, or shorter windows")
+    from baselines.closed_loop import closed_loop_sweep  # the evaluation's policies
+
+    diagram = closed_loop_sweep(args.policy, speeds, amplitudes=amplitudes, settle=settle,
+                                window=args.window)
+    result = diagram.as_dict()
+    if out is not None:
+        result["figure"] = str(plot_bifurcation(
+            diagram.points, out, title=f"closed loop: {diagram.policy}", with_nes=True,
+            overwrite=args.overwrite))
+    if not args.json:
+        _print_points(diagram.points)
+        s = result["summary"]
+
+        def f(v, unit=""):
+            return "none in the grid" if v is None else f"{v:g}{unit}"
+        print(f"flutter onset (a small disturbance never decays): {f(s['flutter_onset'])} m/s;"
+              f" bistable from {f(s['bistable_from'])} m/s (width "
+              f"{f(s['bistable_width'], ' m/s')}); device work per cycle on the oscillating "
+              f"points: injected {f(s['injected_per_cycle'], ' J/m')}, absorbed "
+              f"{f(s['absorbed_per_cycle'], ' J/m')}")
+    return result
+
+
+def _print_points(points) -> None:
+    print(f"{'branch':12s} {'U [m/s]':>8s} {'kind':>10s} {'stable':>6s} {'RMS θ':>9s} "
+          f"{'RMS h':>9s} {'amp θ':>9s}")
+    for p in points:
+        def f(v):
+            return "-" if v is None else f"{v:9.5f}"
+        print(f"{p.branch:12s} {p.speed:8.3f} {p.kind:>10s} {p.stable!s:>6s} "
+              f"{f(p.rms_theta)} {f(p.rms_h)} {f(p.amp_theta)}")
+
+
 def _cmd_bifurcation(args: argparse.Namespace) -> dict:
     from .analysis.bifurcation import sweep
     from .analysis.figures import plot_bifurcation
 
-    system = system_from_args(args)
     speeds = _parse_speeds(args.speeds)
     out = _output_path("out", args.out, args.overwrite)
-    amplitudes = _parse_amplitudes(args.amplitudes)
+    if args.policy is not None:
+        return _cmd_closed_loop(args, speeds, out)
+    system = system_from_args(args)
+    amplitudes = _parse_amplitudes(args.amplitudes or "0.01")
+    args.settle = 60.0 if args.settle is None else args.settle
     flown = 2 * len(speeds) * len(amplitudes) * (args.settle + args.window)
     if flown > MAX_SWEEP_SECONDS:
         raise ParameterError("speeds", args.speeds, f"a sweep of at most {MAX_SWEEP_SECONDS:g} "
@@ -323,13 +392,7 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
                                                 with_nes=system.nes.active, changes=changes,
                                                 overwrite=args.overwrite))
     if not args.json:
-        print(f"{'branch':12s} {'U [m/s]':>8s} {'kind':>10s} {'stable':>6s} {'RMS θ':>9s} "
-              f"{'RMS h':>9s} {'amp θ':>9s}")
-        for p in points:
-            def f(v):
-                return "-" if v is None else f"{v:9.5f}"
-            print(f"{p.branch:12s} {p.speed:8.3f} {p.kind:>10s} {p.stable!s:>6s} "
-                  f"{f(p.rms_theta)} {f(p.rms_h)} {f(p.amp_theta)}")
+        _print_points(points)
         for c in changes:
             print(f"stability change: {c.kind:15s} at U = {c.speed:.5f} m/s "
                   f"(θ amplitude {c.orbit.amp_theta:.4f} rad, period {c.orbit.period:.4f} s)")
@@ -441,10 +504,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bifurcation", help="bifurcation diagram: sweeps up/down, continuation")
     add_system_options(p)
     p.add_argument("--speeds", required=True, metavar="START:STOP:STEP", help="speeds [m/s]")
-    p.add_argument("--amplitudes", default="0.01",
-                   help="initial pitch amplitudes θ0 [rad] of the sweep chains (default 0.01)")
-    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=60.0,
-                   help="settling time per speed [s] in (0, 600]")
+    p.add_argument("--amplitudes", default=None,
+                   help="initial pitch amplitudes θ0 [rad] of the sweep chains (default 0.01; "
+                        "with --policy 0.01,0.3)")
+    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=None,
+                   help="settling time per speed [s] in (0, 600] (default 60; with --policy 20)")
+    p.add_argument("--policy", default=None, metavar="POLICY",
+                   help="the closed loop: a train.py run folder, an rl_zoo3 experiment folder, "
+                        "a model .zip, or a named passive NES or semi-active law (as "
+                        "`python -m baselines evaluate --policy` takes it)")
     p.add_argument("--window", type=real(0.0, 600.0, low_open=True, unit="s"), default=10.0,
                    help="measured window per speed [s] in (0, 600]")
     p.add_argument("--continuation", action="store_true",

@@ -4,7 +4,10 @@ observation delay and uncertain wings, in the single env, the vector env and the
 import copy
 import warnings
 
+from dataclasses import replace
+
 import gymnasium as gym
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
@@ -191,9 +194,8 @@ def test_every_wing_the_spread_can_draw_is_a_valid_wing(monkeypatch):
 def test_the_evaluation_flies_every_policy_on_the_same_drawn_wings():
     """The scenario's seed draws its wing: a passive NES and an active policy meet the same
     wing, reported per episode with its own bare flutter speed."""
-    scenarios = load_suite("test")[0][:3]
-    kwargs = {"wing_uncertainty": 0.2, "nes_mass_ratio": NES_TABLE2.mass_ratio,
-              "nes_location": NES_TABLE2.location}
+    scenarios = [replace(sc, wing_uncertainty=0.2) for sc in load_suite("test")[0][:3]]
+    kwargs = {"nes_mass_ratio": NES_TABLE2.mass_ratio, "nes_location": NES_TABLE2.location}
     passive = passive_rollouts(NES_TABLE2, scenarios, kwargs)
     hold = initial_settings(EnvConfig(**kwargs)).astype(np.float32)
     active = policy_rollouts(lambda obs: hold, scenarios, kwargs)

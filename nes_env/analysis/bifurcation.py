@@ -29,7 +29,7 @@ import numpy as np
 from ..integrate import advance_batch
 from ..params import System
 
-__all__ = ["SweepPoint", "run_chains", "sweep"]
+__all__ = ["SweepPoint", "classify_window", "run_chains", "sweep"]
 
 
 @dataclass
@@ -59,7 +59,9 @@ class SweepPoint:
         return asdict(self)
 
 
-def _classify(rec: np.ndarray) -> tuple[str, np.ndarray, np.ndarray]:
+def classify_window(rec: np.ndarray) -> tuple[str, np.ndarray, np.ndarray]:
+    """The class of a measured window ``rec`` (n, 3: h, θ, y2) and its half peak-to-peak
+    amplitudes and RMS values (see the module docstring)."""
     half = (rec.max(axis=0) - rec.min(axis=0)) / 2
     rms = np.sqrt(np.mean(rec**2, axis=0))
     parts = np.array_split(rec[:, 1], 4)
@@ -96,7 +98,7 @@ def run_chains(system: System, speed_rows: np.ndarray, theta0: np.ndarray, *, se
             if diverged[i]:
                 kind, half, rms = "diverged", np.full(3, np.nan), np.full(3, np.nan)
             else:
-                kind, half, rms = _classify(rec)
+                kind, half, rms = classify_window(rec)
             out[i].append({"speed": float(speed_rows[i, j]), "kind": kind,
                            "half": half.tolist(), "rms": rms.tolist()})
             if diverged[i]:

@@ -77,7 +77,8 @@ def plot_flutter_vs_location(system: System, path: str | Path, *,
 
 def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: bool = False,
                      changes=(), overwrite: bool = False) -> Path:
-    """RMS of θ, h (and y2) vs U: sweeps as markers (▲ up, ▼ down), continued orbits as
+    """RMS of θ, h (and y2) vs U: sweeps as markers (▲ up, ▼ down; ○ started from rest at
+    each speed, in closed-loop diagrams), continued orbits as
     lines (solid stable, dotted unstable, dashed unstable by period doubling: the attractor
     next to it is subharmonic — period 2, 4, … or irregular) — the layout of the paper's
     Figs. 5–7, 10–13. ``changes`` (from :func:`~nes_env.analysis.continuation.
@@ -90,10 +91,13 @@ def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: boo
                              constrained_layout=True)
     cont = [p for p in points if p.branch == "continuation"]
     for ax, (key, label) in zip(np.atleast_1d(axes), keys, strict=True):
-        for branch, marker, color in (("up", "^", "tab:red"), ("down", "v", "tab:blue")):
+        for branch, marker, color, name in (
+                ("start", "o", "0.55", "from rest"), ("up", "^", "tab:red", "sweep up"),
+                ("down", "v", "tab:blue", "sweep down")):
             pts = [p for p in points if p.branch == branch and p.kind != "diverged"]
-            ax.plot([p.speed for p in pts], [getattr(p, key) for p in pts], marker,
-                    ms=4, ls="none", color=color, label=f"sweep {branch}")
+            if pts or branch != "start":
+                ax.plot([p.speed for p in pts], [getattr(p, key) for p in pts], marker,
+                        ms=4, ls="none", color=color, label=name, mfc="none")
         if cont:
             u = np.array([p.speed for p in cont])
             v = np.array([getattr(p, key) for p in cont])

@@ -62,6 +62,13 @@ train.py:
         env_kwargs: {tunable: [damping]}
       ideal:           # any change, its work supplied for free (active-equivalent bound)
         env_kwargs: {actuation: ideal}
+      robust:          # out of the lab: sensors, their noise, a step of delay, spread wings
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
+                     wing_uncertainty: 0.1}
+      sensors:         # the sensors alone (edge accelerometers, the device's transducer)
+        env_kwargs: {observation: sensors}
+      randomized:      # the full state on wings spread by ±10 % (domain randomisation)
+        env_kwargs: {wing_uncertainty: 0.1}
   nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000

@@ -1,0 +1,100 @@
+"""The closed-loop bifurcation diagrams of a trained agent, the best passive NES and the
+classical semi-active laws, superposed, with the summary the README quotes.
+
+Run: ``python scripts/closed_loop_diagrams.py --run RUN_DIR --out docs/closed_loop.png``
+(RUN_DIR: a ``train.py`` run of the semi-active task, e.g. the default run). Each diagram
+is ``nes-env bifurcation --policy P --speeds 12:22:0.1`` (from rest at θ0 = 0.01 and 0.3 rad
+at every speed, and swept up and down; 20 s settle, 10 s window); prints per policy where
+flutter starts, the bistable band below it and the device's work per cycle, and the time
+each diagram took.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from baselines.closed_loop import closed_loop_sweep
+from nes_env.files import check_output, save_figure, write_text
+
+BASELINES = ("optimized-passive", "groundhook", "switched-stiffness")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--run", required=True, help="a train.py run folder (semi-active task)")
+    p.add_argument("--out", required=True, help="the figure (PNG)")
+    p.add_argument("--json", default=None, help="also write every diagram as JSON")
+    p.add_argument("--speeds", default="12:22:0.1", metavar="START:STOP:STEP")
+    p.add_argument("--overwrite", action="store_true")
+    args = p.parse_args()
+    out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".png")
+    if args.json:
+        check_output(args.json, overwrite=args.overwrite, name="json")
+    a, b, s = (float(v) for v in args.speeds.split(":"))
+    speeds = np.round(np.arange(a, b + s / 2, s), 10)
+    diagrams, seconds = {}, {}
+    for policy in (args.run, *BASELINES):
+        t0 = time.perf_counter()
+        d = closed_loop_sweep(policy, speeds)
+        seconds[d.policy] = time.perf_counter() - t0
+        diagrams[d.policy] = d
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(diagrams), figsize=(4.2 * len(diagrams), 3.6),
+                             sharey=True, constrained_layout=True)
+    for ax, (name, d) in zip(axes, diagrams.items(), strict=True):
+        for branch, theta0, marker, color, label in (
+                ("start", 0.01, "o", "0.4", "from rest, θ0 = 0.01"),
+                ("start", 0.3, "s", "tab:orange", "from rest, θ0 = 0.3"),
+                ("up", 0.01, "^", "tab:red", "sweep up"),
+                ("down", 0.01, "v", "tab:blue", "sweep down")):
+            pts = [q for q in d.points if q.branch == branch and q.theta0 == theta0]
+            ok = [q for q in pts if q.kind != "diverged"]
+            ax.plot([q.speed for q in ok], [q.rms_theta for q in ok], marker, ms=3.5,
+                    mfc="none", color=color, ls="none", label=label)
+            limit = [q.speed for q in pts if q.kind == "diverged"]
+            ax.plot(limit, [0.33] * len(limit), marker, ms=3.5, color=color, ls="none")
+        summary = d.as_dict()["summary"]
+        if summary["flutter_onset"] is not None:
+            ax.axvline(summary["flutter_onset"], color="k", ls="--", lw=0.8)
+        if summary["bistable_from"] is not None:
+            ax.axvspan(summary["bistable_from"], summary["flutter_onset"] or speeds[-1],
+                       color="tab:orange", alpha=0.12)
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("U [m/s]")
+    axes[0].set_ylabel("RMS θ [rad] (filled at 0.33: the pitch limit was reached)")
+    axes[0].legend(fontsize=7, loc="upper left")
+    save_figure(fig, out, overwrite=args.overwrite)
+
+    print(f"{'policy':22s} {'flutter onset':>14s} {'bistable from':>14s} {'width':>6s} "
+          f"{'injected/cycle':>15s} {'absorbed/cycle':>15s} {'time [s]':>9s}")
+    for name, d in diagrams.items():
+        s = d.as_dict()["summary"]
+
+        def f(v, spec):
+            return "-" if v is None else format(v, spec)
+        print(f"{name:22s} {f(s['flutter_onset'], '14.1f')} {f(s['bistable_from'], '14.1f')} "
+              f"{f(s['bistable_width'], '6.1f')} {f(s['injected_per_cycle'], '15.3g')} "
+              f"{f(s['absorbed_per_cycle'], '15.3g')} {seconds[name]:9.1f}")
+    if args.json:
+        write_text(args.json, json.dumps({n: {**d.as_dict(), "seconds": seconds[n]}
+                                          for n, d in diagrams.items()}, indent=1) + "\n",
+                   overwrite=args.overwrite)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
