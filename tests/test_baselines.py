@@ -228,11 +228,13 @@ def test_compare_cli_writes_table_json_and_chart(tmp_path, capsys):
 def test_evaluate_a_saved_sb3_model(tmp_path):
     import gymnasium as gym
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     import nes_env  # noqa: F401
 
     model = PPO("MlpPolicy", gym.make("nes_env/AirfoilNES-v1", max_episode_steps=50),
                 n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default makes /tmp/SB3-<date>
     model.learn(64)
     path = tmp_path / "model.zip"
     model.save(path)

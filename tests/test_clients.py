@@ -1,6 +1,7 @@
 """Clients nobody here wrote, used as their users use them: rl_zoo3 with the project's
 hyperparameter files, sb3-contrib algorithms, Gymnasium's vector wrappers."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,8 +21,9 @@ HYPERPARAMS = Path(__file__).parents[1] / "training" / "hyperparams"
 
 
 def _zoo(*args, cwd):
+    env = {**os.environ, "SB3_LOGDIR": str(cwd)}  # not SB3's default /tmp/SB3-<date>
     proc = subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True,
-                          timeout=600, cwd=cwd)
+                          timeout=600, cwd=cwd, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc
 

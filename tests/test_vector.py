@@ -112,11 +112,13 @@ def test_sb3_adapter_conventions():
 
 def test_sb3_trains_on_the_native_vector_env():
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     venv = VecMonitor(SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=4,
                                              max_episode_steps=50)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default makes /tmp/SB3-<date>
     model.learn(256)
     assert model.num_timesteps >= 256
     assert len(model.ep_info_buffer) > 0  # episodes finished and were monitored
