@@ -11,11 +11,30 @@ checks it gives ``predict``'s actions bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
-__all__ = ["deterministic_actor"]
+__all__ = ["deterministic_actor", "one_torch_thread"]
+
+
+@contextlib.contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch on one thread for the block: a forward pass over a few rows is 2–4× faster so
+    (measured on 2 cores: waking a second thread for 4 × 64 products costs more than it
+    saves), and it leaves the other cores to the compiled kernels."""
+    try:
+        import torch as th
+    except ImportError:  # no model, nothing to do
+        yield
+        return
+    before = th.get_num_threads()
+    th.set_num_threads(1)
+    try:
+        yield
+    finally:
+        th.set_num_threads(before)
 
 
 def _forward(policy) -> Callable:

@@ -50,6 +50,7 @@ from nes_env.tasks.sensing import SensorModel
 from nes_env.tasks.step import INFO, WORKSPACE, env_start, env_step_batch
 from nes_env.threads import threads_for
 
+from .acting import one_torch_thread
 from .policies import resolve_policy
 
 __all__ = ["ClosedLoopDiagram", "ClosedLoopPoint", "closed_loop_sweep", "summarize"]
@@ -178,6 +179,13 @@ def closed_loop_sweep(policy, speeds, *, amplitudes=(0.01, 0.3), directions=("up
                       env_kwargs: dict | None = None) -> ClosedLoopDiagram:
     """The brute-force diagram of the wing with ``policy`` (anything the evaluation takes,
     but a design policy) in the loop, over ``speeds`` [m/s] (see the module docstring)."""
+    with one_torch_thread():  # a few rows a forward pass: one thread is fastest
+        return _sweep(policy, speeds, amplitudes, directions, settle, window, reseed,
+                      env_kwargs)
+
+
+def _sweep(policy, speeds, amplitudes, directions, settle, window, reseed, env_kwargs
+           ) -> ClosedLoopDiagram:
     name, config, act, nes, env_id, kwargs = _task(policy, env_kwargs)
     speeds = np.round(np.asarray(speeds, dtype=float), 9)  # 12:22:0.1 gives 19.5, not 19.49…
     n_settle = max(1, round(settle / config.control_dt))
