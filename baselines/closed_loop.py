@@ -26,11 +26,12 @@ device keeps its state). Over the window the device's injected and absorbed work
 counted per oscillation cycle (θ's upward zero crossings).
 
 :func:`summarize` answers an aeroelastician's questions of a diagram: where flutter starts
-with the controller in the loop (the lowest speed from which a small disturbance never
-decays, at that and every higher speed of the grid), how wide the bistable band below it
-is (from the lowest speed below the onset where some branch does not decay — a large start,
-or the down sweep from the flutter branch), and what the oscillations cost the device per
-cycle.
+with the controller in the loop (the lowest speed at which a small disturbance does not
+decay, and the speed from which it never decays again), from where a large disturbance is
+no longer recovered, how wide the bistable band below the onset is (where some branch — a
+large start, or the down sweep from the flutter branch — stays on a sustained oscillation:
+a large gust leaves the wing on its LCO there), and what the oscillations cost the device
+per cycle.
 """
 
 from __future__ import annotations
@@ -237,18 +238,29 @@ def _point(speed, direction, theta0, alive, rec, injected, absorbed) -> ClosedLo
 
 
 def summarize(points: list[ClosedLoopPoint]) -> dict:
-    """Flutter onset with the controller in the loop, the bistable band below it, and the
-    device's work per cycle on the oscillating points (see the module docstring)."""
-    speeds = sorted({p.speed for p in points})
-    small = min(p.theta0 for p in points)
+    """What an aeroelastician asks of a diagram (see the module docstring): ``flutter_onset``,
+    the lowest speed at which a small disturbance (the smallest θ0) does not decay;
+    ``stable_above``, the lowest speed from which it never decays again (they differ when
+    the loop lets small oscillations grow at some speeds and not at others);
+    ``large_grows_from``, the lowest speed at which the largest θ0 does not decay;
+    ``bistable_from`` and ``bistable_width``, the band below the onset where some branch (a
+    large start, or the down sweep from the flutter branch) does not decay; the device's
+    mean injected and absorbed work per cycle over the oscillating points [J/m]."""
+    small, large = min(p.theta0 for p in points), max(p.theta0 for p in points)
     branch = "start" if any(p.branch == "start" for p in points) else "up"
-    grows = {p.speed: p.kind != "decayed" for p in points
-             if p.branch == branch and p.theta0 == small}
-    onset = None
-    for u in reversed(speeds):  # the lowest speed from which a small disturbance never decays
-        if not grows.get(u, True):
+
+    def growing(theta0):
+        return {p.speed: p.kind != "decayed" for p in points
+                if p.branch == branch and p.theta0 == theta0}
+
+    grows = growing(small)
+    onset = min((u for u, g in grows.items() if g), default=None)
+    never = None
+    for u in sorted(grows, reverse=True):
+        if not grows[u]:
             break
-        onset = u
+        never = u
+    large_from = min((u for u, g in growing(large).items() if g), default=None)
     top = onset if onset is not None else np.inf
     below = [p.speed for p in points if p.kind != "decayed" and p.speed < top]
     low = min(below) if below else None
@@ -258,9 +270,10 @@ def summarize(points: list[ClosedLoopPoint]) -> dict:
         values = [getattr(p, name) for p in moving]
         return float(np.mean(values)) if values else None
 
-    return {"flutter_onset": onset, "bistable_from": low,
-            "bistable_width": round(top - low, 9) if low is not None and onset is not None
-            else None,
+    return {"flutter_onset": onset, "stable_above": never, "large_grows_from": large_from,
+            "bistable_from": low,
+            "bistable_width": (round(top - low, 9) if low is not None else 0.0)
+            if onset is not None else None,
             "injected_per_cycle": mean("injected_per_cycle"),
             "absorbed_per_cycle": mean("absorbed_per_cycle"),
             "oscillating_points": len(moving)}

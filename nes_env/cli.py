@@ -337,10 +337,11 @@ def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
 
         def f(v, unit=""):
             return "none in the grid" if v is None else f"{v:g}{unit}"
-        print(f"flutter onset (a small disturbance never decays): {f(s['flutter_onset'])} m/s;"
-              f" bistable from {f(s['bistable_from'])} m/s (width "
-              f"{f(s['bistable_width'], ' m/s')}); device work per cycle on the oscillating "
-              f"points: injected {f(s['injected_per_cycle'], ' J/m')}, absorbed "
+        print(f"flutter onset (a small disturbance does not decay): {f(s['flutter_onset'])} "
+              f"m/s, never decays from {f(s['stable_above'])} m/s; a large one grows from "
+              f"{f(s['large_grows_from'])} m/s; bistable from {f(s['bistable_from'])} m/s "
+              f"(width {f(s['bistable_width'], ' m/s')}); device work per cycle on the "
+              f"oscillating points: injected {f(s['injected_per_cycle'], ' J/m')}, absorbed "
               f"{f(s['absorbed_per_cycle'], ' J/m')}")
     return result
 

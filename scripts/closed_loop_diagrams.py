@@ -5,7 +5,8 @@ Run: ``python scripts/closed_loop_diagrams.py --run RUN_DIR --out docs/closed_lo
 (RUN_DIR: a ``train.py`` run of the semi-active task, e.g. the default run). Each diagram
 is ``nes-env bifurcation --policy P --speeds 12:22:0.1`` (from rest at θ0 = 0.01 and 0.3 rad
 at every speed, and swept up and down; 20 s settle, 10 s window); prints per policy where
-flutter starts, the bistable band below it and the device's work per cycle, and the time
+flutter starts (and from where it never decays), from where a large disturbance grows, the
+bistable band below the onset, the device's work per cycle and the time
 each diagram took.
 """
 
@@ -69,23 +70,24 @@ def main() -> int:
         summary = d.as_dict()["summary"]
         if summary["flutter_onset"] is not None:
             ax.axvline(summary["flutter_onset"], color="k", ls="--", lw=0.8)
-        if summary["bistable_from"] is not None:
-            ax.axvspan(summary["bistable_from"], summary["flutter_onset"] or speeds[-1],
+        if summary["bistable_width"]:
+            ax.axvspan(summary["bistable_from"], summary["flutter_onset"],
                        color="tab:orange", alpha=0.12)
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("U [m/s]")
-    axes[0].set_ylabel("RMS θ [rad] (filled at 0.33: the pitch limit was reached)")
+    axes[0].set_ylabel("RMS θ [rad]  (filled, at 0.33: limit reached)")
     axes[0].legend(fontsize=7, loc="upper left")
     save_figure(fig, out, overwrite=args.overwrite)
 
-    print(f"{'policy':22s} {'flutter onset':>14s} {'bistable from':>14s} {'width':>6s} "
-          f"{'injected/cycle':>15s} {'absorbed/cycle':>15s} {'time [s]':>9s}")
+    print(f"{'policy':20s} {'onset':>6s} {'stable>':>7s} {'large':>6s} {'bistable':>8s} "
+          f"{'width':>6s} {'injected/cycle':>15s} {'absorbed/cycle':>15s} {'time [s]':>9s}")
     for name, d in diagrams.items():
         s = d.as_dict()["summary"]
 
         def f(v, spec):
             return "-" if v is None else format(v, spec)
-        print(f"{name:22s} {f(s['flutter_onset'], '14.1f')} {f(s['bistable_from'], '14.1f')} "
+        print(f"{name:20s} {f(s['flutter_onset'], '6.1f')} {f(s['stable_above'], '7.1f')} "
+              f"{f(s['large_grows_from'], '6.1f')} {f(s['bistable_from'], '8.1f')} "
               f"{f(s['bistable_width'], '6.1f')} {f(s['injected_per_cycle'], '15.3g')} "
               f"{f(s['absorbed_per_cycle'], '15.3g')} {seconds[name]:9.1f}")
     if args.json:

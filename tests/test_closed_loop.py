@@ -63,15 +63,19 @@ def _p(speed, branch, theta0, kind):
                            absorbed_per_cycle=1e-3)
 
 
-def test_summary_onset_is_where_small_disturbances_stop_decaying_for_good():
+def test_summary_onset_is_where_small_disturbances_stop_decaying():
     kinds_small = {16: "decayed", 17: "lco", 18: "decayed", 19: "transient", 20: "diverged"}
     kinds_large = {16: "decayed", 17: "lco", 18: "diverged", 19: "diverged", 20: "diverged"}
     points = [_p(u, "start", 0.01, k) for u, k in kinds_small.items()]
     points += [_p(u, "start", 0.3, k) for u, k in kinds_large.items()]
     s = summarize(points)
-    assert s["flutter_onset"] == 19      # 17 grows but 18 decays again: not yet flutter
-    assert s["bistable_from"] == 17 and s["bistable_width"] == 2
+    assert s["flutter_onset"] == 17 and s["stable_above"] == 19  # 18 decays again
+    assert s["large_grows_from"] == 17
+    assert s["bistable_from"] is None and s["bistable_width"] == 0.0  # nothing below 17
     assert s["oscillating_points"] == 2 and s["absorbed_per_cycle"] == 1e-3
+    points[1] = _p(17, "start", 0.01, "decayed")
+    s = summarize(points)
+    assert s["flutter_onset"] == 19 and s["bistable_from"] == 17 and s["bistable_width"] == 2
     calm = summarize([_p(u, "start", 0.01, "decayed") for u in (16, 17)])
     assert calm["flutter_onset"] is None and calm["bistable_from"] is None
 
