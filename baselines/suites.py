@@ -46,17 +46,16 @@ class Scenario:
     sensor_noise: float = 0.0      # on an active policy's measured observations
 
     def env_kwargs(self) -> dict:
-        """Env keyword arguments this scenario fixes: wing, c_s, its turbulence, the spread
-        of its wing and the noise of the sensors (0 when the file has none: a policy trained
-        on spread wings or noisy sensors meets the scenario's, as every other policy does;
-        its observation and delay are its own, from its run)."""
+        """Env keyword arguments this scenario fixes: wing, c_s, its turbulence, and (when
+        not zero) the spread of its wing and the noise of the sensors."""
         kw = {"wing": self.wing, "cs": self.cs}
         if self.turbulence is not None:
             kw.update(turbulence=self.turbulence["model"],
                       turbulence_intensity=float(self.turbulence["intensity"]),
                       turbulence_scale=float(self.turbulence["scale"]))
         for name in OUT_OF_LAB:
-            kw[name] = float(getattr(self, name) or 0.0)
+            if getattr(self, name):
+                kw[name] = getattr(self, name)
         return kw
 
     def options(self) -> dict[str, float]:

@@ -54,8 +54,7 @@ def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
     for name in ("train", "test"):
         old, new = load_suite(name, v1)[0], load_suite(name)[0]
         assert old == new and [s.env_kwargs() for s in old] == [s.env_kwargs() for s in new]
-        assert all(s.env_kwargs() == {"wing": s.wing, "cs": s.cs, "wing_uncertainty": 0.0,
-                                      "sensor_noise": 0.0} for s in new)
+        assert all(set(s.env_kwargs()) == {"wing", "cs"} for s in new)
     stress, version = load_suite("stress")
     train = load_suite("train")[0]
     train_speeds = [s.speed for s in train]

@@ -208,6 +208,23 @@ def test_the_evaluation_flies_every_policy_on_the_same_drawn_wings():
     assert len(speeds) == 3 and bare_flutter_speed(EnvConfig()) not in speeds
 
 
+def test_a_run_trained_out_of_the_lab_is_judged_in_the_suites_conditions():
+    """A policy's own wing spread and sensor noise (its training conditions) do not follow
+    it into an evaluation; the suite's, or the caller's, do."""
+    from baselines.evaluate import evaluate
+    from baselines.policies import ResolvedPolicy
+
+    hold = initial_settings(EnvConfig()).astype(np.float32)
+    policy = ResolvedPolicy("held", "semi-active", lambda obs: np.tile(hold, (len(obs), 1)),
+                            env_kwargs={"wing_uncertainty": 0.2, "sensor_noise": 0.05})
+    clean = evaluate(policy, "test")
+    assert all(e.wing is None for e in clean.episodes)
+    spread = evaluate(policy, "test", env_kwargs={"wing_uncertainty": 0.2})
+    assert all(e.wing is not None for e in spread.episodes)
+    stress = evaluate(policy, "stress")
+    assert sum(e.wing is not None for e in stress.episodes) == 12
+
+
 @pytest.mark.parametrize("kwargs", [OUT_OF_LAB, {"observation": "sensors",
                                                  "observe_nes": False}])
 def test_checkers_pass_out_of_the_lab(kwargs):
