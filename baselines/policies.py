@@ -28,7 +28,7 @@ from nes_env.params import NESParams, ParameterError
 from .configs import env_keywords, load_config, named_config
 
 __all__ = ["ALGORITHMS", "DesignPolicy", "ResolvedPolicy", "algorithm_of", "load_model",
-           "resolve_policy"]
+           "policy_from_model", "resolve_policy"]
 
 # name → (module, class): the algorithms rl_zoo3 trains that act on a Box action space.
 ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", "A2C"),
@@ -128,8 +128,11 @@ def _acting(model, norm, name: str):
     return act
 
 
-def _from_model(model, norm, name: str, env_id: str, env_kwargs: dict,
-                note: str) -> ResolvedPolicy:
+def policy_from_model(model, norm, name: str, env_id: str, env_kwargs: dict,
+                      note: str = "") -> ResolvedPolicy:
+    """A loaded SB3 ``model`` acting deterministically in ``env_id`` with ``env_kwargs``,
+    its observations normalised by ``norm`` (a VecNormalize, or None): what a run folder
+    resolves to, and what training evaluates its current model as."""
     act = _acting(model, norm, name)
     if env_id in DESIGN_VERSIONS:
         return ResolvedPolicy(name, "design", DesignPolicy(act, name), env_id, env_kwargs, note)
@@ -153,7 +156,7 @@ def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy
     if not model_path.exists():
         raise ParameterError("policy", str(run_dir), "a run folder with best_model.zip")
     model = load_model(model_path, algo)
-    return _from_model(model, _normaliser(stats), name, env_id, env_kwargs, "")
+    return policy_from_model(model, _normaliser(stats), name, env_id, env_kwargs, "")
 
 
 def _zoo_yaml(path: Path) -> dict:
@@ -188,8 +191,8 @@ def _zoo_folder(folder: Path) -> ResolvedPolicy:
     if not model_path.exists():
         model_path = folder / f"{sub.name}.zip"
     model = load_model(model_path, algo if algo in ALGORITHMS else None)
-    return _from_model(model, _normaliser(sub / "vecnormalize.pkl"), f"zoo-{algo}", env_id,
-                       env_kwargs, "")
+    return policy_from_model(model, _normaliser(sub / "vecnormalize.pkl"), f"zoo-{algo}",
+                             env_id, env_kwargs)
 
 
 def resolve_policy(policy) -> ResolvedPolicy:
@@ -222,7 +225,7 @@ def resolve_policy(policy) -> ResolvedPolicy:
             return _run_folder(path.parent, path)
         note = (f"{path.name}: no run folder beside it, so it is assumed to act in "
                 f"{SEMI_ACTIVE_ID} with its default keywords and no observation normalisation")
-        return _from_model(load_model(path), None, path.stem, SEMI_ACTIVE_ID, {}, note)
+        return policy_from_model(load_model(path), None, path.stem, SEMI_ACTIVE_ID, {}, note)
     cfg = load_config(path) if path.suffix == ".json" else named_config(str(policy))
     if cfg["kind"] == "law":
         from .semi_active import law_from_config

@@ -93,10 +93,11 @@ def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = F
     from stable_baselines3.common.vec_env import VecNormalize
 
     from baselines.evaluate import evaluate
-    from baselines.policies import _from_model
+    from baselines.policies import policy_from_model
 
     norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
-    policy = _from_model(model, norm, name, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), "")
+    policy = policy_from_model(model, norm, name, cfg.env_id,
+                               resolve_env_kwargs(cfg.env_kwargs))
     return evaluate(policy, suite, keep_rollouts=keep)
 
 
