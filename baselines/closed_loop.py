@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from gymnasium.utils import seeding
 
-from nes_env.analysis.bifurcation import SweepPoint, classify_window
+from nes_env.analysis.bifurcation import SweepPoint, classify_window, sweep_chains
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
 from nes_env.params import P, ParameterError
 from nes_env.tasks.config import EnvConfig
@@ -104,7 +104,7 @@ def _task(policy, env_kwargs: dict | None):
         config = replace(EnvConfig.from_kwargs(**semi_active_kwargs(env_id, **kwargs)),
                          tunable=())
         return resolved.name, config, None, nes, env_id, kwargs
-    kwargs = {**resolved.env_kwargs, **(env_kwargs or {})}
+    kwargs = resolved.task_keywords(env_kwargs)
     env_id = resolved.env_id
     config = EnvConfig.from_kwargs(**semi_active_kwargs(env_id, **kwargs))
     return resolved.name, config, resolved.policy, None, env_id, kwargs
@@ -153,8 +153,6 @@ class _Loop:
         alive = np.ones(n, dtype=bool)
         injected, absorbed = np.zeros(n), np.zeros(n)
         records = np.zeros((n, n_window + 1, 3))
-        if n_settle == 0:
-            records[:, 0] = WS[:, _STATE][:, :3]
         threads_for(n, self.config.substeps)
         for t in range(n_settle + n_window):
             actions = self.no_action if self.act is None else np.asarray(
@@ -203,12 +201,11 @@ def _sweep(policy, speeds, amplitudes, directions, settle, window, reseed, env_k
         points.append(_point(u, "start", a, *(r[i] for r in result)))
 
     # the sweeps: each speed from the previous one's final state, wing and device
-    chains = [(d, float(a)) for d in directions for a in amplitudes]
+    chains, rows, theta0 = sweep_chains(speeds, amplitudes, directions)
     if not chains:
         return ClosedLoopDiagram(name, points, settle, window, env_id, kwargs)
-    rows = np.array([speeds if d == "up" else speeds[::-1] for d, _ in chains])
     loop = _Loop(config, act, nes, len(chains), float(speeds[0]))
-    for i, (_, a) in enumerate(chains):
+    for i, a in enumerate(theta0):
         loop.restart(i, a, True)
     swept: list[ClosedLoopPoint] = []
     for j in range(rows.shape[1]):

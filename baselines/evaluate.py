@@ -24,7 +24,7 @@ from nes_env.params import NESParams
 from .metrics import EpisodeResult, aggregate, episode_metrics
 from .policies import DesignPolicy, resolve_policy
 from .rollouts import Rollout, passive_rollouts, policy_rollouts
-from .suites import OUT_OF_LAB, Scenario, load_suite
+from .suites import Scenario, load_suite
 
 __all__ = [
     "DesignPolicy",
@@ -122,10 +122,7 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
     ``keep_rollouts=True`` keeps the responses (for :meth:`Evaluation.record`)."""
     resolved = resolve_policy(policy)
     scenarios, version = load_suite(suite, suite_path)
-    # a run trained on spread wings or noisy sensors is judged in the suite's conditions,
-    # as every other policy is (its observation and delay are its own)
-    own = {k: v for k, v in resolved.env_kwargs.items() if k not in OUT_OF_LAB}
-    kwargs = {**own, **(env_kwargs or {})}
+    kwargs = resolved.task_keywords(env_kwargs)
     if resolved.kind == "passive":
         rollouts = passive_rollouts(resolved.policy, scenarios, env_kwargs)
     elif resolved.kind == "design":

@@ -26,6 +26,7 @@ from nes_env.envs import DESIGN_ID, DESIGN_VERSIONS, SEMI_ACTIVE_ID
 from nes_env.params import NESParams, ParameterError
 
 from .configs import env_keywords, load_config, named_config
+from .suites import OUT_OF_LAB
 
 __all__ = ["ALGORITHMS", "DesignPolicy", "ResolvedPolicy", "algorithm_of", "load_model",
            "policy_from_model", "resolve_policy"]
@@ -61,6 +62,14 @@ class ResolvedPolicy:
     env_id: str = SEMI_ACTIVE_ID
     env_kwargs: dict = field(default_factory=dict)
     note: str = ""
+
+    def task_keywords(self, env_kwargs: dict | None = None) -> dict:
+        """The keywords it acts with, updated by ``env_kwargs``: its own, less the wing
+        spread and sensor noise it may have been trained with (a run is judged in the
+        conditions of the suite or the caller, as every other policy; its observation and
+        delay, its own sensor chain, stay)."""
+        own = {k: v for k, v in self.env_kwargs.items() if k not in OUT_OF_LAB}
+        return {**own, **(env_kwargs or {})}
 
 
 def algorithm_of(path: str | Path) -> str:

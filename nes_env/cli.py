@@ -256,7 +256,9 @@ def _cmd_normal_form(args: argparse.Namespace) -> dict:
     return result
 
 
-def _parse_speeds(text: str):
+def parse_speeds(text: str):
+    """``START:STOP:STEP`` [m/s] as the speeds of a diagram, or a ParameterError naming
+    ``speeds``."""
     import numpy as np
 
     try:
@@ -270,7 +272,8 @@ def _parse_speeds(text: str):
     return np.arange(start, stop + 0.5 * step, step)
 
 
-def _parse_amplitudes(text: str) -> list[float]:
+def parse_amplitudes(text: str) -> list[float]:
+    """Comma-separated initial pitch amplitudes [rad], or a ParameterError."""
     valid = "1 to 10 comma-separated θ0 in (0, 3] rad"
     try:
         values = [float(a) for a in text.split(",")]
@@ -314,7 +317,7 @@ def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
     if args.continuation:
         raise ParameterError("continuation", True, "off with --policy (continuation is for "
                              "the passive wing; the closed loop is swept)")
-    amplitudes = _parse_amplitudes(args.amplitudes or "0.01,0.3")
+    amplitudes = parse_amplitudes(args.amplitudes or "0.01,0.3")
     settle = 20.0 if args.settle is None else args.settle
     flown = 3 * len(speeds) * len(amplitudes) * (settle + args.window)
     if flown > MAX_CLOSED_LOOP_SECONDS:
@@ -360,12 +363,12 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
     from .analysis.bifurcation import sweep
     from .analysis.figures import plot_bifurcation
 
-    speeds = _parse_speeds(args.speeds)
+    speeds = parse_speeds(args.speeds)
     out = _output_path("out", args.out, args.overwrite)
     if args.policy is not None:
         return _cmd_closed_loop(args, speeds, out)
     system = system_from_args(args)
-    amplitudes = _parse_amplitudes(args.amplitudes or "0.01")
+    amplitudes = parse_amplitudes(args.amplitudes or "0.01")
     args.settle = 60.0 if args.settle is None else args.settle
     flown = 2 * len(speeds) * len(amplitudes) * (args.settle + args.window)
     if flown > MAX_SWEEP_SECONDS:

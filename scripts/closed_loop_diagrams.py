@@ -18,11 +18,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from baselines.closed_loop import closed_loop_sweep
+from baselines.closed_loop import closed_loop_sweep, summarize
+from nes_env.cli import parse_speeds, run_reporting
 from nes_env.files import check_output, save_figure, write_text
 
 BASELINES = ("optimized-passive", "groundhook", "switched-stiffness")
@@ -39,8 +39,7 @@ def main() -> int:
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".png")
     if args.json:
         check_output(args.json, overwrite=args.overwrite, name="json")
-    a, b, s = (float(v) for v in args.speeds.split(":"))
-    speeds = np.round(np.arange(a, b + s / 2, s), 10)
+    speeds = parse_speeds(args.speeds)
     diagrams, seconds = {}, {}
     for policy in (args.run, *BASELINES):
         t0 = time.perf_counter()
@@ -67,7 +66,7 @@ def main() -> int:
                     mfc="none", color=color, ls="none", label=label)
             limit = [q.speed for q in pts if q.kind == "diverged"]
             ax.plot(limit, [0.33] * len(limit), marker, ms=3.5, color=color, ls="none")
-        summary = d.as_dict()["summary"]
+        summary = summarize(d.points)
         if summary["flutter_onset"] is not None:
             ax.axvline(summary["flutter_onset"], color="k", ls="--", lw=0.8)
         if summary["bistable_width"]:
@@ -82,7 +81,7 @@ def main() -> int:
     print(f"{'policy':20s} {'onset':>6s} {'stable>':>7s} {'large':>6s} {'bistable':>8s} "
           f"{'width':>6s} {'injected/cycle':>15s} {'absorbed/cycle':>15s} {'time [s]':>9s}")
     for name, d in diagrams.items():
-        s = d.as_dict()["summary"]
+        s = summarize(d.points)
 
         def f(v, spec):
             return "-" if v is None else format(v, spec)
@@ -99,4 +98,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code, rc = run_reporting("closed_loop_diagrams.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

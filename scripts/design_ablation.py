@@ -17,6 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from nes_env.cli import run_reporting
 from training.config import build_config
 from training.rundir import prepare_run_folder
 from training.run import train
@@ -57,4 +58,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code, rc = run_reporting("design_ablation.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

@@ -25,6 +25,7 @@ from baselines.rollouts import passive_rollouts
 from baselines.suites import load_suite
 from nes_env.envs import design_kwargs
 from nes_env.envs.design import AirfoilNESDesignEnv
+from nes_env.cli import run_reporting
 from nes_env.files import check_output, save_figure, write_text
 from nes_env.params import NESParams
 
@@ -124,4 +125,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code, rc = run_reporting("design_schedule.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

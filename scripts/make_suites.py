@@ -23,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from nes_env.cli import run_reporting  # noqa: E402
 from nes_env.files import write_text  # noqa: E402
 
 V1 = ROOT / "baselines" / "suites" / "v1.json"
@@ -82,4 +83,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code, rc = run_reporting("make_suites.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

@@ -23,7 +23,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from baselines.evaluate import evaluate
 from baselines.policies import resolve_policy
 from baselines.suites import DEFAULT_SUITE_FILE
+from nes_env.cli import run_reporting
 from nes_env.files import check_output, write_text
+from nes_env.params import ParameterError
 from training.report import paired_difference
 
 NOISE, SPREAD = 0.01, 0.1
@@ -52,7 +54,9 @@ def main() -> int:
         check_output(args.out, overwrite=args.overwrite, name="out")
     agents = {}
     for item in args.run:
-        name, _, folder = item.partition("=")
+        name, sep, folder = item.partition("=")
+        if not sep or not name or not folder:
+            raise ParameterError("run", item, "NAME=RUN_DIR")
         agents[name] = resolve_policy(folder)
     conditions = {"test": ("test", {}), "+ sensor noise 0.01": ("test-noisy", {}),
                   "+ 1 step more delay": ("test", "delay"),
@@ -88,4 +92,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code, rc = run_reporting("robustness.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

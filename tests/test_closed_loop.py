@@ -57,6 +57,19 @@ def test_the_policy_sees_every_row_in_one_call_and_its_work_is_counted():
     json.dumps(diagram.as_dict())
 
 
+def test_a_policy_flies_the_loop_without_the_noise_and_spread_it_was_trained_with():
+    """The evaluation's rule: a run's training wing spread and sensor noise stay behind;
+    its observation and delay come along."""
+    from baselines.policies import ResolvedPolicy
+
+    policy = ResolvedPolicy("held", "semi-active", lambda obs: np.zeros((len(obs), 2)),
+                            env_kwargs={"sensor_noise": 0.05, "wing_uncertainty": 0.1,
+                                        "observation_delay": 2})
+    diagram = closed_loop_sweep(policy, [18.0], amplitudes=(0.01,), directions=(),
+                                settle=0.5, window=0.5)
+    assert diagram.env_kwargs == {"observation_delay": 2}
+
+
 def _p(speed, branch, theta0, kind):
     return ClosedLoopPoint(speed, branch, kind != "diverged", kind, *([0.1] * 6),
                            theta0=theta0, cycles=10, injected_per_cycle=0.0,

@@ -29,7 +29,7 @@ import numpy as np
 from ..integrate import advance_batch
 from ..params import System
 
-__all__ = ["SweepPoint", "classify_window", "run_chains", "sweep"]
+__all__ = ["SweepPoint", "classify_window", "run_chains", "sweep", "sweep_chains"]
 
 
 @dataclass
@@ -110,14 +110,21 @@ def run_chains(system: System, speed_rows: np.ndarray, theta0: np.ndarray, *, se
     return out
 
 
+def sweep_chains(speeds: np.ndarray, amplitudes, directions
+                 ) -> tuple[list[tuple[str, float]], np.ndarray, np.ndarray]:
+    """The chains of a diagram: (direction, θ0) for each, their speed sequences (chains ×
+    speeds: ``speeds`` up, reversed down) and their θ0."""
+    chains = [(d, float(a)) for d in directions for a in amplitudes]
+    rows = np.array([speeds if d == "up" else speeds[::-1] for d, _ in chains])
+    return chains, rows, np.array([a for _, a in chains], dtype=float)
+
+
 def sweep(system: System, speeds, *, amplitudes=(0.01,), directions=("up", "down"),
           settle: float = 60.0, window: float = 10.0, dt: float = 2e-3, record_every: int = 5,
           reseed: float = 1e-3, executor: Executor | None = None) -> list[SweepPoint]:
     """The brute-force diagram over ``speeds`` [m/s] (see the module docstring)."""
-    speeds = np.asarray(speeds, dtype=float)
-    chains = [(d, a) for d in directions for a in amplitudes]
-    rows = np.array([speeds if d == "up" else speeds[::-1] for d, _ in chains])
-    theta0 = np.array([a for _, a in chains], dtype=float)
+    chains, rows, theta0 = sweep_chains(np.asarray(speeds, dtype=float), amplitudes,
+                                        directions)
     kw = {"settle": settle, "window": window, "dt": dt, "record_every": record_every,
           "reseed": reseed}
     if executor is None:
