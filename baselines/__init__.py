@@ -1,6 +1,8 @@
-"""Passive NES baselines: the paper's configurations (more designs and the evaluation
-protocol arrive with the baselines issue)."""
+"""The contestants: passive NES designs (the paper's and the optimized ones), classical
+semi-active laws, the searches that tune them, and the resolver that turns any policy's
+name or file into a policy object the evaluation protocol flies."""
 
 from .configs import PASSIVE_CONFIGS, passive_config
+from .policies import resolve_policy
 
-__all__ = ["PASSIVE_CONFIGS", "passive_config"]
+__all__ = ["PASSIVE_CONFIGS", "passive_config", "resolve_policy"]

@@ -23,8 +23,8 @@ from scipy.optimize import differential_evolution
 from nes_env.params import NESParams, wing_preset
 
 from .configs import PASSIVE_CONFIGS
-from .evaluate import passive_rollouts
-from .suites import Scenario, load_suite
+from nes_env.evaluation.rollouts import passive_rollouts
+from nes_env.evaluation.suites import Scenario, load_suite
 
 __all__ = ["SearchResult", "SuiteObjective", "search_passive"]
 

@@ -38,7 +38,7 @@ from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import settings_of
 from nes_env.tasks.observation import observation_layout
 
-from .suites import load_suite
+from nes_env.evaluation.suites import load_suite
 
 __all__ = ["LAWS", "SemiActiveLaw", "law_from_config", "load_law", "search_law"]
 
@@ -156,7 +156,7 @@ def search_law(law: str, suite: str = "train", *, env_kwargs: dict | None = None
     """Tune a law's gains on ``suite``: differential evolution on the mean per-step reward
     (the passive search's objective without the mass term), the whole population flown at
     once through one vector env."""
-    from .rollouts import policy_rollouts
+    from nes_env.evaluation.rollouts import policy_rollouts
 
     if law not in LAWS:
         raise ParameterError("law", law, "one of " + ", ".join(LAWS))

@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 from baselines.configs import passive_config
-from baselines.evaluate import passive_rollouts, policy_rollouts
-from baselines.suites import load_suite
+from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
+from nes_env.evaluation.suites import load_suite
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
 

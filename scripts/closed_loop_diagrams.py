@@ -21,8 +21,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from baselines.closed_loop import closed_loop_sweep, summarize
-from nes_env.cli import parse_speeds, run_reporting
+from nes_env.evaluation.closed_loop import closed_loop_sweep, summarize
+from nes_env.cli.parsing import parse_speeds, run_reporting
 from nes_env.files import check_output, save_figure, write_text
 
 BASELINES = ("optimized-passive", "groundhook", "switched-stiffness")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from nes_env.cli import run_reporting
+from nes_env.cli.parsing import run_reporting
 from training.config import build_config
 from training.rundir import prepare_run_folder
 from training.run import train

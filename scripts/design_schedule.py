@@ -20,12 +20,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from baselines.configs import passive_config
-from baselines.policies import resolve_policy
-from baselines.rollouts import passive_rollouts
-from baselines.suites import load_suite
+from baselines import resolve_policy
+from nes_env.evaluation.rollouts import passive_rollouts
+from nes_env.evaluation.suites import load_suite
 from nes_env.envs import design_kwargs
 from nes_env.envs.design import AirfoilNESDesignEnv
-from nes_env.cli import run_reporting
+from nes_env.cli.parsing import run_reporting
 from nes_env.files import check_output, save_figure, write_text
 from nes_env.params import NESParams
 

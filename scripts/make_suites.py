@@ -1,4 +1,4 @@
-"""Write ``baselines/suites/v2.json``: v1's ``train`` and ``test`` suites bit for bit, and a
+"""Write ``nes_env/evaluation/suites/v2.json``: v1's ``train`` and ``test`` suites bit for bit, and a
 ``stress`` suite that asks what an aeroelastician asks of a controller out of the lab.
 
 Run: ``python scripts/make_suites.py [--out PATH] [--overwrite]`` (the shipped file is
@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from nes_env.cli import run_reporting  # noqa: E402
+from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import write_text  # noqa: E402
 
 V1 = ROOT / "baselines" / "suites" / "v1.json"

@@ -13,13 +13,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import nes_env  # noqa: F401  (registers the ids)
-from baselines.__main__ import main as baselines_main
+from nes_env.cli.evaluation import main as baselines_main
 from nes_env.cli import main as cli_main
 from nes_env.envs.airfoil_nes import AirfoilNESEnv
 from nes_env.envs.design import AirfoilNESDesignEnv
 from nes_env.envs.vector import AirfoilNESVectorEnv
 from nes_env.tasks.config import OPTIONAL, PAIRS, RANGES
-from training.run import main as train_main
+from nes_env.cli.train import main as train_main
 
 
 def one_line_error(main, argv, capsys, name=None, code=2):

@@ -1,11 +1,12 @@
 """Scenario suites, passive baselines, the search and the evaluation protocol."""
 
+from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
-from baselines.__main__ import main as baselines_main
+from nes_env.cli.evaluation import main as baselines_main
 from baselines.configs import (
     PASSIVE_CONFIGS,
     all_config_names,
@@ -15,9 +16,9 @@ from baselines.configs import (
     save_config,
     tuned_mass_damper,
 )
-from baselines.evaluate import evaluate, passive_rollouts, policy_rollouts
+from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollouts
 from baselines.search import SuiteObjective, search_passive
-from baselines.suites import SuiteError, load_suite
+from nes_env.evaluation.suites import SuiteError, load_suite
 from nes_env.analysis.flutter import flutter_speed
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
@@ -43,7 +44,7 @@ def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
     import importlib.util
     from pathlib import Path
 
-    from baselines.suites import DEFAULT_SUITE_FILE
+    from nes_env.evaluation.suites import DEFAULT_SUITE_FILE
 
     script = Path(__file__).parents[1] / "scripts" / "make_suites.py"
     spec = importlib.util.spec_from_file_location("make_suites", script)
@@ -109,8 +110,8 @@ def test_bad_suite_file_structure(tmp_path):
 
 
 def test_evaluation_is_deterministic():
-    a = evaluate("paper-5pct-front", "test").as_dict()
-    b = evaluate("paper-5pct-front", "test").as_dict()
+    a = evaluate(resolve_policy("paper-5pct-front"), "test").as_dict()
+    b = evaluate(resolve_policy("paper-5pct-front"), "test").as_dict()
     assert a == b
 
     def hold(obs):
@@ -183,7 +184,7 @@ def test_config_round_trip_and_no_silent_overwrite(tmp_path):
     with pytest.raises(FileExistsError):
         save_config(path, "other", NO_NES, {})
     assert load_config(path)["name"] == "mine"
-    assert evaluate(str(path), "test").policy == "mine"
+    assert evaluate(resolve_policy(str(path)), "test").policy == "mine"
 
 
 def test_tuned_mass_damper_follows_den_hartog():
@@ -237,8 +238,8 @@ def test_evaluate_a_saved_sb3_model(tmp_path):
     model.learn(64)
     path = tmp_path / "model.zip"
     model.save(path)
-    a = evaluate(str(path), "test")
-    b = evaluate(str(path), "test")
+    a = evaluate(resolve_policy(str(path)), "test")
+    b = evaluate(resolve_policy(str(path)), "test")
     assert a.as_dict() == b.as_dict() and a.policy == "model"
     assert baselines_main(["evaluate", "--policy", str(tmp_path / "missing.zip")]) == 2
 

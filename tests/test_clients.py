@@ -1,6 +1,7 @@
 """Clients nobody here wrote, used as their users use them: rl_zoo3 with the project's
 hyperparameter files, sb3-contrib algorithms, Gymnasium's vector wrappers."""
 
+from baselines import resolve_policy
 import os
 import subprocess
 import sys
@@ -14,8 +15,8 @@ from gymnasium.vector import AutoresetMode
 
 import nes_env  # noqa: F401  (registers the ids)
 from baselines.configs import named_config
-from baselines.evaluate import evaluate
-from baselines.policies import algorithm_of
+from nes_env.evaluation.evaluate import evaluate
+from nes_env.sb3.models import algorithm_of
 
 HYPERPARAMS = Path(__file__).parents[1] / "training" / "hyperparams"
 
@@ -48,9 +49,9 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     folder = logs / algo / "nes_env-AirfoilNES-v1_1"
     model = folder / "nes_env-AirfoilNES-v1.zip"
     assert algorithm_of(model) == algo
-    ev = evaluate(folder, "test")
+    ev = evaluate(resolve_policy(folder), "test")
     assert ev.kind == "semi-active" and ev.aggregate["n"] == 24 and ev.note == ""
-    bare = evaluate(model, "test")  # no run folder beside it: says what it assumes
+    bare = evaluate(resolve_policy(model), "test")  # no run folder beside it: says what it assumes
     assert "assumed" in bare.note
 
 
@@ -131,7 +132,7 @@ def test_copies_made_mid_episode_continue_exactly():
 
 
 def test_sb3_adapter_passes_each_sub_env_its_options_and_honours_indices():
-    from nes_env.envs.sb3 import SB3VecEnv
+    from nes_env.sb3.vec_env import SB3VecEnv
 
     venv = SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3))
     venv.set_options([{"speed": 17.5}, {"speed": 18.5}, {"speed": 19.0}])

@@ -1,12 +1,13 @@
 """The closed-loop bifurcation diagram: the passive diagram reproduced, the policy batched,
 the summary's definitions, and the command's refusals."""
 
+from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
-from baselines.closed_loop import ClosedLoopPoint, closed_loop_sweep, summarize
+from nes_env.evaluation.closed_loop import ClosedLoopPoint, closed_loop_sweep, summarize
 from baselines.configs import named_config
 from nes_env.analysis.bifurcation import sweep
 from nes_env.cli import main as cli_main
@@ -20,7 +21,7 @@ def test_a_passive_nes_in_the_loop_is_the_passive_diagram():
     nes = named_config("optimized-passive")["nes"]
     config = EnvConfig()
     system = System(config.wing_params(), nes, config.model)
-    diagram = closed_loop_sweep("optimized-passive", [17.0, 19.5], amplitudes=(0.01,),
+    diagram = closed_loop_sweep(resolve_policy("optimized-passive"), [17.0, 19.5], amplitudes=(0.01,),
                                 directions=(), settle=5.0, window=5.0)
     for point in diagram.points:
         ref = sweep(system, [point.speed], amplitudes=(0.01,), directions=("up",), settle=5.0,
@@ -60,7 +61,7 @@ def test_the_policy_sees_every_row_in_one_call_and_its_work_is_counted():
 def test_a_policy_flies_the_loop_without_the_noise_and_spread_it_was_trained_with():
     """The evaluation's rule: a run's training wing spread and sensor noise stay behind;
     its observation and delay come along."""
-    from baselines.policies import ResolvedPolicy
+    from nes_env.envs.policy import ResolvedPolicy
 
     policy = ResolvedPolicy("held", "semi-active", lambda obs: np.zeros((len(obs), 2)),
                             env_kwargs={"sensor_noise": 0.05, "wing_uncertainty": 0.1,
@@ -94,7 +95,7 @@ def test_summary_onset_is_where_small_disturbances_stop_decaying():
 
 
 def test_a_design_policy_is_refused():
-    from baselines.policies import DesignPolicy
+    from nes_env.envs.policy import DesignPolicy
 
     with pytest.raises(ValueError, match="policy"):
         closed_loop_sweep(DesignPolicy(lambda obs: np.zeros((len(obs), 4)), "d"), [18.0])
@@ -124,8 +125,8 @@ def test_the_command_prints_the_summary_as_json(capsys, tmp_path):
 def test_the_lean_forward_pass_acts_as_predict_bit_for_bit(algo):
     import gymnasium as gym
 
-    from baselines.acting import deterministic_actor
-    from baselines.policies import ALGORITHMS
+    from nes_env.sb3.acting import deterministic_actor
+    from nes_env.sb3.models import ALGORITHMS
 
     module, cls = ALGORITHMS[algo]
     model = getattr(__import__(module), cls)("MlpPolicy", gym.make("Pendulum-v1"), seed=3,

@@ -6,8 +6,8 @@ import pytest
 
 import nes_env  # noqa: F401  (registers the ids)
 from baselines.configs import named_config
-from baselines.rollouts import passive_rollouts
-from baselines.suites import load_suite
+from nes_env.evaluation.rollouts import passive_rollouts
+from nes_env.evaluation.suites import load_suite
 from nes_env.envs.design import AirfoilNESDesignEnv
 from training.wrappers import LogCostReward
 

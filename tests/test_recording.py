@@ -247,7 +247,7 @@ def test_simulate_record_and_replay_cli(tmp_path, capsys):
 
 
 def test_evaluation_recording(tmp_path):
-    from baselines.__main__ import main as baselines_main
+    from nes_env.cli.evaluation import main as baselines_main
 
     path = tmp_path / "eval.rrd"
     assert baselines_main(["evaluate", "--policy", "paper-5pct-front", "--suite", "test",

@@ -1,11 +1,13 @@
 """train.py end to end (--quick), reload, resume and run-folder safety."""
 
+from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
-from training.run import latest_checkpoint, main
+from nes_env.cli.train import main
+from training.rundir import latest_checkpoint
 
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
@@ -47,7 +49,7 @@ def test_quick_run_writes_every_output(quick_run):
 def test_saved_model_reloads_with_the_same_deterministic_actions(quick_run):
     from stable_baselines3 import PPO
 
-    from baselines.evaluate import evaluate
+    from nes_env.evaluation.evaluate import evaluate
 
     obs = np.random.default_rng(0).uniform(-1, 1, size=(16, 10)).astype(np.float32)
     a = PPO.load(quick_run / "best_model.zip", device="cpu").predict(obs, deterministic=True)[0]
@@ -58,7 +60,7 @@ def test_saved_model_reloads_with_the_same_deterministic_actions(quick_run):
     from training.config import resolve_env_kwargs
 
     env_kwargs = resolve_env_kwargs(results["config"]["env_kwargs"])
-    ev = evaluate(str(quick_run / "best_model.zip"), "test", env_kwargs=env_kwargs)
+    ev = evaluate(resolve_policy(str(quick_run / "best_model.zip")), "test", env_kwargs=env_kwargs)
     assert ev.aggregate["return"]["mean"] == pytest.approx(results["rl"]["return"]["mean"],
                                                            rel=1e-12)
 
@@ -141,11 +143,11 @@ def test_an_interrupt_saves_a_checkpoint_and_says_how_to_resume(tmp_path, capsys
 def test_a_run_folder_evaluates_to_what_its_results_say(quick_run):
     """`python -m baselines evaluate --policy RUN_DIR` reads the run's env keywords and
     normalisation and scores exactly what results.md reports."""
-    from baselines.__main__ import main as baselines_main
-    from baselines.evaluate import evaluate
+    from nes_env.cli.evaluation import main as baselines_main
+    from nes_env.evaluation.evaluate import evaluate
 
     results = json.loads((quick_run / "results.json").read_text())
-    ev = evaluate(quick_run, "test")
+    ev = evaluate(resolve_policy(quick_run), "test")
     assert ev.aggregate["return"]["mean"] == results["rl"]["return"]["mean"]
     assert ev.aggregate["rms_theta"]["mean"] == results["rl"]["rms_theta"]["mean"]
     assert ev.note == ""
@@ -153,7 +155,7 @@ def test_a_run_folder_evaluates_to_what_its_results_say(quick_run):
 
 
 def test_design_env_and_the_scheduled_nes_train_with_sac(tmp_path):
-    from baselines.evaluate import evaluate
+    from nes_env.evaluation.evaluate import evaluate
 
     run_dir = tmp_path / "design"
     assert main(["--env", "design", "--quick", "--no-progress", "--run-dir", str(run_dir)]) == 0
@@ -167,7 +169,7 @@ def test_design_env_and_the_scheduled_nes_train_with_sac(tmp_path):
     cfg = json.loads((sched / "config.json").read_text())
     assert cfg["env_wrapper"] == "training.wrappers.LogCostReward"
     assert cfg["env_kwargs"]["design"] == ["stiffness", "damping"]
-    ev = evaluate(sched, "test", keep_rollouts=True)
+    ev = evaluate(resolve_policy(sched), "test", keep_rollouts=True)
     assert ev.kind == "design"
     # the placement is held: every scenario flew the optimized-passive mass and location
     for r in ev.rollouts:

@@ -1,7 +1,8 @@
 """Training: stable-baselines3 agents for the NES tasks, compared with every baseline.
 
-``python train.py`` (or ``python -m training``) runs :func:`training.run.main`; the
-hyperparameters are the rl-baselines3-zoo style files in ``training/hyperparams/``, shipped
-with the package. Training consumes the evaluation protocol of :mod:`baselines`; nothing in
-``nes_env`` or ``baselines`` imports from here.
+:func:`training.run.train` trains and reports one run; the ``train`` command
+(``python train.py``, ``nes-env train``) parses its options. The hyperparameters are the
+rl-baselines3-zoo style files in ``training/hyperparams/``, shipped with the package.
+Training sits above the evaluation protocol and the baselines; only the command line
+imports from here.
 """

@@ -2,6 +2,6 @@
 
 import sys
 
-from .run import main
+from nes_env.cli.train import main
 
-sys.exit(main())
+sys.exit(main(prog="python -m training"))

@@ -18,8 +18,8 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled
 from scipy import stats
 
-from baselines.evaluate import Evaluation
-from baselines.report import markdown_table
+from nes_env.evaluation.evaluate import Evaluation
+from nes_env.evaluation.report import markdown_table
 from nes_env.files import save_figure, write_text
 
 __all__ = ["REPORT_SUITES", "learning_curve", "paired_difference", "report",
@@ -133,16 +133,16 @@ REPORT_SUITES = ("test", "stress")
 
 def _suite_evaluations(run_dir: Path, cfg, suite: str, bar) -> tuple[Evaluation, list]:
     """The run's best model and every named baseline on one suite."""
+    from baselines import resolve_policy
     from baselines.configs import all_config_names
-    from baselines.evaluate import evaluate
+    from nes_env.evaluation.evaluate import evaluate
 
-    from .run import rl_name
-
-    rl = evaluate(run_dir, suite, name=rl_name(cfg), keep_rollouts=suite == "test")
+    # named rl-<algo>[-<variant>] from the run's config.json
+    rl = evaluate(resolve_policy(run_dir), suite, keep_rollouts=suite == "test")
     bar.update()
     evals = []
     for name in all_config_names():
-        evals.append(evaluate(name, suite, keep_rollouts=suite == "test"))
+        evals.append(evaluate(resolve_policy(name), suite, keep_rollouts=suite == "test"))
         bar.update()
     return rl, evals
 
@@ -178,8 +178,8 @@ def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress:
     from tqdm.auto import tqdm
 
     from baselines.configs import all_config_names
-    from baselines.evaluate import record_evaluations
-    from baselines.report import comparison_chart, write_json
+    from nes_env.evaluation.evaluate import record_evaluations
+    from nes_env.evaluation.report import comparison_chart, write_json
 
     t0 = time.perf_counter()
     bar = tqdm(total=len(REPORT_SUITES) * (len(all_config_names()) + 1),

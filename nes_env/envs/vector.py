@@ -35,13 +35,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..params import ParameterError, check_value
-from ..threads import threads_for
+from ..tasks.batch import TaskBatch
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
-from ..tasks.episode import sample_episode, start_workspace
-from ..tasks.sensing import SensorModel
-from ..tasks.step import INFO, WORKSPACE, env_start, env_step_batch, termination_reason
+from ..tasks.episode import sample_episode
+from ..tasks.step import INFO, termination_reason
 from .airfoil_nes import AirfoilNESEnv, semi_active_spaces
 from .common import check_render_mode, checked_action
 
@@ -81,40 +80,30 @@ class AirfoilNESVectorEnv(VectorEnv):
         self.tunable = self.config.tunable
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.metadata["render_fps"] = round(1.0 / self.config.control_dt)
-        self._const = self.config.const_array(self.max_episode_steps)
-        self._n_sub = self.config.substeps
         self.single_action_space, self.single_observation_space = semi_active_spaces(
             self.config)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        n, n_obs = self.num_envs, self.single_observation_space.shape[0]
+        n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         self.episode_seeds: list[int | None] = [None] * n  # seed of each sub-env's stream
-        # one packed workspace row per sub-env (tasks.step.WORKSPACE); views into it
-        self._WS = np.zeros((n, WORKSPACE.size))
-        self._states = self._WS[:, WORKSPACE.slice("state")]
-        self._info = self._WS[:, WORKSPACE.slice("info")]
         self._started = False
         self._starts: list = [None] * n
         self._disturbances: list[Disturbance | None] = [None] * n
         self._windy = self.config.turbulence is not None or bool(self.config.gust_schedule)
-        self._gusts = np.zeros((n, 2 * self._n_sub + 1 if self._windy else 0))
-        self._steps = np.zeros(n, dtype=np.int64)
-        self._obs = np.zeros((n, n_obs), dtype=np.float32)
-        self._rewards = np.zeros(n)
-        self._status = np.zeros(n, dtype=np.int64)
+        # one packed workspace row per sub-env, stepped by the task's batch engine
+        self._batch = TaskBatch(self.config, n, self.max_episode_steps, self._windy)
+        self._const = self._batch.const
+        self._states, self._info = self._batch.states, self._batch.info
+        self._steps, self._obs = self._batch.steps, self._batch.obs
         self._to_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset at the next step
-        self._sensors = SensorModel(self.config, n)
+
     # -- one sub-env ----------------------------------------------------------------------
     def _reset_one(self, i: int, options: dict | None) -> None:
         start = sample_episode(self.config, self._rngs[i], options)
         self._starts[i] = start
-        start_workspace(self.config, start, self._WS[i])
-        self._steps[i] = 0
         self._disturbances[i] = Disturbance(self.config, start.speed, self._rngs[i])
-        env_start(self._WS[i], self._disturbances[i].value(0), self._const, self._obs[i])
-        if self._sensors:
-            self._sensors.start(i, self._obs[i], self._rngs[i])
+        self._batch.start(i, start, self._disturbances[i].value(0), self._rngs[i])
 
     def _infos(self, index: np.ndarray, status: np.ndarray) -> dict[str, Any]:
         """Gymnasium vector info: one array per key (rows ``index``) and its ``_key`` mask."""
@@ -178,22 +167,16 @@ class AirfoilNESVectorEnv(VectorEnv):
         """Step the sub-envs marked ``stepping`` (one compiled call)."""
         if self._windy:
             for i in np.nonzero(stepping)[0]:
-                self._gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
-        self._steps[stepping] += 1
-        self._status[~stepping] = 0
-        threads_for(self.num_envs, self._n_sub)
-        env_step_batch(self._WS, a, self._steps, self._const, self._gusts, self._obs,
-                       self._rewards, self._status, stepping)
-        if self._sensors:
-            self._sensors.step(np.nonzero(stepping)[0], self._obs)
+                self._batch.gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
+        self._batch.step(a, stepping)
 
     def _step_same(self, a: np.ndarray):
         n = self.num_envs
         self._advance(a, np.ones(n, dtype=bool))
-        terminated = self._status != 0
+        terminated = self._batch.status != 0
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        rewards = self._rewards.copy()
-        infos = self._infos(np.arange(n), self._status)
+        rewards = self._batch.rewards.copy()
+        infos = self._infos(np.arange(n), self._batch.status)
         done = np.nonzero(terminated | truncated)[0]
         mask = np.zeros(n, dtype=bool)
         mask[done] = True
@@ -218,10 +201,10 @@ class AirfoilNESVectorEnv(VectorEnv):
         for i in np.nonzero(resetting)[0]:
             self._reset_one(int(i), None)  # its action is ignored, as Gymnasium's sync env
         self._advance(a, ~resetting)
-        terminated = (self._status != 0) & ~resetting
+        terminated = (self._batch.status != 0) & ~resetting
         truncated = (self._steps >= self.max_episode_steps) & ~terminated & ~resetting
-        rewards = np.where(resetting, 0.0, self._rewards)
-        infos = self._infos(np.arange(n), np.where(resetting, 0, self._status))
+        rewards = np.where(resetting, 0.0, self._batch.rewards)
+        infos = self._infos(np.arange(n), np.where(resetting, 0, self._batch.status))
         if resetting.any():
             for key, value in self._start_infos(np.nonzero(resetting)[0]).items():
                 column = np.zeros(n, dtype=value.dtype)

@@ -29,7 +29,7 @@ from ..params import (
 )
 
 __all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "LIGHT_TURBULENCE", "MODERATE_TURBULENCE",
-           "OBSERVATIONS", "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig",
+           "OBSERVATIONS", "OUT_OF_LAB", "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig",
            "Range", "check_range"]
 
 TUNABLE = ("stiffness", "damping")
@@ -95,6 +95,10 @@ RANGES: dict[str, Range] = {
     "response_duration": Range(0.0, 600.0, "s", low_open=True),
     "mass_penalty": Range(0.0, 1e6),
 }
+# Conditions a controller is flown in, not part of it: a trained run is judged without the
+# ones it was trained with; a suite's scenario may set them (0 when absent: the v1 scenarios).
+OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
+              "sensor_noise": RANGES["sensor_noise"]}
 MAX_SCHEDULED_GUSTS = 100
 # Keywords that are (low, high) pairs: both ends in the keyword's range, low ≤ high.
 PAIRS = ("stiffness_range", "damping_range", "speed_range", "gust_amplitude_range",

@@ -1,7 +1,7 @@
 """The bifurcation diagram of the closed loop: the wing with a controller in it.
 
 Two kinds of branch, flown through the semi-active task's compiled control step
-(:func:`nes_env.tasks.step.env_step_batch`, calm air) with the policy evaluated once per
+(:class:`nes_env.tasks.batch.TaskBatch`, calm air) with the policy evaluated once per
 control step on the whole batch's observations:
 
 - ``"start"``: every speed from rest with θ = θ0, for each initial amplitude θ0 — all
@@ -43,26 +43,15 @@ from gymnasium.utils import seeding
 
 from nes_env.analysis.bifurcation import SweepPoint, classify_window, sweep_chains
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
-from nes_env.params import P, ParameterError
+from nes_env.params import ParameterError
+from nes_env.tasks.batch import TaskBatch
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
-from nes_env.tasks.observation import observation_layout
-from nes_env.tasks.sensing import SensorModel
-from nes_env.tasks.step import INFO, WORKSPACE, env_start, env_step_batch
-from nes_env.threads import threads_for
 
-from .acting import one_torch_thread
-from .policies import resolve_policy
+from nes_env.sb3.acting import one_torch_thread
+from nes_env.envs.policy import as_policy
 
 __all__ = ["ClosedLoopDiagram", "ClosedLoopPoint", "closed_loop_sweep", "summarize"]
-
-_STATE, _PARAMS = WORKSPACE.slice("state"), WORKSPACE.slice("params")
-_U = _PARAMS.start + P["U"]
-_RATIO = WORKSPACE.slice("speed_ratio").start
-_INFO0 = WORKSPACE.slice("info").start
-_INJECTED = _INFO0 + INFO.slice("actuator_work_injected").start
-_ABSORBED = _INFO0 + INFO.slice("actuator_work_absorbed").start
-
 
 @dataclass
 class ClosedLoopPoint(SweepPoint):
@@ -91,7 +80,7 @@ class ClosedLoopDiagram:
 
 def _task(policy, env_kwargs: dict | None):
     """(name, EnvConfig, batch action function, physical NES or None, env id, keywords)."""
-    resolved = resolve_policy(policy)
+    resolved = as_policy(policy)
     if resolved.kind == "design":
         raise ParameterError("policy", resolved.name, "a passive NES, a semi-active law or a "
                              "semi-active agent (a design policy chooses one passive NES per "
@@ -111,15 +100,13 @@ def _task(policy, env_kwargs: dict | None):
 
 
 class _Loop:
-    """Rows of the semi-active task flown with the policy in the loop, calm air."""
+    """Rows of the semi-active task flown with the policy in the loop, calm air (the
+    task's batch engine, :class:`~nes_env.tasks.batch.TaskBatch`)."""
 
     def __init__(self, config: EnvConfig, act, nes, n: int, speed0: float):
         self.config, self.act, self.n = config, act, n
-        self.const = config.const_array()
         self.k = len(config.tunable)
-        self.WS = np.zeros((n, WORKSPACE.size))
-        self.obs = np.zeros((n, len(observation_layout(config))), dtype=np.float32)
-        self.sensors = SensorModel(config, n)
+        self.batch = TaskBatch(config, n)
         self.rng = seeding.np_random(0)[0]  # the sensors' noise, if the task has any
         condition = FlightCondition(
             speed=speed0, gust_amplitude=0.0, gust_length=1.0,
@@ -127,47 +114,38 @@ class _Loop:
             nes_location=nes.location if nes else config.nes_location, unit_start=(0.0, 0.0))
         self.start = start_episode(config, condition, nes=nes)
         self.flutter = self.start.flutter_speed
-        self.steps = np.ones(n, dtype=np.int64)
-        self.rewards = np.zeros(n)
-        self.status = np.zeros(n, dtype=np.int64)
-        self.no_gust = np.zeros((n, 0))
         self.no_action = np.zeros((n, 0))
 
     def restart(self, i: int, theta: float, device_too: bool) -> None:
         """Row ``i`` at rest but θ = ``theta``; the device at its start too, or as it is."""
         if device_too:
-            start_workspace(self.config, self.start, self.WS[i])
-        self.WS[i, _STATE] = 0.0
-        self.WS[i, _STATE.start + 1] = theta
-        env_start(self.WS[i], 0.0, self.const, self.obs[i])
-        if self.sensors:
-            self.sensors.start(i, self.obs[i], self.rng)
+            start_workspace(self.config, self.start, self.batch.WS[i])
+        self.batch.states[i] = 0.0
+        self.batch.states[i, 1] = theta
+        self.batch.observe_start(i, 0.0, self.rng)
 
     def fly(self, speeds: np.ndarray, n_settle: int, n_window: int):
         """Every row at its speed for ``n_settle`` then ``n_window`` control steps: whether it
         stayed within the limits, the window's (h, θ, y2) and the device's injected and
         absorbed work over it."""
-        WS, n = self.WS, self.n
-        WS[:, _U] = speeds
-        WS[:, _RATIO] = speeds / self.flutter
+        batch, n = self.batch, self.n
+        batch.set_speeds(speeds, self.flutter)
         alive = np.ones(n, dtype=bool)
         injected, absorbed = np.zeros(n), np.zeros(n)
+        step_injected = batch.info_column("actuator_work_injected")
+        step_absorbed = batch.info_column("actuator_work_absorbed")
         records = np.zeros((n, n_window + 1, 3))
-        threads_for(n, self.config.substeps)
         for t in range(n_settle + n_window):
             actions = self.no_action if self.act is None else np.asarray(
-                self.act(self.obs), dtype=np.float64).reshape(n, self.k)
-            env_step_batch(WS, actions, self.steps, self.const, self.no_gust, self.obs,
-                           self.rewards, self.status, alive)
-            alive &= self.status == 0
-            if self.sensors:
-                self.sensors.step(np.nonzero(alive)[0], self.obs)
+                self.act(batch.obs), dtype=np.float64).reshape(n, self.k)
+            batch.step(actions, alive)
+            alive &= batch.status == 0
             r = t - n_settle + 1  # the window's row this step ends on (0: its start)
             if r >= 0:
-                records[:, r] = WS[:, _STATE][:, :3]
+                records[:, r] = batch.states[:, :3]
             if r >= 1:
-                injected += WS[:, _INJECTED] * alive
-                absorbed += WS[:, _ABSORBED] * alive
+                injected += step_injected * alive
+                absorbed += step_absorbed * alive
             if not alive.any():
                 break
         return alive, records, injected, absorbed

@@ -4,7 +4,7 @@ A suite file (JSON) holds ``{"version": int, "suites": {name: [scenario, ...]}}`
 scenario fixes the wing preset, c_s, flight speed [m/s], 1-cosine gust peak [m/s] and
 gradient [m], turbulence (null, or a model, σ_w and L), duration [s] and seed, and
 optionally (0 when absent) the spread of the wing drawn from the seed and the sensors'
-noise. The package ships ``baselines/suites/v2.json`` (the default: ``train`` and
+noise. The package ships ``nes_env/evaluation/suites/v2.json`` (the default: ``train`` and
 ``test``, and the ``stress`` suite, written by ``scripts/make_suites.py``) and ``v1.json``
 (the same ``train`` and ``test``, as first released).
 """
@@ -17,14 +17,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from nes_env.params import WING_PRESETS
-from nes_env.tasks.config import RANGES
+from nes_env.tasks.config import OUT_OF_LAB
 
 __all__ = ["DEFAULT_SUITE_FILE", "Scenario", "SuiteError", "load_suite"]
 
 DEFAULT_SUITE_FILE = Path(__file__).with_name("suites") / "v2.json"
-# Optional scenario fields (0 when absent: the v1 scenarios), with their env keyword's range.
-OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
-              "sensor_noise": RANGES["sensor_noise"]}
 
 
 class SuiteError(ValueError):

@@ -1,4 +1,4 @@
-"""The ``nes-env`` command line: ``flutter``, ``simulate``, ``normal-form``,
+"""The analysis commands of ``nes-env``: ``flutter``, ``simulate``, ``normal-form``,
 ``bifurcation``, ``fold``, ``figures`` and ``replay``.
 
 Every command takes the same wing/NES options. Bad values exit with status 2 and one line
@@ -10,17 +10,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-
-import numpy as np
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from .analysis.continuation import ShootingError
-from .files import check_output
-from .tasks.config import RANGES
-from .params import (
+import numpy as np
+
+from ..analysis.continuation import ShootingError
+from ..params import (
     MODELS,
     NES_KEYWORDS,
     WING_PRESETS,
@@ -28,78 +26,25 @@ from .params import (
     NESParams,
     ParameterError,
     System,
-    check_value,
     wing_preset,
 )
+from ..tasks.config import RANGES
+from .parsing import (
+    OneLineParser,
+    integer,
+    option_name,
+    output_path,
+    parse_amplitudes,
+    parse_speeds,
+    ranged,
+    real,
+    run_reporting,
+)
 
-__all__ = ["OneLineParser", "build_parser", "integer", "main", "real", "run_reporting",
-           "system_from_args"]
+__all__ = ["add_system_options", "build_parser", "main", "system_from_args"]
 
 # Wing fields that can be overridden from the command line (option = field with '-').
 _WING_OVERRIDES = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2")
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2, no usage dump)."""
-
-    def error(self, message: str) -> None:
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-    def parse_or_code(self, argv):
-        """The parsed arguments, or the exit code argparse chose (0 after --help, 2 after
-        its one-line error) — so a command's ``main`` returns a code instead of exiting."""
-        try:
-            return self.parse_args(argv)
-        except SystemExit as stop:
-            return int(stop.code or 0)
-
-    def parse_known_args(self, args=None, namespace=None):
-        # argparse drops a value "--" given as --option=-- and passes the option no value at
-        # all (not even through its type): refuse it here
-        for a in (sys.argv[1:] if args is None else args):
-            if isinstance(a, str) and a.startswith("--") and a.endswith("=--"):
-                self.error(f"argument {a.split('=')[0]}: expected a value, got '--'")
-        return super().parse_known_args(args, namespace)
-
-
-def real(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
-         unit: str = ""):
-    """An argparse type: a finite number in the interval (one line naming it otherwise)."""
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        try:
-            return check_value("value", x, low=low, high=high, low_open=low_open, unit=unit)
-        except ParameterError as err:
-            raise argparse.ArgumentTypeError(f"{text} is invalid: valid range {err.valid}"
-                                             + (f" {unit}" if unit else "")) from None
-    return parse
-
-
-def integer(low: int, high: int):
-    """An argparse type: an integer in [low, high]."""
-    def parse(text: str) -> int:
-        try:
-            k = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if not low <= k <= high:
-            raise argparse.ArgumentTypeError(f"{k} is invalid: valid range [{low}, {high}]")
-        return k
-    return parse
-
-
-def _ranged(name: str):
-    """The argparse type of a keyword with a range in RANGES."""
-    r = RANGES[name]
-    return real(r.low, r.high, low_open=r.low_open, unit=r.unit)
-
-
-def option_name(parameter: str) -> str:
-    """The command-line option that sets a parameter (``nes_location`` → ``--nes-location``)."""
-    return "--" + parameter.replace("_", "-")
 
 
 def add_system_options(parser: argparse.ArgumentParser) -> None:
@@ -108,21 +53,21 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--wing", choices=sorted(WING_PRESETS), default="subcritical",
                    help="wing preset (default: subcritical, Sect. 5.3)")
     d = NESParams()
-    g.add_argument("--nes-mass-ratio", type=_ranged("nes_mass_ratio"), default=d.mass_ratio,
+    g.add_argument("--nes-mass-ratio", type=ranged("nes_mass_ratio"), default=d.mass_ratio,
                    help=f"m2/m1 in [0, 1]; 0 removes the NES (default {d.mass_ratio})")
     g.add_argument("--nes-location", type=real(), default=d.location,
                    help="d from the elastic axis, positive aft [semichords], on the chord "
                         f"[−1−a, 1−a] (default {d.location})")
-    g.add_argument("--nes-stiffness", type=_ranged("nes_stiffness"), default=d.k_n2,
+    g.add_argument("--nes-stiffness", type=ranged("nes_stiffness"), default=d.k_n2,
                    help=f"cubic stiffness k_n2 [N/m^3] in [0, 1e9] (default {d.k_n2:g})")
-    g.add_argument("--nes-damping", type=_ranged("nes_damping"), default=d.C_y2,
+    g.add_argument("--nes-damping", type=ranged("nes_damping"), default=d.C_y2,
                    help=f"damping C_y2 [N s/m] in [0, 1e3] (default {d.C_y2})")
     g.add_argument("--nes-linear-stiffness", type=real(0.0, 1e9), default=d.k_n0,
                    help="linear stiffness k_n0 [N/m] in [0, 1e9]; with --nes-stiffness 0 a "
                         "linear tuned-mass damper (default 0)")
     for name in _WING_OVERRIDES:
         r = RANGES[name]
-        g.add_argument(option_name(name), type=_ranged(name), default=None,
+        g.add_argument(option_name(name), type=ranged(name), default=None,
                        help=f"override the preset's {name} in [{r.low:g}, {r.high:g}] "
                             f"{r.unit} (see README glossary)")
     g.add_argument("--model", choices=MODELS, default="exact",
@@ -142,29 +87,20 @@ def system_from_args(args: argparse.Namespace) -> System:
     return System(wing_preset(args.wing, **overrides), nes, args.model)
 
 
-def _output_path(option: str, path: str | None, overwrite: bool,
-                 suffix: str | None = None) -> Path | None:
-    """A new, writable output file, checked before any computation; an existing one only
-    with ``--overwrite`` (nothing lost silently)."""
-    if path is None:
-        return None
-    return check_output(path, overwrite=overwrite, name=option, suffix=suffix)
-
-
 def _cmd_flutter(args: argparse.Namespace) -> dict:
-    from .analysis.flutter import flutter_speed
+    from ..analysis.flutter import flutter_speed
 
     system = system_from_args(args)
-    paths = {opt: _output_path(opt, getattr(args, opt), args.overwrite)
+    paths = {opt: output_path(opt, getattr(args, opt), args.overwrite)
              for opt in ("eigen_plot", "location_plot")}
     result = flutter_speed(system).as_dict()
     if paths["eigen_plot"]:
-        from .analysis.figures import plot_eigenvalues
+        from ..analysis.figures import plot_eigenvalues
 
         result["eigen_plot"] = str(plot_eigenvalues(system, paths["eigen_plot"],
                                                     overwrite=args.overwrite))
     if paths["location_plot"]:
-        from .analysis.figures import plot_flutter_vs_location
+        from ..analysis.figures import plot_flutter_vs_location
 
         result["location_plot"] = str(plot_flutter_vs_location(system, paths["location_plot"],
                                                                overwrite=args.overwrite))
@@ -178,10 +114,10 @@ def _cmd_flutter(args: argparse.Namespace) -> dict:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict:
-    from .integrate import initial_state, simulate
+    from ..integrate import initial_state, simulate
 
     system = system_from_args(args)
-    record = _output_path("record", args.record, args.overwrite)
+    record = output_path("record", args.record, args.overwrite)
     if record is not None and record.suffix != ".rrd":
         raise ParameterError("record", args.record, "a file name ending in .rrd")
     y0 = initial_state(args.h0, args.theta0, args.y20, args.h_dot0, args.theta_dot0,
@@ -189,8 +125,8 @@ def _cmd_simulate(args: argparse.Namespace) -> dict:
     traj = simulate(system, args.speed, y0, args.duration, dt=args.dt, integrator=args.integrator)
     result = traj.summary()
     if record is not None:
-        from .recording import RrdRecorder
-        from .recording.episode import episode_from_trajectory
+        from ..recording import RrdRecorder
+        from ..recording.episode import episode_from_trajectory
 
         with RrdRecorder(record, overwrite=args.overwrite) as rec:
             rec.record(episode_from_trajectory(system, traj, meta={"integrator": args.integrator}))
@@ -207,7 +143,7 @@ def _cmd_replay(args: argparse.Namespace) -> dict | None:
     import os
     import subprocess
 
-    from .recording import summarize
+    from ..recording import summarize
 
     path = Path(args.path)
     if not path.is_file():
@@ -234,7 +170,7 @@ def _cmd_replay(args: argparse.Namespace) -> dict | None:
 
 
 def _cmd_normal_form(args: argparse.Namespace) -> dict:
-    from .analysis.normal_form import hopf_normal_form, l1_polynomial
+    from ..analysis.normal_form import hopf_normal_form, l1_polynomial
 
     system = system_from_args(args)
     nf = hopf_normal_form(system)
@@ -254,34 +190,6 @@ def _cmd_normal_form(args: argparse.Namespace) -> dict:
         if nf.with_nes:
             print(result["note"])
     return result
-
-
-def parse_speeds(text: str):
-    """``START:STOP:STEP`` [m/s] as the speeds of a diagram, or a ParameterError naming
-    ``speeds``."""
-    import numpy as np
-
-    try:
-        start, stop, step = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise ParameterError("speeds", text, "START:STOP:STEP in m/s") from None
-    valid = "START:STOP:STEP with 1 ≤ START < STOP ≤ 100 m/s, STEP > 0, ≤ 1000 speeds"
-    if not all(math.isfinite(v) for v in (start, stop, step)) or not (
-            1.0 <= start < stop <= 100.0 and step > 0) or (stop - start) / step > 999:
-        raise ParameterError("speeds", text, valid)
-    return np.arange(start, stop + 0.5 * step, step)
-
-
-def parse_amplitudes(text: str) -> list[float]:
-    """Comma-separated initial pitch amplitudes [rad], or a ParameterError."""
-    valid = "1 to 10 comma-separated θ0 in (0, 3] rad"
-    try:
-        values = [float(a) for a in text.split(",")]
-    except ValueError:
-        raise ParameterError("amplitudes", text, valid) from None
-    if not 1 <= len(values) <= 10 or not all(math.isfinite(v) and 0 < v <= 3 for v in values):
-        raise ParameterError("amplitudes", text, valid)
-    return values
 
 
 _POSITIONAL = ("path",)  # arguments given without an option name
@@ -307,7 +215,7 @@ def _system_options_given(args: argparse.Namespace) -> list[str]:
 
 def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
     """``bifurcation --policy``: the diagram with the policy in the loop."""
-    from .analysis.figures import plot_bifurcation
+    from ..analysis.figures import plot_bifurcation
 
     given = _system_options_given(args)
     if given:
@@ -325,9 +233,11 @@ def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
                              f"{MAX_CLOSED_LOOP_SECONDS:g} simulated seconds (speeds × "
                              f"amplitudes × 3 × (settle + window) = {flown:g} s): fewer speeds "
                              f"or amplitudes, or shorter windows")
-    from baselines.closed_loop import closed_loop_sweep  # the evaluation's policies
+    from baselines import resolve_policy
 
-    diagram = closed_loop_sweep(args.policy, speeds, amplitudes=amplitudes, settle=settle,
+    from ..evaluation.closed_loop import closed_loop_sweep
+
+    diagram = closed_loop_sweep(resolve_policy(args.policy), speeds, amplitudes=amplitudes, settle=settle,
                                 window=args.window)
     result = diagram.as_dict()
     if out is not None:
@@ -360,11 +270,11 @@ def _print_points(points) -> None:
 
 
 def _cmd_bifurcation(args: argparse.Namespace) -> dict:
-    from .analysis.bifurcation import sweep
-    from .analysis.figures import plot_bifurcation
+    from ..analysis.bifurcation import sweep
+    from ..analysis.figures import plot_bifurcation
 
     speeds = parse_speeds(args.speeds)
-    out = _output_path("out", args.out, args.overwrite)
+    out = output_path("out", args.out, args.overwrite)
     if args.policy is not None:
         return _cmd_closed_loop(args, speeds, out)
     system = system_from_args(args)
@@ -379,7 +289,7 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
                    window=args.window)
     changes = []
     if args.continuation:
-        from .analysis.continuation import diagram_branch
+        from ..analysis.continuation import diagram_branch
 
         branch, changes = diagram_branch(system, u_min=float(speeds[0]),
                                          u_max=float(speeds[-1]))
@@ -406,11 +316,11 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
 
 
 def _cmd_fold(args: argparse.Namespace) -> dict:
-    from .analysis.continuation import continue_orbits, folds
-    from .analysis.fold_curves import continue_fold, with_parameter
+    from ..analysis.continuation import continue_orbits, folds
+    from ..analysis.fold_curves import continue_fold, with_parameter
 
     system = system_from_args(args)
-    out = _output_path("out", args.out, args.overwrite)
+    out = output_path("out", args.out, args.overwrite)
     try:
         p_lo, p_hi = (float(v) for v in args.range.split(":"))
     except ValueError:
@@ -439,7 +349,7 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
               "points": [{"speed": p.speed, "parameter": p.parameter, "period": p.period,
                           "amp_theta": p.amp_theta} for p in points]}
     if out is not None:
-        from .analysis.figures import _pyplot, _save
+        from ..analysis.figures import _pyplot, _save
 
         plt = _pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
@@ -455,7 +365,7 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
 
 
 def _cmd_figures(args: argparse.Namespace) -> dict:
-    from .analysis.figures import paper_figures
+    from ..analysis.figures import paper_figures
 
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.overwrite:
@@ -467,8 +377,8 @@ def _cmd_figures(args: argparse.Namespace) -> dict:
     return {"figures": [str(p) for p in paths]}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="nes-env", description=__doc__.splitlines()[0])
+def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
+    parser = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     p = sub.add_parser("flutter", help="linear flutter speed and frequency")
@@ -482,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="integrate one response")
     add_system_options(p)
-    p.add_argument("--speed", type=_ranged("speed_range"), required=True,
+    p.add_argument("--speed", type=ranged("speed_range"), required=True,
                    help="flight speed U [m/s] in [1, 100]")
     bounds = DivergenceBounds().as_array()  # an initial state inside the kernel's bounds
     for name, unit, bound in zip(("h0", "theta0", "y20", "h_dot0", "theta_dot0", "y2_dot0"),
@@ -557,28 +467,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def run_reporting(prog: str, fn, *, failures: tuple = (), positional: tuple = ()):
-    """Call ``fn()``; return (None, its result), or (exit code, None) after one line on
-    stderr: 2 for bad input (a ParameterError names its option; other bad values, files
-    that cannot be read or written), 1 for a valid computation that failed (``failures``)."""
-    try:
-        return None, fn()
-    except ParameterError as err:
-        where = err.name if err.name in positional else option_name(err.name)
-        print(f"{prog}: error: {where}: {err}", file=sys.stderr)
-    except failures as err:
-        print(f"{prog}: failed: {type(err).__name__}: {err}", file=sys.stderr)
-        return 1, None
-    except (ValueError, FileExistsError, FileNotFoundError, IsADirectoryError) as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
-    return 2, None
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_or_code(argv)
+def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
+    """Run one analysis command (``argv`` starts with its name)."""
+    args = build_parser(prog).parse_or_code(argv)
     if isinstance(args, int):
         return args
-    code, result = run_reporting(f"nes-env {args.command}", lambda: args.run(args),
+    code, result = run_reporting(f"{prog} {args.command}", lambda: args.run(args),
                                  failures=(ShootingError, FloatingPointError,
                                            np.linalg.LinAlgError), positional=_POSITIONAL)
     if code is not None:
@@ -586,7 +480,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json and result is not None:
         print(json.dumps(result))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,12 +1,13 @@
 """The evaluation protocol: any policy, the same seeded scenarios, the same metrics.
 
-A policy is a passive NES (a named configuration or an ``NESParams``), a classical
-semi-active law, a training run folder or a saved stable-baselines3 model, or a Python
-callable ``obs -> action`` for the semi-active task (:mod:`baselines.policies`).
-Passive NES are flown as batched episodes, active policies through the vector env of the
-semi-active task (:mod:`baselines.rollouts`); both score an episode with the task's own
-reward and record its energy account, so the numbers are comparable. The metrics are
-defined in :mod:`baselines.metrics`.
+A policy is an object (:mod:`nes_env.envs.policy`): a passive NES (``NESParams``), a
+design policy, a batch callable ``obs -> action`` for the semi-active task (a classical
+law, a loaded model), or a :class:`~nes_env.envs.policy.ResolvedPolicy`; names and files
+(a named configuration, a run folder, a model zip) are resolved first by
+:func:`baselines.resolve_policy`. Passive NES are flown as batched episodes, active
+policies through the vector env of the semi-active task (:mod:`nes_env.evaluation.rollouts`);
+both score an episode with the task's own reward and record its energy account, so the
+numbers are comparable. The metrics are defined in :mod:`nes_env.evaluation.metrics`.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from nes_env.envs import DESIGN_ID, design_kwargs
 from nes_env.params import NESParams
 
 from .metrics import EpisodeResult, aggregate, episode_metrics
-from .policies import DesignPolicy, resolve_policy
+from nes_env.envs.policy import DesignPolicy, as_policy
 from .rollouts import Rollout, passive_rollouts, policy_rollouts
 from .suites import Scenario, load_suite
 
@@ -36,7 +37,6 @@ __all__ = [
     "passive_rollouts",
     "policy_rollouts",
     "record_evaluations",
-    "resolve_policy",
 ]
 
 
@@ -116,11 +116,11 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
              name: str | None = None, keep_rollouts: bool = False) -> Evaluation:
     """Evaluate ``policy`` on every scenario of ``suite``: per-episode metrics and aggregates.
 
-    ``policy``: anything :func:`~baselines.policies.resolve_policy` takes. Active policies
+    ``policy``: a policy object (:func:`~nes_env.envs.policy.as_policy`). Active policies
     act in the semi-active task ``env_id`` (default: the policy's own — a run's, a law's —
     else the current id) with the policy's keywords updated by ``env_kwargs``;
     ``keep_rollouts=True`` keeps the responses (for :meth:`Evaluation.record`)."""
-    resolved = resolve_policy(policy)
+    resolved = as_policy(policy)
     scenarios, version = load_suite(suite, suite_path)
     kwargs = resolved.task_keywords(env_kwargs)
     if resolved.kind == "passive":
