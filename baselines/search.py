@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from nes_env.evaluation.rollouts import passive_rollouts
+from nes_env.evaluation.suites import Scenario, load_suite
 from nes_env.params import NESParams, wing_preset
 
 from .configs import PASSIVE_CONFIGS
-from nes_env.evaluation.rollouts import passive_rollouts
-from nes_env.evaluation.suites import Scenario, load_suite
 
 __all__ = ["SearchResult", "SuiteObjective", "search_passive"]
 

@@ -33,12 +33,11 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.evaluation.suites import load_suite
 from nes_env.params import ParameterError
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import settings_of
 from nes_env.tasks.observation import observation_layout
-
-from nes_env.evaluation.suites import load_suite
 
 __all__ = ["LAWS", "SemiActiveLaw", "law_from_config", "load_law", "search_law"]
 

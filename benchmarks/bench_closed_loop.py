@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 from bench_envs import busy_machine
 
-from nes_env.evaluation.closed_loop import closed_loop_sweep
 from baselines import resolve_policy
 from nes_env.envs.policy import ResolvedPolicy
+from nes_env.evaluation.closed_loop import closed_loop_sweep
 from nes_env.sb3.models import load_model
 
 SPEEDS = np.round(np.arange(12.0, 22.0 + 0.05, 0.1), 9)
@@ -54,7 +54,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--run", required=True, help="a train.py run folder (semi-active task)")
     args = p.parse_args()
-    closed_loop_sweep(resolve_policy(args.run), SPEEDS[:2], settle=0.1, window=0.1)  # compile, load caches
+    # compile, load caches
+    closed_loop_sweep(resolve_policy(args.run), SPEEDS[:2], settle=0.1, window=0.1)
     quiet = measure(args.run)
     with busy_machine():
         busy = measure(args.run)

@@ -1,6 +1,11 @@
 """nes-env: a pitch–plunge airfoil with a nonlinear energy sink (Bichiou, Hajj & Nayfeh 2016)."""
 
+from . import kernel_cache
+
+kernel_cache.configure()  # before any kernel is defined: a cache that follows every edit
+
 from . import threads  # noqa: F401  (sleeping, not spinning, OpenMP threads: first)
+from .envs import ENV_IDS, register_envs
 from .params import (
     NES_TABLE2,
     NO_NES,
@@ -10,11 +15,9 @@ from .params import (
     WingParams,
     wing_preset,
 )
-
-from .envs import ENV_IDS, register_envs
 from .threads import get_num_threads, set_num_threads
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"  # the one place the version is written
 
 register_envs()
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .params import ParameterError
 
-__all__ = ["OutputError", "OutputExistsError", "atomic_output", "check_output", "save_figure",
+__all__ = ["OutputError", "OutputExistsError", "atomic_output", "check_output",
            "write_text"]
 
 
@@ -114,17 +114,4 @@ def write_text(path: str | Path, text: str, *, overwrite: bool = False,
     """Write ``text`` to ``path`` atomically (see :func:`atomic_output`)."""
     with atomic_output(path, overwrite=overwrite, name=name) as tmp:
         tmp.write_text(text)
-    return Path(path)
-
-
-def save_figure(fig, path: str | Path, *, overwrite: bool = False, dpi: int = 110,
-                name: str = "out") -> Path:
-    """Save a matplotlib figure atomically (see :func:`atomic_output`) and close it."""
-    import matplotlib.pyplot as plt
-
-    try:
-        with atomic_output(path, overwrite=overwrite, name=name) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or "png")
-    finally:
-        plt.close(fig)
     return Path(path)

@@ -18,12 +18,12 @@ import sys
 import time
 from pathlib import Path
 
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from nes_env.evaluation.closed_loop import closed_loop_sweep, summarize
 from nes_env.cli.parsing import parse_speeds, run_reporting
-from nes_env.files import check_output, save_figure, write_text
+from nes_env.evaluation.closed_loop import closed_loop_sweep, summarize
+from nes_env.files import check_output, write_text
+from nes_env.plotting import save_figure, subplots
 
 BASELINES = ("optimized-passive", "groundhook", "switched-stiffness")
 
@@ -47,12 +47,7 @@ def main() -> int:
         seconds[d.policy] = time.perf_counter() - t0
         diagrams[d.policy] = d
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(diagrams), figsize=(4.2 * len(diagrams), 3.6),
+    fig, axes = subplots(1, len(diagrams), figsize=(4.2 * len(diagrams), 3.6),
                              sharey=True, constrained_layout=True)
     for ax, (name, d) in zip(axes, diagrams.items(), strict=True):
         for branch, theta0, marker, color, label in (

@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from nes_env.cli.parsing import run_reporting
 from training.config import build_config
-from training.rundir import prepare_run_folder
 from training.run import train
+from training.rundir import prepare_run_folder
 
 PLACEMENT = ("nes_mass_ratio", "nes_location", "nes_stiffness", "nes_damping")
 

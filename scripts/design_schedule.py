@@ -19,15 +19,16 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from baselines.configs import passive_config
 from baselines import resolve_policy
-from nes_env.evaluation.rollouts import passive_rollouts
-from nes_env.evaluation.suites import load_suite
+from baselines.configs import passive_config
+from nes_env.cli.parsing import run_reporting
 from nes_env.envs import design_kwargs
 from nes_env.envs.design import AirfoilNESDesignEnv
-from nes_env.cli.parsing import run_reporting
-from nes_env.files import check_output, save_figure, write_text
+from nes_env.evaluation.rollouts import passive_rollouts
+from nes_env.evaluation.suites import load_suite
+from nes_env.files import check_output, write_text
 from nes_env.params import NESParams
+from nes_env.plotting import save_figure, subplots
 
 
 def chosen(policy, env, speed, amplitude, length=1.75) -> NESParams:
@@ -79,12 +80,7 @@ def main() -> int:
     table = {s: [chosen(resolved.policy, env, s, a) for a in amps] for s in speeds}
     points = [] if args.no_oracle else oracle(env.space.reference)
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_k, ax_c) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, (ax_k, ax_c) = subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     for s, designs in table.items():
         ax_k.plot(amps, [d.k_n2 for d in designs], "-", label=f"policy, U = {s} m/s")
         ax_c.plot(amps, [d.C_y2 for d in designs], "-")

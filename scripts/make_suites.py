@@ -1,5 +1,5 @@
-"""Write ``nes_env/evaluation/suites/v2.json``: v1's ``train`` and ``test`` suites bit for bit, and a
-``stress`` suite that asks what an aeroelastician asks of a controller out of the lab.
+"""Write ``nes_env/evaluation/suites/v2.json``: v1's ``train`` and ``test`` suites bit for
+bit, and a ``stress`` suite that asks what an aeroelastician asks of a controller out of the lab.
 
 Run: ``python scripts/make_suites.py [--out PATH] [--overwrite]`` (the shipped file is
 what it writes; ``tests/test_baselines.py`` checks that it still does).
@@ -26,8 +26,8 @@ sys.path.insert(0, str(ROOT))
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import write_text  # noqa: E402
 
-V1 = ROOT / "baselines" / "suites" / "v1.json"
-V2 = ROOT / "baselines" / "suites" / "v2.json"
+V1 = ROOT / "nes_env" / "evaluation" / "suites" / "v1.json"
+V2 = ROOT / "nes_env" / "evaluation" / "suites" / "v2.json"
 
 STRESS_SPEEDS = (16.5, 17.0, 19.5, 20.0)              # m/s, outside 17.2–19.2 on both sides
 # (model, σ_w [m/s], perturbed wing and noisy sensors) for each speed

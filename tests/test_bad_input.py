@@ -13,13 +13,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import nes_env  # noqa: F401  (registers the ids)
-from nes_env.cli.evaluation import main as baselines_main
 from nes_env.cli import main as cli_main
+from nes_env.cli.evaluation import main as baselines_main
+from nes_env.cli.train import main as train_main
 from nes_env.envs.airfoil_nes import AirfoilNESEnv
 from nes_env.envs.design import AirfoilNESDesignEnv
 from nes_env.envs.vector import AirfoilNESVectorEnv
 from nes_env.tasks.config import OPTIONAL, PAIRS, RANGES
-from nes_env.cli.train import main as train_main
 
 
 def one_line_error(main, argv, capsys, name=None, code=2):
@@ -288,11 +288,12 @@ def test_stepping_a_finished_episode_raises():
 
 
 def test_terminal_cost_counts_to_the_episode_limit():
-    """With gym.make(..., max_episode_steps=100) a termination at step k costs
-    failure_cost × (100 − k), not × (1000 − k)."""
+    """With gym.make(..., max_episode_steps=100, horizon_steps=100) a termination at step k
+    costs failure_cost × (100 − k), not × (1000 − k)."""
     for limit in (100, 1000, 250):
-        env = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=limit, pitch_limit=0.08,
-                       speed_range=(19.0, 19.5), gust_amplitude_range=(1.5, 1.5))
+        env = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=limit, horizon_steps=limit,
+                       pitch_limit=0.08, speed_range=(19.0, 19.5),
+                       gust_amplitude_range=(1.5, 1.5))
         env.reset(seed=1)
         term = trunc = False
         while not (term or trunc):

@@ -1,12 +1,11 @@
 """Scenario suites, passive baselines, the search and the evaluation protocol."""
 
-from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
-from nes_env.cli.evaluation import main as baselines_main
+from baselines import resolve_policy
 from baselines.configs import (
     PASSIVE_CONFIGS,
     all_config_names,
@@ -16,13 +15,14 @@ from baselines.configs import (
     save_config,
     tuned_mass_damper,
 )
-from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollouts
 from baselines.search import SuiteObjective, search_passive
-from nes_env.evaluation.suites import SuiteError, load_suite
 from nes_env.analysis.flutter import flutter_speed
+from nes_env.cli.evaluation import main as baselines_main
+from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollouts
+from nes_env.evaluation.suites import SuiteError, load_suite
+from nes_env.params import NO_NES, NESParams, System, wing_preset
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
-from nes_env.params import NO_NES, NESParams, System, wing_preset
 
 
 def test_shipped_suites_are_distinct_and_cover_the_regimes():

@@ -1,7 +1,6 @@
 """Clients nobody here wrote, used as their users use them: rl_zoo3 with the project's
 hyperparameter files, sb3-contrib algorithms, Gymnasium's vector wrappers."""
 
-from baselines import resolve_policy
 import os
 import subprocess
 import sys
@@ -14,6 +13,7 @@ import yaml
 from gymnasium.vector import AutoresetMode
 
 import nes_env  # noqa: F401  (registers the ids)
+from baselines import resolve_policy
 from baselines.configs import named_config
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.sb3.models import algorithm_of

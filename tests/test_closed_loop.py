@@ -1,16 +1,16 @@
 """The closed-loop bifurcation diagram: the passive diagram reproduced, the policy batched,
 the summary's definitions, and the command's refusals."""
 
-from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
-from nes_env.evaluation.closed_loop import ClosedLoopPoint, closed_loop_sweep, summarize
+from baselines import resolve_policy
 from baselines.configs import named_config
 from nes_env.analysis.bifurcation import sweep
 from nes_env.cli import main as cli_main
+from nes_env.evaluation.closed_loop import ClosedLoopPoint, closed_loop_sweep, summarize
 from nes_env.params import System
 from nes_env.tasks.config import EnvConfig
 
@@ -21,7 +21,8 @@ def test_a_passive_nes_in_the_loop_is_the_passive_diagram():
     nes = named_config("optimized-passive")["nes"]
     config = EnvConfig()
     system = System(config.wing_params(), nes, config.model)
-    diagram = closed_loop_sweep(resolve_policy("optimized-passive"), [17.0, 19.5], amplitudes=(0.01,),
+    diagram = closed_loop_sweep(resolve_policy("optimized-passive"), [17.0, 19.5],
+                                amplitudes=(0.01,),
                                 directions=(), settle=5.0, window=5.0)
     for point in diagram.points:
         ref = sweep(system, [point.speed], amplitudes=(0.01,), directions=("up",), settle=5.0,

@@ -6,9 +6,9 @@ import pytest
 
 import nes_env  # noqa: F401  (registers the ids)
 from baselines.configs import named_config
+from nes_env.envs.design import AirfoilNESDesignEnv
 from nes_env.evaluation.rollouts import passive_rollouts
 from nes_env.evaluation.suites import load_suite
-from nes_env.envs.design import AirfoilNESDesignEnv
 from training.wrappers import LogCostReward
 
 BEST = named_config("optimized-passive")["nes"]

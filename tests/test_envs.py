@@ -14,10 +14,10 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import nes_env
 from nes_env.analysis.flutter import flutter_speed
 from nes_env.dynamics import energies, nes_power
-from nes_env.envs.airfoil_nes import AirfoilNESEnv
-from nes_env.tasks.observation import observation_layout
-from nes_env.params import NESParams, System, wing_preset
 from nes_env.envs import register_envs
+from nes_env.envs.airfoil_nes import AirfoilNESEnv
+from nes_env.params import NESParams, System, wing_preset
+from nes_env.tasks.observation import observation_layout
 
 IDS = nes_env.ENV_IDS
 # Warnings that check_env may raise and that are accepted (documented in the README).

@@ -11,7 +11,6 @@ from scipy.linalg import solve_continuous_lyapunov
 import nes_env  # noqa: F401
 from nes_env.analysis.flutter import state_matrix
 from nes_env.dynamics import derivative
-from nes_env.tasks.disturbance import Disturbance, response_gust
 from nes_env.gusts import (
     DrydenTurbulence,
     GustSchedule,
@@ -20,6 +19,7 @@ from nes_env.gusts import (
 )
 from nes_env.integrate import simulate_batch
 from nes_env.params import NO_NES, ParameterError, System, wing_preset
+from nes_env.tasks.disturbance import Disturbance, response_gust
 
 
 def test_one_minus_cosine_formula_and_peak():

@@ -15,7 +15,6 @@ import pytest
 
 import nes_env  # noqa: F401
 from nes_env.cli import main as cli_main
-from nes_env.recording.writer import INFO_SERIES
 from nes_env.recording import (
     RecordEpisodes,
     RecordVectorEpisodes,
@@ -25,6 +24,7 @@ from nes_env.recording import (
     require_rerun,
     summarize,
 )
+from nes_env.recording.writer import INFO_SERIES
 
 # ideal actuation: random switching pumps energy in, so some episodes terminate
 ENV_KW = {"max_episode_steps": 150, "speed_range": (18.0, 19.0), "gust_amplitude_range": (1.0, 5.0),

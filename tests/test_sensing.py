@@ -3,21 +3,19 @@ observation delay and uncertain wings, in the single env, the vector env and the
 
 import copy
 import warnings
-
 from dataclasses import replace
 
 import gymnasium as gym
-
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import nes_env  # noqa: F401  (registers the ids)
-from nes_env.evaluation.rollouts import passive_rollouts, policy_rollouts
-from nes_env.evaluation.metrics import episode_metrics
-from nes_env.evaluation.suites import load_suite
 from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.evaluation.metrics import episode_metrics
+from nes_env.evaluation.rollouts import passive_rollouts, policy_rollouts
+from nes_env.evaluation.suites import load_suite
 from nes_env.params import NES_TABLE2, WING_PRESETS, WingParams
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
@@ -211,8 +209,8 @@ def test_the_evaluation_flies_every_policy_on_the_same_drawn_wings():
 def test_a_run_trained_out_of_the_lab_is_judged_in_the_suites_conditions():
     """A policy's own wing spread and sensor noise (its training conditions) do not follow
     it into an evaluation; the suite's, or the caller's, do."""
-    from nes_env.evaluation.evaluate import evaluate
     from nes_env.envs.policy import ResolvedPolicy
+    from nes_env.evaluation.evaluate import evaluate
 
     hold = initial_settings(EnvConfig()).astype(np.float32)
     policy = ResolvedPolicy("held", "semi-active", lambda obs: np.tile(hold, (len(obs), 1)),

@@ -1,11 +1,11 @@
 """train.py end to end (--quick), reload, resume and run-folder safety."""
 
-from baselines import resolve_policy
 import json
 
 import numpy as np
 import pytest
 
+from baselines import resolve_policy
 from nes_env.cli.train import main
 from training.rundir import latest_checkpoint
 

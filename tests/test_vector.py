@@ -6,8 +6,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import nes_env  # noqa: F401  (registers the ids)
-from nes_env.sb3.vec_env import SB3VecEnv
 from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.sb3.vec_env import SB3VecEnv
 from nes_env.tasks.device import initial_settings
 
 

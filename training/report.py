@@ -20,7 +20,8 @@ from scipy import stats
 
 from nes_env.evaluation.evaluate import Evaluation
 from nes_env.evaluation.report import markdown_table
-from nes_env.files import save_figure, write_text
+from nes_env.files import write_text
+from nes_env.plotting import save_figure, subplots
 
 __all__ = ["REPORT_SUITES", "learning_curve", "paired_difference", "report",
            "results_markdown", "timeseries_plot"]
@@ -63,12 +64,7 @@ def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation],
 
 def learning_curve(run_dir: Path, path: Path) -> Path:
     """Episode return during training (monitor) and the train-suite evaluations."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    fig, ax = subplots(figsize=(8, 4.2), constrained_layout=True)
     progress = run_dir / "progress.csv"
     if progress.exists():
         with progress.open() as f:
@@ -94,15 +90,10 @@ def learning_curve(run_dir: Path, path: Path) -> Path:
 def timeseries_plot(rl: Evaluation, best: Evaluation, path: Path) -> tuple[Path, str]:
     """θ(t), the NES settings, the device's cumulative work and its store, for RL and the
     best passive baseline, on the scenario where their returns differ most."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ret_b = {e.scenario: e.metrics["return"] for e in best.episodes}
     k = int(np.argmax([abs(e.metrics["return"] - ret_b[e.scenario]) for e in rl.episodes]))
     r_rl, r_b = rl.rollouts[k], best.rollouts[k]
-    fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True, constrained_layout=True)
+    fig, axes = subplots(5, 1, figsize=(9, 11), sharex=True, constrained_layout=True)
     for r, label in ((r_b, best.policy), (r_rl, rl.policy)):
         t = np.arange(len(r.states)) * r.control_dt
         axes[0].plot(t, r.states[:, 1], label=label)

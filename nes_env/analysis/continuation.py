@@ -19,25 +19,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..integrate import advance_batch
-from ..params import DivergenceBounds, System
+from ..params import System
 from .normal_form import NormalForm, hopf_normal_form
+from .shooting import (
+    MIN_TURN_COS,
+    SHARP_TURN_DS,
+    Flow,
+    ShootingError,
+    monodromy,
+    perturbed,
+    shooting_jacobian,
+    theta_dot_index,
+)
 
 __all__ = ["Orbit", "ShootingError", "StabilityChange", "continue_branch", "continue_orbits",
            "diagram_branch", "folds", "orbit_from_normal_form", "solve_orbit",
            "stability_changes"]
-
-
-class ShootingError(RuntimeError):
-    """A periodic orbit or fold could not be found (Newton did not converge)."""
-
-
-def _coords(system: System) -> np.ndarray:
-    return np.arange(6) if system.nes.active else np.array([0, 1, 3, 4])
-
-
-def _theta_dot_index(system: System) -> int:
-    return 4 if system.nes.active else 3
 
 
 @dataclass
@@ -65,76 +62,18 @@ class Orbit:
     instability: str | None = None
 
 
-class _Flow:
-    """Batched flows of the system for a set of start states and speeds."""
-
-    def __init__(self, system: System, steps: int):
-        self.system, self.steps, self.idx = system, steps, _coords(system)
-
-    def run(self, X0: np.ndarray, P: np.ndarray, T: float, record: bool = False):
-        """End states (and records) of the start states X0 (active coordinates) with the
-        packed parameter rows P, over T [s]."""
-        Y = np.zeros((len(X0), 6))
-        Y[:, self.idx] = X0
-        res = advance_batch(Y, P, T / self.steps, self.steps, bounds=_SHOOTING_BOUNDS,
-                            record_every=1 if record else 0,
-                            n_records=self.steps + 1 if record else 0)
-        if res.diverged.any():
-            raise FloatingPointError("a shooting trajectory diverged")
-        return res.states[:, self.idx], res.records
-
-    def __call__(self, X0: np.ndarray, speeds: np.ndarray, T: float, record: bool = False):
-        return self.run(X0, np.array([self.system.pack(float(u)) for u in speeds]), T, record)
-
-    def rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The vector field at x (active coordinates) with packed parameters p."""
-        from ..dynamics import derivative
-
-        y = np.zeros(6)
-        y[self.idx] = x
-        out = np.empty(6)
-        derivative(y, p, 0.0, out)
-        return out[self.idx]
-
-
-# only what cannot be integrated: a shooting guess far off diverges and Newton halves
-_SHOOTING_BOUNDS = DivergenceBounds(h=10.0, theta=100.0, y2=10.0, h_dot=1e4, theta_dot=1e5,
-                                    y2_dot=1e4).as_array()
-
-
-def _perturbed(x0: np.ndarray) -> tuple[np.ndarray, float]:
-    """Rows x0, x0 + ε e_1, …, x0 + ε e_n for the finite-difference monodromy, and ε."""
-    eps = 1e-6 * max(1.0, float(np.max(np.abs(x0))))
-    return np.vstack([x0, x0 + eps * np.eye(len(x0))]), eps
-
-
-def _monodromy(ends: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """(φ_T(x0), M = ∂φ_T/∂x0) from the end states of the rows of :func:`_perturbed`."""
-    return ends[0], (ends[1:] - ends[0]).T / eps
-
-
-def _residual_and_jacobian(flow: _Flow, x0, T, U, with_u: bool):
+def _residual_and_jacobian(flow: Flow, x0, T, U, with_u: bool):
     n = len(x0)
-    X, eps = _perturbed(x0)
+    X, eps = perturbed(x0)
     du = 1e-5
     speeds = [U] * (n + 1)
     if with_u:
         X = np.vstack([X, x0])
         speeds.append(U + du)
     ends, _ = flow(X, np.array(speeds), T)
-    phi, M = _monodromy(ends[:n + 1], eps)
+    phi, M = monodromy(ends[:n + 1], eps)
     dphi_du = (ends[n + 1] - phi) / du if with_u else None
     return phi - x0, M, flow.rhs(phi, flow.system.pack(U)), dphi_du
-
-
-def _shooting_jacobian(M: np.ndarray, f_end: np.ndarray, k: int) -> np.ndarray:
-    """∂(φ_T(x0) − x0, θ̇(0)) / ∂(x0, T) = [[M − I, f(φ_T)], [e_θ̇ᵀ, 0]]."""
-    n = len(f_end)
-    A = np.zeros((n + 1, n + 1))
-    A[:n, :n] = M - np.eye(n)
-    A[:n, n] = f_end
-    A[n, k] = 1.0
-    return A
 
 
 def _stability(M: np.ndarray, f0: np.ndarray, nes_active: bool):
@@ -154,7 +93,7 @@ def _stability(M: np.ndarray, f0: np.ndarray, nes_active: bool):
     return mult, False, "fold" if worst.real > 0 else "period-doubling"
 
 
-def _finish(flow: _Flow, x0, T, U, M) -> Orbit:
+def _finish(flow: Flow, x0, T, U, M) -> Orbit:
     _, rec = flow(x0[None, :], np.array([U]), T, record=True)
     r = rec[0]
     half = (r.max(axis=0) - r.min(axis=0)) / 2
@@ -169,8 +108,8 @@ def solve_orbit(system: System, speed: float, x0: np.ndarray, period: float, *,
                 steps: int = 400, tol: float = 1e-9, max_iter: int = 20) -> Orbit:
     """Newton on (x0, T) at fixed speed: φ_T(x0) = x0, θ̇(0) = 0 (damped: a step that
     diverges or does not reduce the residual is halved)."""
-    flow = _Flow(system, steps)
-    k = _theta_dot_index(system)
+    flow = Flow(system, steps)
+    k = theta_dot_index(system)
     x, T = np.array(x0, dtype=float), float(period)
     n = len(x)
 
@@ -182,7 +121,7 @@ def solve_orbit(system: System, speed: float, x0: np.ndarray, period: float, *,
     for _ in range(max_iter):
         if np.linalg.norm(F) < tol * max(1.0, np.linalg.norm(x)):
             return _finish(flow, x, T, speed, M)
-        dx = np.linalg.lstsq(_shooting_jacobian(M, f_end, k), -F, rcond=None)[0]
+        dx = np.linalg.lstsq(shooting_jacobian(M, f_end, k), -F, rcond=None)[0]
         step = 1.0
         for _ in range(8):
             try:
@@ -209,7 +148,7 @@ def orbit_from_normal_form(nf: NormalForm, system: System, speed: float):
         raise ValueError(f"speed = {speed} is invalid: no {nf.type} cycle on that side of U_f")
     x, period = cycle
     x0 = x[int(np.argmax(x[:, 1]))].copy()
-    x0[_theta_dot_index(system)] = 0.0
+    x0[theta_dot_index(system)] = 0.0
     return x0, period
 
 
@@ -243,14 +182,6 @@ def _vec(o: Orbit) -> np.ndarray:
     return np.concatenate([o.x0, [o.period, o.speed]])
 
 
-# a step whose secant turns more than ~25° from the tangent is refused (and halved): the
-# corrector may have jumped onto a nearby leg of the branch. Below _SHARP_TURN_DS such a
-# turn is accepted: it is the branch's own corner (e.g. a fold next to a torus point,
-# where the complex pair meets the real axis near 1), not a leg 1e-3 away.
-_MIN_TURN_COS = 0.9
-_SHARP_TURN_DS = 1e-3
-
-
 def continue_branch(system: System, first: Orbit, second: Orbit, *, u_min: float,
                     u_max: float, ds: float = 0.02, ds_max: float = 0.1, max_points: int = 300,
                     steps: int = 400) -> list[Orbit]:
@@ -263,8 +194,8 @@ def continue_branch(system: System, first: Orbit, second: Orbit, *, u_min: float
     branch) or collapses onto the equilibrium halves the step. Stops out of the speed
     range, or where the amplitude falls to a quarter of the start's (back at a Hopf
     point). Returns [first, second, ...]."""
-    flow = _Flow(system, steps)
-    k = _theta_dot_index(system)
+    flow = Flow(system, steps)
+    k = theta_dot_index(system)
     n = len(first.x0)
     orbits = [first, second]
     tangent = _vec(second) - _vec(first)
@@ -277,7 +208,7 @@ def continue_branch(system: System, first: Orbit, second: Orbit, *, u_min: float
         if Y is not None:
             secant = (Y - X) / np.linalg.norm(Y - X)
             if (np.linalg.norm(Y[:n]) < 0.5 * np.linalg.norm(X[:n])  # onto the equilibrium
-                    or (secant @ tangent < _MIN_TURN_COS and ds > _SHARP_TURN_DS)):
+                    or (secant @ tangent < MIN_TURN_COS and ds > SHARP_TURN_DS)):
                 Y = None
         if Y is None:
             ds *= 0.5
@@ -292,7 +223,7 @@ def continue_branch(system: System, first: Orbit, second: Orbit, *, u_min: float
     return orbits
 
 
-def _correct(flow: _Flow, k: int, pred: np.ndarray, tangent: np.ndarray, ds: float):
+def _correct(flow: Flow, k: int, pred: np.ndarray, tangent: np.ndarray, ds: float):
     """Newton from the predictor onto the branch: (Y, monodromy) or (None, None)."""
     n = len(pred) - 2
     Y = pred.copy()
@@ -308,7 +239,7 @@ def _correct(flow: _Flow, k: int, pred: np.ndarray, tangent: np.ndarray, ds: flo
         if np.linalg.norm(F) < 1e-9 * max(1.0, np.linalg.norm(x)):
             return Y, M
         J = np.zeros((n + 2, n + 2))
-        J[:n + 1, :n + 1] = _shooting_jacobian(M, f_end, k)
+        J[:n + 1, :n + 1] = shooting_jacobian(M, f_end, k)
         J[:n, n + 1] = dphi_du
         J[n + 1] = tangent
         try:
@@ -369,8 +300,8 @@ def stability_changes(system: System, orbits: list[Orbit], *, steps: int = 400,
     secant as arclength direction), until the speeds of the bracketing orbits differ by
     less than ``tol`` m/s (or 40 halvings). The default continuation steps place a change
     only to within a step (up to a few 0.01 m/s)."""
-    flow = _Flow(system, steps)
-    k = _theta_dot_index(system)
+    flow = Flow(system, steps)
+    k = theta_dot_index(system)
     n = len(orbits[0].x0)
     out = []
     for i in range(1, len(orbits)):

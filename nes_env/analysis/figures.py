@@ -8,37 +8,24 @@ from pathlib import Path
 import numpy as np
 
 from ..params import System
+from ..plotting import save_figure, subplots
 from .flutter import eigenvalue_sweep, flutter_speed, flutter_speed_vs_location
 
 __all__ = ["paper_figures", "plot_bifurcation", "plot_eigenvalues", "plot_flutter_vs_location",
            "plot_superposed"]
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path: str | Path, title: str = "", overwrite: bool = False) -> Path:
-    from ..files import save_figure
-
-    if title:
-        fig.suptitle(title)
-    return save_figure(fig, path, overwrite=overwrite, dpi=120)
+    return save_figure(fig, path, overwrite=overwrite, dpi=120, title=title)
 
 
 def plot_eigenvalues(system: System, path: str | Path, *, u_max: float = 30.0,
                      n: int = 301, overwrite: bool = False) -> Path:
     """Fig. 3: real and imaginary parts of the eigenvalues of B(U) for U in (0, u_max] m/s."""
-    plt = _pyplot()
     speeds = np.linspace(u_max / n, u_max, n)
     lam = eigenvalue_sweep(system, speeds)
     u_f = flutter_speed(system, u_max=max(u_max, 40.0))
-    fig, (ax_re, ax_im) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, (ax_re, ax_im) = subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     for k in range(lam.shape[1]):
         ax_re.plot(speeds, lam[:, k].real, lw=1.2)
         ax_im.plot(speeds, lam[:, k].imag, lw=1.2)
@@ -58,10 +45,9 @@ def plot_flutter_vs_location(system: System, path: str | Path, *,
                              mass_ratios=(0.01, 0.03, 0.05), dampings=(0.01, 0.1, 1.0),
                              n_locations: int = 21, overwrite: bool = False) -> Path:
     """Fig. 4: flutter speed vs NES location d [semichords] for mass ratios and C_y2 values."""
-    plt = _pyplot()
     lo, hi = system.wing.nes_location_range
     locations = np.linspace(lo, hi, n_locations)
-    fig, axes = plt.subplots(1, len(dampings), figsize=(4 * len(dampings), 3.6),
+    fig, axes = subplots(1, len(dampings), figsize=(4 * len(dampings), 3.6),
                              constrained_layout=True, sharey=True)
     for ax, c in zip(np.atleast_1d(axes), dampings, strict=True):
         sys_c = system.replace(nes=replace(system.nes, C_y2=float(c)))
@@ -83,11 +69,10 @@ def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: boo
     next to it is subharmonic — period 2, 4, … or irregular) — the layout of the paper's
     Figs. 5–7, 10–13. ``changes`` (from :func:`~nes_env.analysis.continuation.
     stability_changes`) are marked on the branch: ○ fold, □ torus, ◇ period doubling."""
-    plt = _pyplot()
     keys = [("rms_theta", "RMS θ [rad]"), ("rms_h", "RMS h [m]")]
     if with_nes:
         keys.append(("rms_y2", "RMS y2 [m]"))
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.8),
+    fig, axes = subplots(1, len(keys), figsize=(4.6 * len(keys), 3.8),
                              constrained_layout=True)
     cont = [p for p in points if p.branch == "continuation"]
     for ax, (key, label) in zip(np.atleast_1d(axes), keys, strict=True):
@@ -124,8 +109,7 @@ def plot_bifurcation(points, path: str | Path, *, title: str = "", with_nes: boo
 def plot_superposed(diagrams: dict, path: str | Path, *, title: str = "",
                     overwrite: bool = False) -> Path:
     """Fig. 13: RMS θ and h of several configurations (label → sweep points) superposed."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8), constrained_layout=True)
+    fig, axes = subplots(1, 2, figsize=(9.5, 3.8), constrained_layout=True)
     markers = ("+", "*", "o", "s", "x")
     for (label, points), m in zip(diagrams.items(), markers, strict=False):
         for ax, key in zip(axes, ("rms_theta", "rms_h"), strict=True):

@@ -14,18 +14,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import System
-from .continuation import (
-    _MIN_TURN_COS,
-    _SHARP_TURN_DS,
-    Orbit,
+from .continuation import Orbit, folds
+from .shooting import (
+    MIN_TURN_COS,
+    SHARP_TURN_DS,
+    Flow,
     ShootingError,
-    _coords,
-    _Flow,
-    _monodromy,
-    _perturbed,
-    _shooting_jacobian,
-    _theta_dot_index,
-    folds,
+    active_coords,
+    monodromy,
+    perturbed,
+    shooting_jacobian,
+    theta_dot_index,
 )
 
 __all__ = ["FoldPoint", "continue_fold", "with_parameter"]
@@ -61,25 +60,25 @@ class _FoldSystem:
 
     def __init__(self, system: System, name: str, steps: int):
         self.system, self.name, self.steps = system, name, steps
-        self.k = _theta_dot_index(system)
-        self.n = len(_coords(system))
+        self.k = theta_dot_index(system)
+        self.n = len(active_coords(system))
         self.b = self.c = None
 
     def _shoot(self, Z: np.ndarray):
         """(φ, M, f_end, A) for each row of Z (m, n + 3), batched per distinct period."""
         n, m = self.n, len(Z)
-        flow = _Flow(self.system, self.steps)
+        flow = Flow(self.system, self.steps)
         out = [None] * m
         for T in np.unique(Z[:, n]):
             rows = np.nonzero(Z[:, n] == T)[0]
             packed = [with_parameter(self.system, self.name, Z[r, n + 2]).pack(Z[r, n + 1])
                       for r in rows]
-            starts, steps = zip(*(_perturbed(Z[r, :n]) for r in rows), strict=True)
+            starts, steps = zip(*(perturbed(Z[r, :n]) for r in rows), strict=True)
             ends, _ = flow.run(np.vstack(starts), np.repeat(packed, n + 1, axis=0), T)
             for q, r in enumerate(rows):
-                phi, M = _monodromy(ends[q * (n + 1):(q + 1) * (n + 1)], steps[q])
+                phi, M = monodromy(ends[q * (n + 1):(q + 1) * (n + 1)], steps[q])
                 f_end = flow.rhs(phi, packed[q])
-                out[r] = (phi, M, f_end, _shooting_jacobian(M, f_end, self.k))
+                out[r] = (phi, M, f_end, shooting_jacobian(M, f_end, self.k))
         return out
 
     def set_border(self, A: np.ndarray) -> None:
@@ -174,7 +173,7 @@ def continue_fold(system: System, orbits: list[Orbit], parameter: str, p_min: fl
                 break
         if ok:
             secant = (y - z) / np.linalg.norm(y - z)
-            ok = secant @ tangent >= _MIN_TURN_COS or ds <= _SHARP_TURN_DS  # same leg
+            ok = secant @ tangent >= MIN_TURN_COS or ds <= SHARP_TURN_DS  # same leg
         if not ok:
             ds *= 0.5
             if ds < 1e-4:
@@ -192,7 +191,7 @@ def continue_fold(system: System, orbits: list[Orbit], parameter: str, p_min: fl
 def _fold_point(fs: _FoldSystem, z: np.ndarray) -> FoldPoint:
     n = fs.n
     system = with_parameter(fs.system, fs.name, z[n + 2])
-    flow = _Flow(system, fs.steps)
+    flow = Flow(system, fs.steps)
     _, rec = flow(z[None, :n], np.array([z[n + 1]]), z[n], record=True)
     th = rec[0][:, 1]
     return FoldPoint(float(z[n + 1]), float(z[n + 2]), z[:n].copy(), float(z[n]),

@@ -64,6 +64,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage(prog), end="", file=sys.stdout if argv else sys.stderr)
         return 0 if argv else 2
+    if argv[0] == "--version":
+        from .. import __version__
+
+        print(f"{prog} {__version__}")
+        return 0
     if argv[0] not in COMMANDS:
         print(f"{prog}: error: unknown command {argv[0]!r}: valid " + ", ".join(COMMANDS),
               file=sys.stderr)

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -237,7 +237,8 @@ def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
 
     from ..evaluation.closed_loop import closed_loop_sweep
 
-    diagram = closed_loop_sweep(resolve_policy(args.policy), speeds, amplitudes=amplitudes, settle=settle,
+    diagram = closed_loop_sweep(resolve_policy(args.policy), speeds, amplitudes=amplitudes,
+                                settle=settle,
                                 window=args.window)
     result = diagram.as_dict()
     if out is not None:
@@ -349,14 +350,14 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
               "points": [{"speed": p.speed, "parameter": p.parameter, "period": p.period,
                           "amp_theta": p.amp_theta} for p in points]}
     if out is not None:
-        from ..analysis.figures import _pyplot, _save
+        from ..plotting import save_figure, subplots
 
-        plt = _pyplot()
-        fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
+        fig, ax = subplots(figsize=(5.5, 4), constrained_layout=True)
         ax.plot([p.parameter for p in points], [p.speed for p in points], "k-")
         ax.set_xlabel(args.parameter)
         ax.set_ylabel("fold speed U [m/s]")
-        result["figure"] = str(_save(fig, out, "fold of cycles", args.overwrite))
+        result["figure"] = str(save_figure(fig, out, overwrite=args.overwrite, dpi=120,
+                                           title="fold of cycles"))
     if not args.json:
         for p in points:
             print(f"{args.parameter} = {p.parameter:10.5g}   U_fold = {p.speed:8.4f} m/s   "

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from ..tasks.config import DEFAULT_HORIZON
+
 SEMI_ACTIVE_ID = "nes_env/AirfoilNES-v1"
 DESIGN_ID = "nes_env/AirfoilNESDesign-v1"
 # The registered keyword arguments of each version of the semi-active task.
@@ -35,7 +37,7 @@ def register_envs() -> None:
                 id=env_id,
                 entry_point="nes_env.envs.airfoil_nes:AirfoilNESEnv",
                 vector_entry_point="nes_env.envs.vector:AirfoilNESVectorEnv",
-                max_episode_steps=1000,
+                max_episode_steps=DEFAULT_HORIZON,  # = the env's default horizon
                 kwargs=dict(kwargs),
             )
     for env_id, kwargs in DESIGN_VERSIONS.items():

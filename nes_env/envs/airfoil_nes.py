@@ -3,14 +3,16 @@ fluttering wing. A thin Gymnasium shell over :mod:`nes_env.tasks`."""
 
 from __future__ import annotations
 
+import inspect
+from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces, utils
 
-from ..params import ParameterError
-from ..tasks.config import MR_TIME_CONSTANT, TUNABLE, EnvConfig
+from ..params import ParameterError, check_value
+from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode, start_workspace
@@ -21,10 +23,11 @@ from .common import (
     EpisodePickle,
     check_render_mode,
     checked_action,
-    enclosing_time_limit,
     human_window,
     show_frame,
+    task_parameters,
     warn_no_render_mode,
+    with_keyword_table,
 )
 
 __all__ = ["AirfoilNESEnv", "semi_active_spaces"]
@@ -115,9 +118,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     `reward_work = −work_weight × actuator_work_injected` (default weight 0), and on
     termination `reward_terminal = −failure_cost · (horizon − steps taken)`: the rest of the
     episode is charged at the failure cost, by default the largest motion cost
-    pitch_weight + plunge_weight, so ending early never pays. The horizon is the episode's
-    time limit (the `TimeLimit` of `gym.make`, 1000 steps registered, or
-    `max_episode_steps=...`), or `horizon_steps` if given.
+    pitch_weight + plunge_weight, so ending early never pays. The horizon is `horizon_steps`
+    if given, else the limit told by :meth:`set_episode_limit`, else the registered time
+    limit of 1000 steps (see Arguments).
 
     `info` also holds the device — `nes_stiffness` [N/m³], `nes_damping` [N s/m],
     `actuator_work` (net work of this step's changes, > 0 injected), `actuator_work_injected`,
@@ -157,24 +160,13 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
 
     ## Arguments
     `gym.make("nes_env/AirfoilNES-v1", **kwargs)` (after `import nes_env`, or with the id
-    `"nes_env:nes_env/AirfoilNES-v1"`). Every keyword is in the signature below; each
-    numeric one has a range (:data:`nes_env.tasks.config.RANGES`, listed in the README),
-    and a value outside it raises `ValueError` naming it. Wing: `wing`, `cs`, `k_h1`,
-    `k_h2`, `k_theta1`, `k_theta2` (None: the preset's), `model`. NES: `nes_mass_ratio`,
-    `nes_location` [semichords], `nes_stiffness` [N/m³] and `nes_damping` [N s/m] (the
-    initial settings). Device: `tunable`, `stiffness_range`, `damping_range`, `actuation`
-    ("self-powered" or "ideal"), `actuator_time_constant` [s] (default 1/190 s, the
-    current-driver response of an MR damper; 0: instantaneous), `storage_efficiency` η
-    (0.8), `storage_capacity` [J/m] (0.5). Observation: `observe_nes`, `observe_gust`,
-    `observation` ("state" or "sensors"), `sensor_noise` [0, 1], `observation_delay`
-    [0, 100] control steps. Wing uncertainty: `wing_uncertainty` [0, 0.3].
-    Integration: `control_dt` (0.01 s), `max_substep` (1 ms). Reset: `speed_range`,
-    `gust_amplitude_range`, `gust_length_range`, `reset_mode`, `initial_pitch_range`,
-    `initial_plunge_range`. Limits and reward: `pitch_limit`, `plunge_limit`, `nes_stroke`,
-    `pitch_weight`, `plunge_weight`, `change_weight`, `work_weight`, `failure_cost`,
-    `horizon_steps`, `rate_reference`. Disturbances: `turbulence`, `turbulence_intensity`,
-    `turbulence_scale`, `gust_schedule`. `render_mode`: None, "rgb_array", or "human" (a
-    pygame window in real time, the `render` extra).
+    `"nes_env:nes_env/AirfoilNES-v1"`). A value outside its range raises `ValueError` naming
+    it; `render_mode`: None, "rgb_array", or "human" (a pygame window in real time, the
+    `render` extra). The terminal cost counts to `horizon_steps`, by default the registered
+    time limit (1000 steps); an env cannot see the `TimeLimit` around it, so with
+    `gym.make(..., max_episode_steps=T)` pass `horizon_steps=T` too (or call
+    :meth:`set_episode_limit`); the vector env counts to its own `max_episode_steps`. Every
+    keyword, generated from :class:`~nes_env.tasks.config.EnvConfig`:
 
     ## Version History
     * v1: the device is self-powered (`actuation="self-powered"`, η = 0.8, store of
@@ -186,41 +178,14 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
-    def __init__(
-        self, *,
-        wing: str = "subcritical", cs: float = 0.0, k_h1: float | None = None,
-        k_h2: float | None = None, k_theta1: float | None = None,
-        k_theta2: float | None = None, model: str = "exact",
-        nes_mass_ratio: float = 0.05, nes_location: float = -0.3,
-        nes_stiffness: float = 1.5e5, nes_damping: float = 0.5,
-        tunable: tuple[str, ...] = TUNABLE,
-        stiffness_range: tuple[float, float] = (1e3, 1e6),
-        damping_range: tuple[float, float] = (0.01, 2.0),
-        actuation: str = "self-powered", actuator_time_constant: float = MR_TIME_CONSTANT,
-        storage_efficiency: float = 0.8, storage_capacity: float = 0.5,
-        observe_nes: bool = True, observe_gust: bool = False, observation: str = "state",
-        sensor_noise: float = 0.0, observation_delay: int = 0,
-        wing_uncertainty: float = 0.0,
-        control_dt: float = 0.01, max_substep: float = 1e-3,
-        speed_range: tuple[float, float] = (17.5, 19.0),
-        gust_amplitude_range: tuple[float, float] = (0.5, 4.0),
-        gust_length_range: tuple[float, float] = (1.0, 3.0),
-        reset_mode: str = "gust", initial_pitch_range: float = 0.1,
-        initial_plunge_range: float = 0.01,
-        pitch_limit: float = 1.0, plunge_limit: float = 0.2, nes_stroke: float = 0.25,
-        pitch_weight: float = 1.0, plunge_weight: float = 1.0, change_weight: float = 0.01,
-        work_weight: float = 0.0, failure_cost: float | None = None,
-        horizon_steps: int | None = None, rate_reference: float = 20.0,
-        turbulence: str | None = None, turbulence_intensity: float = 0.5,
-        turbulence_scale: float = 50.0, gust_schedule: tuple = (),
-        render_mode: str | None = None, **unknown: Any,
-    ):
-        keywords = {k: v for k, v in locals().items()
-                    if k not in ("self", "render_mode", "unknown") and not k.startswith("__")}
+    def __init__(self, *, render_mode: str | None = None, **keywords: Any):
+        # the signature (every EnvConfig field with its default) is generated below
+        known = _KEYWORDS
+        unknown = sorted(set(keywords) - known)
         if unknown:  # one line naming it, as for every bad value (not a TypeError)
-            name = sorted(unknown)[0]
-            raise ParameterError(name, unknown[name], "a keyword of AirfoilNES: "
-                                 + ", ".join(sorted([*keywords, "render_mode"])))
+            name = unknown[0]
+            raise ParameterError(name, keywords[name], "a keyword of AirfoilNES: "
+                                 + ", ".join(sorted([*known, "render_mode"])))
         utils.EzPickle.__init__(self, render_mode=render_mode, **keywords)
         self.config = EnvConfig(**keywords)
         check_tunable_start(self.config)
@@ -228,7 +193,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.control_dt)}
         self.action_space, self.observation_space = semi_active_spaces(self.config)
-        self._limit: int | None = None
+        self._limit: int | None = None  # the episodes' time limit, if told
         self._const = self.config.const_array()
         self._no_gust = np.empty(0)
         self._ws = np.zeros(WORKSPACE.size)  # one packed workspace (tasks.step.WORKSPACE)
@@ -246,12 +211,19 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._p = self._ws[WORKSPACE.slice("params")]
         self._info = self._ws[WORKSPACE.slice("info")]
 
+    def set_episode_limit(self, steps: int | None) -> None:
+        """Tell the env its episodes' time limit [control steps], which the terminal cost
+        counts to unless ``horizon_steps`` is given (None: the registered 1000). An env
+        cannot see the ``TimeLimit`` wrapped around it: with ``gym.make(...,
+        max_episode_steps=T)``, pass ``horizon_steps=T`` too (or call this)."""
+        if steps is not None:
+            steps = int(check_value("max_episode_steps", steps, low=1, high=1e9))
+        if steps != self._limit:
+            self._limit, self._const = steps, self.config.const_array(steps)
+
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        limit = enclosing_time_limit()
-        if limit != self._limit:
-            self._limit, self._const = limit, self.config.const_array(limit)
         self._start = sample_episode(self.config, self.np_random, options)
         start_workspace(self.config, self._start, self._ws)
         self._steps = 0
@@ -332,3 +304,11 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         if not self._started:
             raise RuntimeError("call reset() first")
         return self._y.copy()
+
+
+_KEYWORDS = frozenset(f.name for f in fields(EnvConfig))
+AirfoilNESEnv.__init__.__signature__ = inspect.Signature([
+    inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *task_parameters(),
+    inspect.Parameter("render_mode", inspect.Parameter.KEYWORD_ONLY, default=None,
+                      annotation="str | None")])
+AirfoilNESEnv.__doc__ = with_keyword_table(AirfoilNESEnv.__doc__)

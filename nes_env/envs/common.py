@@ -1,23 +1,27 @@
-"""What the Gymnasium shells share: action checks, render plumbing, the episode's time limit."""
+"""What the Gymnasium shells share: action checks, render plumbing, signatures and keyword tables generated from :class:`~nes_env.tasks.config.EnvConfig`."""
 
 from __future__ import annotations
 
-import sys
+import inspect
+import textwrap
+from dataclasses import fields
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import utils
 
+from ..tasks.config import EnvConfig, keyword_table
 from ..tasks.step import valid_action
 
 __all__ = [
     "EpisodePickle",
     "check_render_mode",
     "checked_action",
-    "enclosing_time_limit",
     "human_window",
     "show_frame",
+    "task_parameters",
     "warn_no_render_mode",
+    "with_keyword_table",
 ]
 
 
@@ -89,19 +93,22 @@ def warn_no_render_mode() -> None:
                     "gym.make")
 
 
-def enclosing_time_limit(max_frames: int = 40) -> int | None:
-    """``max_episode_steps`` of the TimeLimit wrapper whose ``reset`` is calling the env's
-    (the limit ``gym.make(..., max_episode_steps=T)`` set), or None outside one.
+def task_parameters(exclude: tuple[str, ...] = ()) -> list[inspect.Parameter]:
+    """Every EnvConfig field (but ``exclude``) as a keyword-only parameter with its default
+    and type: the env signatures are built from these, so they cannot disagree with the
+    config."""
+    return [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default,
+                              annotation=f.type)
+            for f in fields(EnvConfig) if f.name not in exclude]
 
-    An env cannot see the wrappers around it; the terminal cost charges the steps left to
-    the episode's real limit, so the env's reset looks for the TimeLimit among its callers.
-    """
-    frame = sys._getframe(2)
-    for _ in range(max_frames):
-        if frame is None:
-            return None
-        owner = frame.f_locals.get("self")
-        if isinstance(owner, gym.wrappers.TimeLimit):
-            return int(owner._max_episode_steps)
-        frame = frame.f_back
-    return None
+
+def with_keyword_table(doc: str, names=None, own: str = "") -> str:
+    """An env docstring with the keyword table generated from EnvConfig (``names``: those
+    the env takes) after its ``## Arguments`` paragraph, and ``own`` rows (the env's own
+    keywords) first."""
+    table = keyword_table(names)
+    if own:
+        head, rows = table.split("\n", 2)[:2], table.split("\n", 2)[2]
+        table = "\n".join(head) + "\n" + own + rows
+    block = textwrap.indent(table, "    ")
+    return doc.replace("    ## Version History", block + "\n    ## Version History")

@@ -5,6 +5,7 @@ passive.run_passive`)."""
 from __future__ import annotations
 
 import inspect
+from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
@@ -24,7 +25,9 @@ from .common import (
     checked_action,
     human_window,
     show_frame,
+    task_parameters,
     warn_no_render_mode,
+    with_keyword_table,
 )
 
 __all__ = ["DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "AirfoilNESDesignEnv"]
@@ -105,7 +108,8 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     `nes_stiffness`, `nes_damping` (with `centered=False` a keyword of a variable the action
     chooses is refused: it would be ignored), and the wing, reset, limit, reward and
     disturbance keywords of `AirfoilNES-v1` (the device keywords — `tunable`, `actuation`,
-    ... — are refused: the NES is passive).
+    ... — are refused: the NES is passive). Every keyword, the task's generated from
+    :class:`~nes_env.tasks.config.EnvConfig`:
 
     ## Version History
     * v1: the action is centred on the reference design (`centered=True`); `design` chooses
@@ -270,15 +274,28 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
 
 
 def _design_signature() -> inspect.Signature:
-    """The design keywords and the task keywords it takes, for ``help()``."""
-    from .airfoil_nes import AirfoilNESEnv
-
+    """The design keywords and the task keywords it takes (EnvConfig's fields but the
+    device's), for ``help()``."""
     own = inspect.signature(AirfoilNESDesignEnv.__init__).parameters
-    task = inspect.signature(AirfoilNESEnv.__init__).parameters
-    params = [p for name, p in own.items() if name != "kwargs"]
-    params += [p for name, p in task.items() if name not in ("self", "render_mode")
-               and name not in DEVICE_KEYWORDS]
-    return inspect.Signature(params)
+    params = [p for name, p in own.items() if name not in ("kwargs", "render_mode")]
+    return inspect.Signature([*params, *task_parameters(exclude=DEVICE_KEYWORDS),
+                              own["render_mode"]])
 
 
 AirfoilNESDesignEnv.__init__.__signature__ = _design_signature()
+# The design env's own keywords, first in its keyword table (the task's follow, generated).
+_OWN_ROWS = "".join(f"| `{name}` | `{kind}` | `{default}` | {doc} |\n" for name, kind, default, doc in (
+    ("design", "tuple[str, ...]", "all four", "the variables the action chooses, of "
+     "('mass_ratio', 'location', 'stiffness', 'damping')"),
+    ("centered", "bool", "True", "the action centred on the reference design (the nes_* "
+     "keywords); False: over the whole ranges (v0)"),
+    ("mass_ratio_range", "tuple[float, float]", "(0.0, 0.1)", "m2/m1 the action spans"),
+    ("location_range", "tuple[float, float] or None", "None", "d the action spans "
+     "[semichords] (None: the chord)"),
+    ("response_duration", "float", "10.0", "the response flown after the gust ([s], valid "
+     "(0, 600])"),
+    ("mass_penalty", "float", "2.0", "payload penalty per unit m2/m1 (valid [0, 1e+06])"),
+))
+AirfoilNESDesignEnv.__doc__ = with_keyword_table(
+    AirfoilNESDesignEnv.__doc__,
+    [f.name for f in fields(EnvConfig) if f.name not in DEVICE_KEYWORDS], _OWN_ROWS)

@@ -41,8 +41,8 @@ from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode
 from ..tasks.step import INFO, termination_reason
-from .airfoil_nes import AirfoilNESEnv, semi_active_spaces
-from .common import check_render_mode, checked_action
+from .airfoil_nes import semi_active_spaces
+from .common import check_render_mode, checked_action, task_parameters
 
 __all__ = ["AirfoilNESVectorEnv"]
 
@@ -232,13 +232,11 @@ class AirfoilNESVectorEnv(VectorEnv):
 
 
 def _vector_signature() -> inspect.Signature:
-    """``num_envs``, ``max_episode_steps`` and every keyword of the single env, so that
-    ``help()`` and ``inspect.signature`` show them."""
-    single = inspect.signature(AirfoilNESEnv.__init__).parameters
+    """``num_envs``, ``max_episode_steps``, ``autoreset_mode`` and every EnvConfig field, so
+    that ``help()`` and ``inspect.signature`` show them (the single env's keywords)."""
     own = inspect.signature(AirfoilNESVectorEnv.__init__).parameters
-    params = [own["self"], own["num_envs"], own["max_episode_steps"],
-              *(p for name, p in single.items() if name != "self")]
-    return inspect.Signature(params)
+    return inspect.Signature([own["self"], own["num_envs"], own["max_episode_steps"],
+                              own["autoreset_mode"], *task_parameters(), own["render_mode"]])
 
 
 AirfoilNESVectorEnv.__init__.__signature__ = _vector_signature()

@@ -43,13 +43,12 @@ from gymnasium.utils import seeding
 
 from nes_env.analysis.bifurcation import SweepPoint, classify_window, sweep_chains
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.envs.policy import as_policy
 from nes_env.params import ParameterError
+from nes_env.sb3.acting import one_torch_thread
 from nes_env.tasks.batch import TaskBatch
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
-
-from nes_env.sb3.acting import one_torch_thread
-from nes_env.envs.policy import as_policy
 
 __all__ = ["ClosedLoopDiagram", "ClosedLoopPoint", "closed_loop_sweep", "summarize"]
 

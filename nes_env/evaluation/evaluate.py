@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from nes_env.envs import DESIGN_ID, design_kwargs
+from nes_env.envs.policy import DesignPolicy, as_policy
 from nes_env.params import NESParams
 
 from .metrics import EpisodeResult, aggregate, episode_metrics
-from nes_env.envs.policy import DesignPolicy, as_policy
 from .rollouts import Rollout, passive_rollouts, policy_rollouts
 from .suites import Scenario, load_suite
 

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nes_env.files import save_figure, write_text
+from nes_env.files import write_text
+from nes_env.plotting import save_figure, subplots
 
 from .evaluate import Evaluation
 
@@ -57,13 +58,8 @@ def comparison_chart(path: str | Path, evaluations: Sequence[Evaluation], *,
                      overwrite: bool = False) -> Path:
     """Bars of mean return, RMS pitch and net actuator work with 95 % CI error bars, one bar
     per policy."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = [ev.policy for ev in evaluations]
-    fig, axes = plt.subplots(1, 3, figsize=(max(11, 1.5 * len(names) + 5), 4.2),
+    fig, axes = subplots(1, 3, figsize=(max(11, 1.5 * len(names) + 5), 4.2),
                              constrained_layout=True)
     for ax, key, label in zip(axes, ("return", "rms_theta", "actuator_work_net"),
                               ("return (higher is better)", "RMS θ, final quarter [rad]",

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import os
 import subprocess
-from functools import lru_cache
 import sys
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np

@@ -10,7 +10,7 @@ kernels read (:meth:`EnvConfig.const_array`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -28,9 +28,10 @@ from ..params import (
     wing_preset,
 )
 
-__all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "LIGHT_TURBULENCE", "MODERATE_TURBULENCE",
-           "OBSERVATIONS", "OUT_OF_LAB", "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig",
-           "Range", "check_range"]
+__all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "GROUPS", "LIGHT_TURBULENCE",
+           "MODERATE_TURBULENCE", "OBSERVATIONS", "OUT_OF_LAB", "RANGES", "RESET_MODES",
+           "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range", "keyword",
+           "keyword_rows", "keyword_table"]
 
 TUNABLE = ("stiffness", "damping")
 TURBULENCE = (None, "dryden", "von_karman")
@@ -57,48 +58,6 @@ class Range(NamedTuple):
                            unit=self.unit)
 
 
-# Every numeric keyword's range (for a pair ``*_range``: the range of both ends). Bounded
-# so that every reset and step has a bounded cost: e.g. the gust pre-roll lasts 2H/U ≤ 100 s
-# and takes at most 1e6 RK4 steps.
-RANGES: dict[str, Range] = {
-    "cs": Range(-1e3, 1e3, "1/rad²"),
-    "k_h1": Range(-1e7, 1e7, "N/m²"), "k_h2": Range(-1e9, 1e9, "N/m³"),
-    "k_theta1": Range(-1e5, 1e5, "N m/rad²"), "k_theta2": Range(-1e5, 1e5, "N m/rad³"),
-    "nes_mass_ratio": Range(0.0, 1.0), "nes_stiffness": Range(0.0, 1e9, "N/m³"),
-    "nes_damping": Range(0.0, 1e3, "N s/m"),
-    "stiffness_range": Range(0.0, 1e9, "N/m³", low_open=True),
-    "damping_range": Range(0.0, 1e3, "N s/m"),
-    "actuator_time_constant": Range(0.0, 10.0, "s"),
-    "storage_efficiency": Range(0.0, 1.0),
-    "storage_capacity": Range(0.0, 1e6, "J/m", low_open=True),
-    "control_dt": Range(1e-4, 1.0, "s"),
-    "max_substep": Range(1e-4, 1e-2, "s"),
-    "speed_range": Range(1.0, 100.0, "m/s"),
-    "gust_amplitude_range": Range(-20.0, 20.0, "m/s"),
-    "gust_length_range": Range(0.05, 50.0, "m"),
-    "initial_pitch_range": Range(0.0, 10.0, "rad"),
-    "initial_plunge_range": Range(0.0, 2.0, "m"),
-    "pitch_limit": Range(0.0, 10.0, "rad", low_open=True),
-    "plunge_limit": Range(0.0, 2.0, "m", low_open=True),
-    "nes_stroke": Range(0.0, 2.0, "m", low_open=True),
-    "pitch_weight": Range(0.0, 1e6), "plunge_weight": Range(0.0, 1e6),
-    "change_weight": Range(0.0, 1e6), "work_weight": Range(0.0, 1e9, "per J/m"),
-    "failure_cost": Range(0.0, 1e6),
-    "horizon_steps": Range(1, 10**6),
-    "rate_reference": Range(0.0, 1e4, "rad/s", low_open=True),
-    "turbulence_intensity": Range(0.0, 10.0, "m/s"),
-    "turbulence_scale": Range(1.0, 1e4, "m"),
-    "gust_start": Range(0.0, 3600.0, "s"),
-    "sensor_noise": Range(0.0, 1.0),  # in the scaled observation units
-    "observation_delay": Range(0, 100, "control steps"),
-    "wing_uncertainty": Range(0.0, 0.3),  # relative
-    "response_duration": Range(0.0, 600.0, "s", low_open=True),
-    "mass_penalty": Range(0.0, 1e6),
-}
-# Conditions a controller is flown in, not part of it: a trained run is judged without the
-# ones it was trained with; a suite's scenario may set them (0 when absent: the v1 scenarios).
-OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
-              "sensor_noise": RANGES["sensor_noise"]}
 MAX_SCHEDULED_GUSTS = 100
 # Keywords that are (low, high) pairs: both ends in the keyword's range, low ≤ high.
 PAIRS = ("stiffness_range", "damping_range", "speed_range", "gust_amplitude_range",
@@ -135,6 +94,19 @@ def _choice(name: str, value, choices) -> None:
         raise ParameterError(name, value, "one of " + ", ".join(map(repr, choices)))
 
 
+GROUPS = ("wing", "nes", "device", "observation", "uncertainty", "integration", "reset",
+          "limits and reward", "disturbance")
+
+
+def keyword(default, group: str, doc: str, unit: str = "", valid: Range | None = None):
+    """A field of :class:`EnvConfig`: its default, group, one-line doc, unit and (numeric
+    keywords) valid range, declared once. The env signatures, their docstring tables, the
+    docs' keyword table and :data:`RANGES` are all generated from these."""
+    assert group in GROUPS, group
+    return field(default=default, metadata={"group": group, "doc": doc, "unit": unit,
+                                            "valid": valid})
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Model, device, disturbance, observation and reward parameters of the airfoil–NES tasks.
@@ -142,55 +114,101 @@ class EnvConfig:
     Lengths in m, angles in rad, speeds in m/s, times in s, energies in J per metre span;
     NES location in semichords from the elastic axis; ``*_range`` pairs are (low, high) of
     a uniform draw at reset (``stiffness_range`` and ``damping_range``: what the action
-    spans). Ranges of every numeric value: :data:`RANGES`.
+    spans). Every field's range, unit and meaning: :func:`keyword_rows`.
     """
 
-    wing: str = "subcritical"
-    cs: float = 0.0
-    k_h1: float | None = None
-    k_h2: float | None = None
-    k_theta1: float | None = None
-    k_theta2: float | None = None
-    nes_mass_ratio: float = 0.05
-    nes_location: float = -0.3
-    nes_stiffness: float = 1.5e5
-    nes_damping: float = 0.5
-    model: str = "exact"
-    tunable: tuple[str, ...] = TUNABLE
-    stiffness_range: tuple[float, float] = (1e3, 1e6)
-    damping_range: tuple[float, float] = (0.01, 2.0)
-    actuation: str = "self-powered"
-    actuator_time_constant: float = MR_TIME_CONSTANT
-    storage_efficiency: float = 0.8
-    storage_capacity: float = 0.5
-    observe_nes: bool = True
-    observe_gust: bool = False
-    observation: str = "state"
-    sensor_noise: float = 0.0
-    observation_delay: int = 0
-    wing_uncertainty: float = 0.0
-    control_dt: float = 0.01
-    max_substep: float = 1e-3
-    speed_range: tuple[float, float] = (17.5, 19.0)
-    gust_amplitude_range: tuple[float, float] = (0.5, 4.0)
-    gust_length_range: tuple[float, float] = (1.0, 3.0)
-    reset_mode: str = "gust"
-    initial_pitch_range: float = 0.1
-    initial_plunge_range: float = 0.01
-    pitch_limit: float = 1.0
-    plunge_limit: float = 0.2
-    nes_stroke: float = 0.25
-    pitch_weight: float = 1.0
-    plunge_weight: float = 1.0
-    change_weight: float = 0.01
-    work_weight: float = 0.0
-    failure_cost: float | None = None
-    horizon_steps: int | None = None
-    rate_reference: float = 20.0
-    turbulence: str | None = None
-    turbulence_intensity: float = LIGHT_TURBULENCE
-    turbulence_scale: float = 50.0
-    gust_schedule: tuple = ()
+    wing: str = keyword("subcritical", "wing", "wing preset: " + ", ".join(WING_PRESETS))
+    cs: float = keyword(0.0, "wing", "aerodynamic nonlinearity c_s of the lift slope",
+                        "1/rad²", Range(-1e3, 1e3))
+    k_h1: float | None = keyword(None, "wing", "quadratic plunge stiffness (None: the preset's)",
+                                 "N/m²", Range(-1e7, 1e7))
+    k_h2: float | None = keyword(None, "wing", "cubic plunge stiffness (None: the preset's)",
+                                 "N/m³", Range(-1e9, 1e9))
+    k_theta1: float | None = keyword(None, "wing", "quadratic pitch stiffness (None: the "
+                                     "preset's)", "N m/rad²", Range(-1e5, 1e5))
+    k_theta2: float | None = keyword(None, "wing", "cubic pitch stiffness (None: the preset's)",
+                                     "N m/rad³", Range(-1e5, 1e5))
+    nes_mass_ratio: float = keyword(0.05, "nes", "NES mass over the wing's, m2/m1 (0: no NES)",
+                                    "", Range(0.0, 1.0))
+    nes_location: float = keyword(-0.3, "nes", "NES location d from the elastic axis, positive "
+                                  "aft, on the chord", "semichords")
+    nes_stiffness: float = keyword(1.5e5, "nes", "initial cubic stiffness k_n2", "N/m³",
+                                   Range(0.0, 1e9))
+    nes_damping: float = keyword(0.5, "nes", "initial damping C_y2", "N s/m", Range(0.0, 1e3))
+    model: str = keyword("exact", "wing", "exact trigonometry or the small-angle form")
+    tunable: tuple[str, ...] = keyword(TUNABLE, "device", "the settings the action sets, of "
+                                       "('stiffness', 'damping')")
+    stiffness_range: tuple[float, float] = keyword(
+        (1e3, 1e6), "device", "k_n2 the action spans (log scale)", "N/m³",
+        Range(0.0, 1e9, low_open=True))
+    damping_range: tuple[float, float] = keyword((0.01, 2.0), "device", "C_y2 the action spans",
+                                                 "N s/m", Range(0.0, 1e3))
+    actuation: str = keyword("self-powered", "device", "'self-powered' (stiffening paid from "
+                             "the store) or 'ideal' (free work)")
+    actuator_time_constant: float = keyword(
+        MR_TIME_CONSTANT, "device", "first-order response of the device to a command (0: at "
+        "once); default 1/190 s, an MR damper's current driver", "s", Range(0.0, 10.0))
+    storage_efficiency: float = keyword(0.8, "device", "share η of the absorbed work that "
+                                        "reaches the store", "", Range(0.0, 1.0))
+    storage_capacity: float = keyword(0.5, "device", "the store's capacity", "J/m",
+                                      Range(0.0, 1e6, low_open=True))
+    observe_nes: bool = keyword(True, "observation", "observe y2 and ẏ2")
+    observe_gust: bool = keyword(False, "observation", "observe the gust angle w_g/U now")
+    observation: str = keyword("state", "observation", "'state' or 'sensors' (edge "
+                               "accelerometers instead of h, θ and their rates)")
+    sensor_noise: float = keyword(0.0, "observation", "Gaussian noise σ on every measured "
+                                  "entry, in the scaled units", "", Range(0.0, 1.0))
+    observation_delay: int = keyword(0, "observation", "observations are this many control "
+                                     "steps old", "control steps", Range(0, 100))
+    wing_uncertainty: float = keyword(0.0, "uncertainty", "relative spread u: 11 structural "
+                                      "parameters drawn ~ U(1 − u, 1 + u) at reset", "",
+                                      Range(0.0, 0.3))
+    control_dt: float = keyword(0.01, "integration", "control interval", "s", Range(1e-4, 1.0))
+    max_substep: float = keyword(1e-3, "integration", "largest RK4 step", "s",
+                                 Range(1e-4, 1e-2))
+    speed_range: tuple[float, float] = keyword((17.5, 19.0), "reset", "flight speed U drawn "
+                                               "at reset", "m/s", Range(1.0, 100.0))
+    gust_amplitude_range: tuple[float, float] = keyword(
+        (0.5, 4.0), "reset", "1-cosine gust peak U_ds drawn at reset", "m/s",
+        Range(-20.0, 20.0))
+    gust_length_range: tuple[float, float] = keyword(
+        (1.0, 3.0), "reset", "1-cosine gust gradient H drawn at reset", "m", Range(0.05, 50.0))
+    reset_mode: str = keyword("gust", "reset", "'gust' (through a 1-cosine gust from rest) or "
+                              "'random_state'")
+    initial_pitch_range: float = keyword(0.1, "reset", "random_state: θ0 ~ U(±this)", "rad",
+                                         Range(0.0, 10.0))
+    initial_plunge_range: float = keyword(0.01, "reset", "random_state: h0 ~ U(±this)", "m",
+                                          Range(0.0, 2.0))
+    pitch_limit: float = keyword(1.0, "limits and reward", "structural limit on |θ|", "rad",
+                                 Range(0.0, 10.0, low_open=True))
+    plunge_limit: float = keyword(0.2, "limits and reward", "structural limit on |h|", "m",
+                                  Range(0.0, 2.0, low_open=True))
+    nes_stroke: float = keyword(0.25, "limits and reward", "structural limit on |y2|", "m",
+                                Range(0.0, 2.0, low_open=True))
+    pitch_weight: float = keyword(1.0, "limits and reward", "weight of (θ/pitch_limit)²", "",
+                                  Range(0.0, 1e6))
+    plunge_weight: float = keyword(1.0, "limits and reward", "weight of (h/plunge_limit)²", "",
+                                   Range(0.0, 1e6))
+    change_weight: float = keyword(0.01, "limits and reward", "weight of Σ (Δcommand/2)²", "",
+                                   Range(0.0, 1e6))
+    work_weight: float = keyword(0.0, "limits and reward", "weight of the actuator work "
+                                 "injected", "per J/m", Range(0.0, 1e9))
+    failure_cost: float | None = keyword(None, "limits and reward", "cost of each horizon "
+                                         "step lost to a termination (None: pitch_weight + "
+                                         "plunge_weight)", "", Range(0.0, 1e6))
+    horizon_steps: int | None = keyword(None, "limits and reward", "the step the terminal cost "
+                                        "counts to (None: the episode's time limit)", "",
+                                        Range(1, 10**6))
+    rate_reference: float = keyword(20.0, "limits and reward", "rate scale ω_r of the "
+                                    "observation", "rad/s", Range(0.0, 1e4, low_open=True))
+    turbulence: str | None = keyword(None, "disturbance", "None, 'dryden' or 'von_karman' "
+                                     "during the episode")
+    turbulence_intensity: float = keyword(LIGHT_TURBULENCE, "disturbance", "turbulence σ_w",
+                                          "m/s", Range(0.0, 10.0))
+    turbulence_scale: float = keyword(50.0, "disturbance", "turbulence length scale L", "m",
+                                      Range(1.0, 1e4))
+    gust_schedule: tuple = keyword((), "disturbance", "further 1-cosine gusts during the "
+                                   "episode: ((start s, U_ds m/s, H m), ...), at most 100")
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -332,6 +350,52 @@ class EnvConfig:
             raise ParameterError(unknown[0], kwargs[unknown[0]], "a keyword of EnvConfig: "
                                  + ", ".join(sorted(names)))
         return cls(**kwargs)
+
+
+# Every numeric keyword's range (for a pair ``*_range``: the range of both ends): the
+# EnvConfig fields' own, and the design env's and the gust schedule's entries. Bounded so that
+# every reset and step has a bounded cost: e.g. the gust pre-roll lasts 2H/U ≤ 100 s and takes
+# at most 1e6 RK4 steps.
+RANGES: dict[str, Range] = {
+    **{f.name: f.metadata["valid"]._replace(unit=f.metadata["unit"])
+       for f in fields(EnvConfig) if f.metadata["valid"]},
+    "gust_start": Range(0.0, 3600.0, "s"),
+    "response_duration": Range(0.0, 600.0, "s", low_open=True),
+    "mass_penalty": Range(0.0, 1e6),
+}
+# Conditions a controller is flown in, not part of it: a trained run is judged without the
+# ones it was trained with; a suite's scenario may set them (0 when absent: the v1 scenarios).
+OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
+              "sensor_noise": RANGES["sensor_noise"]}
+
+
+def keyword_rows(names=None) -> list[dict]:
+    """One row per EnvConfig field (or those in ``names``): name, type, default, group, unit,
+    valid range and doc, in declaration order — what the env docstrings and the docs'
+    keyword table are generated from."""
+    rows = []
+    for f in fields(EnvConfig):
+        if names is not None and f.name not in names:
+            continue
+        valid = f.metadata["valid"]
+        rows.append({"name": f.name, "type": str(f.type).replace(" | ", " or "),
+                     "default": f.default,
+                     "group": f.metadata["group"], "unit": f.metadata["unit"],
+                     "valid": _interval(valid) if valid else "", "doc": f.metadata["doc"]})
+    return rows
+
+
+def keyword_table(names=None) -> str:
+    """The Markdown table of the keywords (MuJoCo v5's ``| Parameter | Type | Default |
+    Description |``), with units and ranges."""
+    lines = ["| Parameter | Type | Default | Description |", "|---|---|---|---|"]
+    for r in keyword_rows(names):
+        extra = ", ".join(x for x in (r["unit"] and f"[{r['unit']}]",
+                                      r["valid"] and f"valid {r['valid']}") if x)
+        doc = r["doc"] + (f" ({extra})" if extra else "")
+        lines.append(f"| `{r['name']}` | `{r['type']}` | `{r['default']!r}` | "
+                     f"{doc.replace('|', '/')} |")
+    return "\n".join(lines) + "\n"
 
 
 @lru_cache(maxsize=512)

@@ -18,7 +18,7 @@ import numpy as np
 from ..analysis.flutter import flutter_speed
 from ..gusts import OneMinusCosineGust
 from ..integrate import advance, gust_samples
-from ..params import NO_NES, P, NESParams, ParameterError, System, WingParams, check_value
+from ..params import NO_NES, NESParams, P, ParameterError, System, WingParams, check_value
 from .config import RANGES, EnvConfig
 from .device import initial_physical_settings, initial_settings
 from .step import WORKSPACE
