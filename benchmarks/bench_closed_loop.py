@@ -45,9 +45,9 @@ def _through_predict(run: str) -> ResolvedPolicy:
 
 
 def measure(run: str) -> dict[str, float]:
-    return {"agent (lean forward pass)": _timed(run),
+    return {"agent (lean forward pass)": _timed(resolve_policy(run)),
             "agent through model.predict": _timed(_through_predict(run)),
-            "best passive NES (no policy)": _timed("optimized-passive")}
+            "best passive NES (no policy)": _timed(resolve_policy("optimized-passive"))}
 
 
 def main() -> None:

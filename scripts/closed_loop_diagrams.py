@@ -20,6 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from baselines import resolve_policy
 from nes_env.cli.parsing import parse_speeds, run_reporting
 from nes_env.evaluation.closed_loop import closed_loop_sweep, summarize
 from nes_env.files import check_output, write_text
@@ -43,7 +44,7 @@ def main() -> int:
     diagrams, seconds = {}, {}
     for policy in (args.run, *BASELINES):
         t0 = time.perf_counter()
-        d = closed_loop_sweep(policy, speeds)
+        d = closed_loop_sweep(resolve_policy(policy), speeds)
         seconds[d.policy] = time.perf_counter() - t0
         diagrams[d.policy] = d
 

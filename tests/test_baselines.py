@@ -268,7 +268,7 @@ def test_semi_active_laws_run_through_the_protocol_and_respect_the_store(law):
     assert cfg["provenance"]["suite"] == "train" and cfg["env_id"] == "nes_env/AirfoilNES-v1"
     placement = named_config("optimized-passive")["nes"]
     assert cfg["env_kwargs"]["nes_location"] == placement.location
-    ev = evaluate(law, "test", keep_rollouts=True)
+    ev = evaluate(resolve_policy(law), "test", keep_rollouts=True)
     assert ev.kind == "semi-active" and ev.aggregate["n"] == 24
     for r, e in zip(ev.rollouts, ev.episodes, strict=True):
         assert np.all(r.info("energy_store") >= 0.0)
@@ -278,7 +278,7 @@ def test_semi_active_laws_run_through_the_protocol_and_respect_the_store(law):
     low, high = {"groundhook": ("damping_low", "damping_high"),
                  "switched-stiffness": ("log_stiffness_low", "log_stiffness_high")}[law]
     assert cfg["gains"][high] >= cfg["gains"][low]
-    train = evaluate(law, "train")
+    train = evaluate(resolve_policy(law), "train")
     per_step = np.mean([e.metrics["return"] / 1000 for e in train.episodes])
     assert per_step == pytest.approx(cfg["provenance"]["objective"], rel=1e-9)
 

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -104,3 +105,56 @@ def test_simulate_record_without_json_writes_the_file_and_exits_0(tmp_path, caps
                  "--record", str(out)]) == 0
     printed = capsys.readouterr().out
     assert out.exists() and str(out) in printed and "rms_theta" in printed
+
+
+# -- one command line, a dispatch table, thin callers -----------------------------------------
+def test_one_command_lists_every_subcommand(capsys):
+    from nes_env.cli import COMMANDS
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in ("flutter", "simulate", "normal-form", "bifurcation", "fold", "figures",
+                 "replay", "evaluate", "compare", "search", "train"):
+        assert name in COMMANDS and f"  {name}" in out
+    assert main([]) == 2  # the usage, on stderr
+    capsys.readouterr()
+    assert main(["nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown command 'nope'" in err
+
+
+def test_version_is_written_once(capsys):
+    from importlib.metadata import version
+
+    import nes_env
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"nes-env {nes_env.__version__}"
+    assert version("nes-env") == nes_env.__version__
+
+
+def test_evaluate_is_a_subcommand(capsys, tmp_path):
+    out = tmp_path / "e.json"
+    assert main(["evaluate", "--policy", "no-nes", "--suite", "test", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())[0]["policy"] == "no-nes"
+    assert main(["evaluate", "--policy", "nope"]) == 2
+    assert capsys.readouterr().err.startswith("nes-env evaluate: error")
+
+
+@pytest.mark.parametrize("argv", [
+    [sys.executable, "-m", "baselines", "evaluate", "--help"],
+    [sys.executable, "train.py", "--help"],
+    [sys.executable, "-m", "training", "--help"],
+    [sys.executable, "-m", "nes_env", "train", "--help"],
+    [sys.executable, "-m", "nes_env", "compare", "--help"],
+])
+def test_thin_callers_reach_the_same_commands(argv):
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert done.returncode == 0, done.stderr
+    assert "usage:" in done.stdout
+
+
+def test_train_through_nes_env_names_itself_in_errors(capsys):
+    assert main(["train", "--seed", "-1"]) == 2
+    assert capsys.readouterr().err.startswith("nes-env train: error: argument --seed")

@@ -62,3 +62,26 @@ def test_eigenvalue_sweep_tracks_modes_continuously():
     jumps = np.abs(np.diff(lam, axis=0)).max()
     assert jumps < 2.0  # no mode hops between neighbouring speeds
     assert np.any(lam[-1].real > 0) and np.all(lam[0].real < 0)
+
+
+def test_results_draw_themselves_without_pyplot(tmp_path):
+    """Computation returns a result that plots itself (a bare Figure: no backend chosen, no
+    figure left in pyplot) and saves itself atomically."""
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from nes_env.analysis.figures import BifurcationDiagram, eigenvalue_loci, flutter_map
+    from nes_env.params import NES_TABLE2, NO_NES, System, wing_preset
+
+    before = plt.get_fignums()
+    loci = eigenvalue_loci(System(wing_preset("table1"), NO_NES), n=31)
+    assert abs(loci.flutter.speed - 18.161796) < 1e-5 and loci.eigenvalues.shape[0] == 31
+    fig = loci.plot()
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+    fmap = flutter_map(System(wing_preset("table1"), NES_TABLE2), n_locations=3,
+                       mass_ratios=(0.05,), dampings=(1.0,))
+    assert fmap.speeds.shape == (1, 1, 3) and len(fmap.plot().axes) == 1
+    assert BifurcationDiagram([], with_nes=True).plot().axes[2].get_ylabel() == "RMS y2 [m]"
+    path = loci.save(tmp_path / "fig3.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    assert plt.get_fignums() == before

@@ -215,7 +215,6 @@ def _system_options_given(args: argparse.Namespace) -> list[str]:
 
 def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
     """``bifurcation --policy``: the diagram with the policy in the loop."""
-    from ..analysis.figures import plot_bifurcation
 
     given = _system_options_given(args)
     if given:
@@ -242,9 +241,7 @@ def _cmd_closed_loop(args: argparse.Namespace, speeds, out) -> dict:
                                 window=args.window)
     result = diagram.as_dict()
     if out is not None:
-        result["figure"] = str(plot_bifurcation(
-            diagram.points, out, title=f"closed loop: {diagram.policy}", with_nes=True,
-            overwrite=args.overwrite))
+        result["figure"] = str(diagram.save(out, overwrite=args.overwrite))
     if not args.json:
         _print_points(diagram.points)
         s = result["summary"]

@@ -42,6 +42,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from nes_env.analysis.bifurcation import SweepPoint, classify_window, sweep_chains
+from nes_env.analysis.figures import BifurcationDiagram
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
 from nes_env.envs.policy import as_policy
 from nes_env.params import ParameterError
@@ -69,6 +70,18 @@ class ClosedLoopDiagram:
     window: float
     env_id: str
     env_kwargs: dict
+
+    def plot(self):
+        """The diagram as a Figure (:class:`~nes_env.analysis.figures.BifurcationDiagram`)."""
+        return self._drawing().plot()
+
+    def save(self, path, *, overwrite: bool = False):
+        """Draw the diagram to ``path`` (written atomically)."""
+        return self._drawing().save(path, overwrite=overwrite)
+
+    def _drawing(self) -> BifurcationDiagram:
+        return BifurcationDiagram(self.points, title=f"closed loop: {self.policy}",
+                                  with_nes=True)
 
     def as_dict(self) -> dict:
         return {"policy": self.policy, "settle": self.settle, "window": self.window,
