@@ -301,7 +301,7 @@ def test_terminal_cost_counts_to_the_episode_limit():
         k = round(info["time"] / 0.01)  # the step it ended at
         assert term and k < 100  # it did terminate, early
         assert info["reward_terminal"] == pytest.approx(-2.0 * (limit - k))
-    venv = AirfoilNESVectorEnv(num_envs=1, max_episode_steps=100)
+    venv = AirfoilNESVectorEnv(num_envs=1, max_episode_steps=100, horizon_steps=100)
     from nes_env.tasks.config import CONST
 
     assert venv._const[CONST.at.horizon_steps] == 100

@@ -144,7 +144,7 @@ def test_self_powered_store_never_goes_negative_nor_pays_more_than_it_stored(win
     venv.reset(seed=10)
     rng = np.random.default_rng(0)
     injected = absorbed = 0.0
-    single = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=400, horizon_steps=400, **kw)
+    single = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=400, **kw)
     s_obs, _ = single.reset(seed=10)
     for _ in range(n_steps):
         actions = rng.uniform(-1, 1, size=(n_envs, 2)).astype(np.float32)

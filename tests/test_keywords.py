@@ -84,9 +84,10 @@ def test_docs_pages_are_generated_from_the_code():
         assert f"| `{name}` |" in page, name
 
 
-def test_time_limit_reaches_the_env_explicitly():
-    """No walk of the call stack: the registered limit is the default horizon;
-    horizon_steps or set_episode_limit give another; the vector env counts to its own."""
+def test_the_horizon_is_a_task_parameter_not_read_from_a_wrapper():
+    """No walk of the call stack into Gymnasium's TimeLimit: the terminal cost counts to
+    horizon_steps (default: the registered limit), alike in the single env, the native
+    vector env and Gymnasium's sync vector env, whatever max_episode_steps truncates at."""
     from nes_env.tasks.config import CONST, DEFAULT_HORIZON
 
     def horizon(env):
@@ -94,14 +95,12 @@ def test_time_limit_reaches_the_env_explicitly():
 
     assert gym.spec("nes_env/AirfoilNES-v1").max_episode_steps == DEFAULT_HORIZON
     assert horizon(gym.make("nes_env/AirfoilNES-v1")) == DEFAULT_HORIZON
-    assert horizon(gym.make("nes_env/AirfoilNES-v1", max_episode_steps=70,
-                            horizon_steps=70)) == 70
-    env = gym.wrappers.TimeLimit(AirfoilNESEnv(), 40)
-    env.unwrapped.set_episode_limit(40)
-    assert horizon(env) == 40
+    assert horizon(gym.make("nes_env/AirfoilNES-v1", max_episode_steps=70)) == DEFAULT_HORIZON
+    assert horizon(gym.make("nes_env/AirfoilNES-v1", horizon_steps=70)) == 70
     assert AirfoilNESVectorEnv(num_envs=1, max_episode_steps=55)._const[
+        CONST.at.horizon_steps] == DEFAULT_HORIZON
+    assert AirfoilNESVectorEnv(num_envs=1, horizon_steps=55)._const[
         CONST.at.horizon_steps] == 55
-    with pytest.raises(ValueError, match="max_episode_steps"):
-        env.unwrapped.set_episode_limit(0)
-    source = (ROOT / "nes_env" / "envs" / "airfoil_nes.py").read_text()
-    assert "_getframe" not in source and "_max_episode_steps" not in source
+    for module in ("airfoil_nes", "common", "vector"):
+        source = (ROOT / "nes_env" / "envs" / f"{module}.py").read_text()
+        assert "_getframe" not in source and "_max_episode_steps" not in source

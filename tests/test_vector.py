@@ -16,9 +16,8 @@ def compare_with_single_envs(n_envs, n_steps, seed, **kwargs):
     venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=n_envs, max_episode_steps=max_steps,
                         **kwargs)
     assert isinstance(venv, AirfoilNESVectorEnv)
-    # the single env cannot see gym.make's TimeLimit: told its limit as the horizon
-    envs = [gym.make("nes_env/AirfoilNES-v1", max_episode_steps=max_steps,
-                     **{"horizon_steps": max_steps, **kwargs}) for _ in range(n_envs)]
+    envs = [gym.make("nes_env/AirfoilNES-v1", max_episode_steps=max_steps, **kwargs)
+            for _ in range(n_envs)]
     obs, info = venv.reset(seed=seed)
     for i, env in enumerate(envs):
         o, inf = env.reset(seed=seed + i)

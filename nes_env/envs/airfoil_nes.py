@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces, utils
 
-from ..params import ParameterError, check_value
+from ..params import ParameterError
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
@@ -118,9 +118,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     `reward_work = −work_weight × actuator_work_injected` (default weight 0), and on
     termination `reward_terminal = −failure_cost · (horizon − steps taken)`: the rest of the
     episode is charged at the failure cost, by default the largest motion cost
-    pitch_weight + plunge_weight, so ending early never pays. The horizon is `horizon_steps`
-    if given, else the limit told by :meth:`set_episode_limit`, else the registered time
-    limit of 1000 steps (see Arguments).
+    pitch_weight + plunge_weight, so ending early never pays. The horizon is a parameter of
+    the task, `horizon_steps` (default: the registered time limit, 1000 steps); a
+    `TimeLimit` only truncates.
 
     `info` also holds the device — `nes_stiffness` [N/m³], `nes_damping` [N s/m],
     `actuator_work` (net work of this step's changes, > 0 injected), `actuator_work_injected`,
@@ -162,11 +162,11 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     `gym.make("nes_env/AirfoilNES-v1", **kwargs)` (after `import nes_env`, or with the id
     `"nes_env:nes_env/AirfoilNES-v1"`). A value outside its range raises `ValueError` naming
     it; `render_mode`: None, "rgb_array", or "human" (a pygame window in real time, the
-    `render` extra). The terminal cost counts to `horizon_steps`, by default the registered
-    time limit (1000 steps); an env cannot see the `TimeLimit` around it, so with
-    `gym.make(..., max_episode_steps=T)` pass `horizon_steps=T` too (or call
-    :meth:`set_episode_limit`); the vector env counts to its own `max_episode_steps`. Every
-    keyword, generated from :class:`~nes_env.tasks.config.EnvConfig`:
+    `render` extra). The terminal cost counts to `horizon_steps` (default 1000, the registered
+    time limit), in the single env, the vector env and Gymnasium's sync vector env alike:
+    with `gym.make(..., max_episode_steps=T)` for a task of T steps, pass `horizon_steps=T`
+    too (an env cannot see the `TimeLimit` around it). Every keyword, generated from
+    :class:`~nes_env.tasks.config.EnvConfig`:
 
     ## Version History
     * v1: the device is self-powered (`actuation="self-powered"`, η = 0.8, store of
@@ -193,7 +193,6 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.control_dt)}
         self.action_space, self.observation_space = semi_active_spaces(self.config)
-        self._limit: int | None = None  # the episodes' time limit, if told
         self._const = self.config.const_array()
         self._no_gust = np.empty(0)
         self._ws = np.zeros(WORKSPACE.size)  # one packed workspace (tasks.step.WORKSPACE)
@@ -210,16 +209,6 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._y = self._ws[WORKSPACE.slice("state")]
         self._p = self._ws[WORKSPACE.slice("params")]
         self._info = self._ws[WORKSPACE.slice("info")]
-
-    def set_episode_limit(self, steps: int | None) -> None:
-        """Tell the env its episodes' time limit [control steps], which the terminal cost
-        counts to unless ``horizon_steps`` is given (None: the registered 1000). An env
-        cannot see the ``TimeLimit`` wrapped around it: with ``gym.make(...,
-        max_episode_steps=T)``, pass ``horizon_steps=T`` too (or call this)."""
-        if steps is not None:
-            steps = int(check_value("max_episode_steps", steps, low=1, high=1e9))
-        if steps != self._limit:
-            self._limit, self._const = steps, self.config.const_array(steps)
 
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

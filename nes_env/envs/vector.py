@@ -56,7 +56,8 @@ def _count(name: str, value, high: float) -> int:
 class AirfoilNESVectorEnv(VectorEnv):
     """N copies of :class:`~nes_env.envs.airfoil_nes.AirfoilNESEnv` (the same keyword
     arguments, plus ``num_envs`` and ``max_episode_steps``) stepped by one parallel
-    compiled kernel. The terminal cost counts to ``max_episode_steps``."""
+    compiled kernel. ``max_episode_steps`` truncates; the terminal cost counts to
+    ``horizon_steps`` (default 1000), as in the single env."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100,
                 "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -92,7 +93,7 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._disturbances: list[Disturbance | None] = [None] * n
         self._windy = self.config.turbulence is not None or bool(self.config.gust_schedule)
         # one packed workspace row per sub-env, stepped by the task's batch engine
-        self._batch = TaskBatch(self.config, n, self.max_episode_steps, self._windy)
+        self._batch = TaskBatch(self.config, n, windy=self._windy)
         self._const = self._batch.const
         self._states, self._info = self._batch.states, self._batch.info
         self._steps, self._obs = self._batch.steps, self._batch.obs

@@ -137,7 +137,9 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
         kwargs = semi_active_kwargs(env_id, **{**env_kwargs, **scenarios[idx[0]].env_kwargs()})
         cfg = EnvConfig.from_kwargs(**kwargs)
         n_ctrl = _n_steps(scenarios[idx[0]], cfg)
-        venv = AirfoilNESVectorEnv(num_envs=len(idx), max_episode_steps=n_ctrl, **kwargs)
+        # a task of n_ctrl steps: the terminal cost counts to them (unless set)
+        venv = AirfoilNESVectorEnv(num_envs=len(idx), max_episode_steps=n_ctrl, **{
+            **kwargs, "horizon_steps": kwargs.get("horizon_steps") or n_ctrl})
         obs, info = venv.reset(seed=[scenarios[i].seed for i in idx],
                                options=[scenarios[i].options() for i in idx])
         n = len(idx)

@@ -27,8 +27,8 @@ _RATIO = WORKSPACE.slice("speed_ratio").start
 
 
 class TaskBatch:
-    """``n`` rows of the task configured by ``config``; the terminal cost counts to
-    ``episode_limit`` steps (None: the config's horizon). ``windy``: the rows fly through a
+    """``n`` rows of the task configured by ``config``; the terminal cost counts to the
+    config's horizon (``horizon_steps``, else ``episode_limit``, else 1000). ``windy``: the rows fly through a
     disturbance, whose half-step samples the caller writes into :attr:`gusts` before each
     :meth:`step`."""
 

@@ -197,8 +197,8 @@ class EnvConfig:
                                          "step lost to a termination (None: pitch_weight + "
                                          "plunge_weight)", "", Range(0.0, 1e6))
     horizon_steps: int | None = keyword(None, "limits and reward", "the step the terminal cost "
-                                        "counts to (None: the episode's time limit)", "",
-                                        Range(1, 10**6))
+                                        "counts to (None: 1000, the registered time limit)",
+                                        "", Range(1, 10**6))
     rate_reference: float = keyword(20.0, "limits and reward", "rate scale ω_r of the "
                                     "observation", "rad/s", Range(0.0, 1e4, low_open=True))
     turbulence: str | None = keyword(None, "disturbance", "None, 'dryden' or 'von_karman' "
@@ -310,8 +310,8 @@ class EnvConfig:
         return self.self_powered
 
     def horizon(self, episode_limit: int | None = None) -> int:
-        """The step the terminal cost counts to: ``horizon_steps`` if given, else the
-        episode's time limit, else DEFAULT_HORIZON."""
+        """The step the terminal cost counts to: ``horizon_steps`` if given, else
+        ``episode_limit`` (the passive episodes of a given length), else DEFAULT_HORIZON."""
         if self.horizon_steps is not None:
             return int(self.horizon_steps)
         return int(episode_limit) if episode_limit is not None else DEFAULT_HORIZON
