@@ -23,10 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from baselines import resolve_policy
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
+from nes_env.evaluation.metrics import paired_difference
 from nes_env.evaluation.suites import DEFAULT_SUITE_FILE
 from nes_env.files import check_output, write_text
 from nes_env.params import ParameterError
-from training.report import paired_difference
 
 NOISE, SPREAD = 0.01, 0.1
 

@@ -147,3 +147,31 @@ def test_design_env_reward_equals_the_passive_semi_active_episode():
             break
     assert r_design == pytest.approx(total / 1000 - 2.0 * nes.mass_ratio, rel=1e-4)
     assert info["terminated_by"] == ("" if steps == 1000 else info["terminated_by"])
+
+
+@pytest.mark.parametrize("seed", [4, 6])
+def test_next_step_mode_infos_equal_the_sync_env_when_rows_reset_apart(seed):
+    """NEXT_STEP, rows resetting on different steps: every info key Gymnasium's sync vector
+    env gives, values and masks, is the native env's (a row that does not reset keeps its
+    speed and flutter speed)."""
+    from gymnasium.vector import AutoresetMode
+
+    kw = {"speed_range": (19.0, 20.5), "gust_amplitude_range": (3.0, 6.0),
+          "pitch_limit": 0.3, "max_episode_steps": 150}  # episodes that end at their own step
+    native = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3,
+                          autoreset_mode=AutoresetMode.NEXT_STEP, **kw)
+    sync = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3, vectorization_mode="sync", **kw)
+    native.reset(seed=seed)
+    sync.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    mixed = 0
+    for _ in range(300):
+        act = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        x, y = native.step(act), sync.step(act)
+        for k in range(4):
+            np.testing.assert_array_equal(x[k], y[k])
+        for key, value in y[4].items():
+            np.testing.assert_array_equal(x[4][key], value, err_msg=key)
+        resets = y[4].get("_gust_amplitude")
+        mixed += int(resets is not None and 0 < resets.sum() < 3)
+    assert mixed > 0  # some steps reset some rows and not others

@@ -9,39 +9,21 @@ the test and the stress suites, and writes ``results.md``, ``results.json``,
 from __future__ import annotations
 
 import csv
-import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from gymnasium.error import DependencyNotInstalled
-from scipy import stats
 
 from nes_env.evaluation.evaluate import Evaluation
+from nes_env.evaluation.metrics import paired_difference
 from nes_env.evaluation.report import markdown_table
 from nes_env.files import write_text
 from nes_env.plotting import save_figure, subplots
 
-__all__ = ["REPORT_SUITES", "learning_curve", "paired_difference", "report",
+__all__ = ["REPORT_SUITES", "learning_curve", "report",
            "results_markdown", "timeseries_plot"]
-
-
-def paired_difference(a: Evaluation, b: Evaluation, metric: str = "return") -> dict:
-    """Mean and 95 % CI (Student t) of a − b over the same scenarios (paired)."""
-    da = {e.scenario: e.metrics[metric] for e in a.episodes}
-    diffs = np.array([da[e.scenario] - e.metrics[metric] for e in b.episodes
-                      if da.get(e.scenario) is not None and e.metrics[metric] is not None])
-    n = len(diffs)
-    half = float(stats.t.ppf(0.975, n - 1) * diffs.std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
-    base = float(np.mean([e.metrics[metric] for e in b.episodes]))
-    wins, losses = int(np.sum(diffs > 0)), int(np.sum(diffs < 0))
-    # the sign test asks only how often a beats b: robust to the heavy tails (a structural
-    # failure costs a hundred times a decayed episode) that widen the t interval
-    sign_p = float(stats.binomtest(wins, wins + losses).pvalue) if wins + losses else 1.0
-    return {"against": b.policy, "metric": metric, "mean_difference": float(diffs.mean()),
-            "ci95": half, "n": n, "relative": float(diffs.mean() / abs(base)) if base else None,
-            "wins": wins, "losses": losses, "sign_test_p": sign_p}
 
 
 def _paired_line(d: dict, label: str, suite: str = "test") -> str:

@@ -205,15 +205,19 @@ class AirfoilNESVectorEnv(VectorEnv):
         terminated = (self._batch.status != 0) & ~resetting
         truncated = (self._steps >= self.max_episode_steps) & ~terminated & ~resetting
         rewards = np.where(resetting, 0.0, self._batch.rewards)
-        infos = self._infos(np.arange(n), np.where(resetting, 0, self._batch.status))
-        if resetting.any():
+        infos = self._with_masks(self._infos(np.arange(n), np.where(resetting, 0,
+                                                                    self._batch.status)),
+                                 np.ones(n, dtype=bool))
+        if resetting.any():  # the reset rows' start infos; the other rows keep their values
             for key, value in self._start_infos(np.nonzero(resetting)[0]).items():
-                column = np.zeros(n, dtype=value.dtype)
-                column[resetting] = value
-                infos[key] = column
+                if key in infos:
+                    infos[key][resetting] = value
+                else:  # a key only a reset has: the other rows 0 and masked out, as sync's
+                    infos[key] = np.zeros(n, dtype=value.dtype)
+                    infos[key][resetting] = value
+                    infos[f"_{key}"] = resetting.copy()
         self._to_reset = terminated | truncated
-        return (self._obs.copy(), rewards, terminated, truncated,
-                self._with_masks(infos, np.ones(n, dtype=bool)))
+        return self._obs.copy(), rewards, terminated, truncated, infos
 
     def render(self):
         if self.render_mode is None or not self._started:

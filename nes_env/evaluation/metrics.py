@@ -34,7 +34,7 @@ from nes_env.tasks.episode import wing_flutter_speed
 
 from .rollouts import Rollout
 
-__all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics"]
+__all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics", "paired_difference"]
 
 LCO_THRESHOLD = 0.02      # rad
 ENVELOPE_WINDOW = 0.5     # s
@@ -121,3 +121,22 @@ def aggregate(episodes: Sequence[EpisodeResult]) -> dict[str, Any]:
     for outcome in ("decayed", "lco", "diverged"):
         out[f"n_{outcome}"] = sum(e.outcome == outcome for e in episodes)
     return out
+
+
+def paired_difference(a, b, metric: str = "return") -> dict:
+    """``a`` − ``b`` (two Evaluations) over the scenarios both flew, paired by scenario name:
+    the mean difference and its 95 % CI half-width (Student t), how often a is higher
+    (``wins``) or lower (``losses``), and the two-sided sign test's p value on those."""
+    da = {e.scenario: e.metrics[metric] for e in a.episodes}
+    diffs = np.array([da[e.scenario] - e.metrics[metric] for e in b.episodes
+                      if da.get(e.scenario) is not None and e.metrics[metric] is not None])
+    n = len(diffs)
+    half = float(stats.t.ppf(0.975, n - 1) * diffs.std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
+    base = float(np.mean([e.metrics[metric] for e in b.episodes]))
+    wins, losses = int(np.sum(diffs > 0)), int(np.sum(diffs < 0))
+    # the sign test asks only how often a beats b: robust to the heavy tails (a structural
+    # failure costs a hundred times a decayed episode) that widen the t interval
+    sign_p = float(stats.binomtest(wins, wins + losses).pvalue) if wins + losses else 1.0
+    return {"against": b.policy, "metric": metric, "mean_difference": float(diffs.mean()),
+            "ci95": half, "n": n, "relative": float(diffs.mean() / abs(base)) if base else None,
+            "wins": wins, "losses": losses, "sign_test_p": sign_p}

@@ -28,9 +28,9 @@ _RATIO = WORKSPACE.slice("speed_ratio").start
 
 class TaskBatch:
     """``n`` rows of the task configured by ``config``; the terminal cost counts to the
-    config's horizon (``horizon_steps``, else ``episode_limit``, else 1000). ``windy``: the rows fly through a
-    disturbance, whose half-step samples the caller writes into :attr:`gusts` before each
-    :meth:`step`."""
+    config's horizon (``horizon_steps``, else ``episode_limit``, else 1000). ``windy``: the
+    rows fly through a disturbance, whose half-step samples the caller writes into
+    :attr:`gusts` before each :meth:`step`."""
 
     def __init__(self, config: EnvConfig, n: int, episode_limit: int | None = None,
                  windy: bool = False):
