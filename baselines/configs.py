@@ -108,8 +108,11 @@ def load_config(path: str | Path) -> dict:
         raise ParameterError("policy", str(path), "an existing configuration file") from None
     except IsADirectoryError:
         raise ParameterError("policy", str(path), "a configuration file, not a folder") from None
-    except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: not a configuration file ({err!r})") from None
+    except UnicodeDecodeError:  # a binary file: say so, not its bytes
+        raise ValueError(f"{path}: not a configuration file (not UTF-8 text)") from None
+    except (KeyError, TypeError, ValueError) as err:
+        what = " ".join(f"{type(err).__name__}: {err}".split())
+        raise ValueError(f"{path}: not a configuration file ({what[:160]})") from None
 
 
 def _saved_configs() -> dict[str, Path]:

@@ -114,7 +114,10 @@ def resolve_policy(policy) -> ResolvedPolicy:
     if cfg["kind"] == "law":
         from .semi_active import law_from_config
 
-        law = law_from_config(cfg)
+        try:
+            law = law_from_config(cfg)
+        except ParameterError as err:  # a gain of the file: name both
+            raise ValueError(f"{policy}: {err}") from None
         return ResolvedPolicy(cfg["name"], "semi-active", law, law.env_id,
                               dict(law.env_kwargs))
     return ResolvedPolicy(cfg["name"], "passive", cfg["nes"])

@@ -85,6 +85,7 @@ class SemiActiveLaw:
             raise ParameterError("env_kwargs", self.env_kwargs, "both settings tunable and "
                                  "the NES observed (tunable, observe_nes)")
         self.gains = {k: np.asarray(v, dtype=np.float64) for k, v in gains.items()}
+        self._check_gains(gains)
         low, high = _SWITCHED[law]
         if np.any(self.gains[high] < self.gains[low]):
             raise ParameterError(high, gains[high], f"≥ {low} = {gains[low]} (the law's form)")
@@ -101,6 +102,19 @@ class SemiActiveLaw:
                        "theta": c.pitch_limit, "y2": c.nes_stroke,
                        "y2_dot": c.nes_stroke * c.rate_reference}
         self._d = c.nes_location * c.wing_params().b  # [m]
+
+    def _check_gains(self, given: dict) -> None:
+        """Every gain finite and inside what the device can be set to (the task's
+        ``damping_range``, ``stiffness_range``): checked now, not at the first action."""
+        c = self.config
+        spans = {"damping": (c.damping_range, "N s/m"),
+                 "log_stiffness": (tuple(np.log10(c.stiffness_range)), "log10 N/m³")}
+        for name, value in self.gains.items():
+            (lo, hi), unit = spans["damping" if name.startswith("damping") else "log_stiffness"]
+            if not (np.all(np.isfinite(value)) and np.all(value >= lo - 1e-12)
+                    and np.all(value <= hi + 1e-12)):
+                raise ParameterError(name, given[name], f"[{lo:g}, {hi:g}] (what the device "
+                                     "can be set to)", unit)
 
     def _physical(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[:, self._col[name]] * self._scale[name]

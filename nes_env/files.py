@@ -24,7 +24,7 @@ from pathlib import Path
 from .params import ParameterError
 
 __all__ = ["OutputError", "OutputExistsError", "atomic_output", "check_output",
-           "write_text"]
+           "check_output_folder", "write_text"]
 
 
 class OutputError(ParameterError):
@@ -39,13 +39,14 @@ class OutputExistsError(OutputError, FileExistsError):
 
 
 def check_output(path: str | Path, *, overwrite: bool = False, name: str = "path",
-                 suffix: str | None = None) -> Path:
+                 suffix: str | tuple[str, ...] | None = None) -> Path:
     """The output path, or OutputError naming ``name`` unless it can be written: its folder
-    exists or can be created, is writable, the path is not a folder, and it does not exist
-    yet (unless ``overwrite``)."""
+    exists or can be created, is writable, the path is not a folder, it ends in ``suffix``
+    (one of them, for a tuple) and it does not exist yet (unless ``overwrite``)."""
     p = Path(path)
-    if suffix is not None and p.suffix != suffix:
-        raise OutputError(name, path, f"a file name ending in {suffix}")
+    suffixes = (suffix,) if isinstance(suffix, str) else suffix
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise OutputError(name, path, "a file name ending in " + " or ".join(suffixes))
     if p.is_dir():
         raise OutputError(name, path, "a file path, not a folder")
     if p.exists() and not overwrite:
@@ -61,6 +62,28 @@ def check_output(path: str | Path, *, overwrite: bool = False, name: str = "path
     except OSError as err:
         raise OutputError(name, path, f"a writable location ({folder}: "
                                       f"{err.strerror or err})") from None
+    return p
+
+
+def check_output_folder(path: str | Path, *, overwrite: bool = False,
+                        name: str = "path") -> Path:
+    """An output folder, or OutputError naming ``name`` unless files can be written into
+    it: not a file, under a folder (not a file), writable, and new or empty (unless
+    ``overwrite``). Made if it does not exist."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputError(name, path, "a folder path (this is a file)")
+    if p.is_dir() and any(p.iterdir()) and not overwrite:
+        raise OutputExistsError(name, path, "an empty or new folder (or --overwrite)")
+    folder = _existing_ancestor(p)
+    if not folder.is_dir():
+        raise OutputError(name, path, f"a path in a folder ({folder} is a file)")
+    check_output(folder / ".nes_env-probe", overwrite=True, name=name)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(name, path, f"a folder that can be made ({err.strerror or err})"
+                          ) from None
     return p
 
 

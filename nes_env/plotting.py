@@ -6,7 +6,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["save_figure", "subplots"]
+__all__ = ["figure_suffixes", "save_figure", "subplots"]
+
+
+def figure_suffixes() -> tuple[str, ...]:
+    """The file name endings a figure can be saved as (``.png``, ``.pdf``, ``.svg``, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(f".{k}" for k in sorted(FigureCanvasBase.get_supported_filetypes()))
 
 
 def subplots(nrows: int = 1, ncols: int = 1, **kwargs):

@@ -66,6 +66,27 @@ def one_line_error(main, argv, capsys, name=None, code=2):
     (["fold", "--ds", "1e300"], "--ds"),
     (["figures", "--out", "figs", "--settle", "-1"], "--settle"),
     (["flutter", "--nes-stiffness", "abc"], "--nes-stiffness"),
+    # refused before any work: the same output twice, a format matplotlib cannot write
+    (["flutter", "--eigen-plot", "p.png", "--location-plot", "p.png"], "--location-plot"),
+    (["flutter", "--eigen-plot", "x.txt"], "--eigen-plot"),
+    (["bifurcation", "--speeds", "17:18:0.5", "--out", "x.txt"], "--out"),
+    # ranges of what a continuation may sweep, and values that only looked valid
+    (["fold", "--parameter", "cs", "--range=-2000:0"], "--range"),
+    (["fold", "--parameter", "C_theta", "--range=0:1e308"], "--range"),
+    (["bifurcation", "--speeds", "17:18:0.5", "--window", "1e-320"], "--window"),
+    (["bifurcation", "--speeds", "17:18:0.5", "--settle", "1e-320"], "--settle"),
+    (["flutter", "--nes-mass-ratio", "1e-320"], "--nes-mass-ratio"),
+    (["flutter", "--nes-mass-ratio", "0", "--nes-location", "5"], "--nes-location"),
+    # an empty value is never "not given"
+    (["bifurcation", "--speeds", "17:18:0.5", "--amplitudes="], "--amplitudes"),
+    (["bifurcation", "--speeds", "17:18:0.5", "--out="], "--out"),
+    (["evaluate", "--policy", "no-nes", "--env-kwargs="], "--env-kwargs"),
+    (["evaluate", "--policy", "no-nes", "--env-id="], "--env-id"),
+    (["compare", "--out="], "--out"),
+    (["compare", "--policies"], "--policies"),
+    (["compare", "--policies", "no-nes", "no-nes"], "--policies"),
+    (["train", "--resume", ""], "--resume"),
+    (["train", "--run-dir="], "--run-dir"),
 ])
 def test_cli_bad_values_one_line(argv, name, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -87,6 +108,80 @@ def test_cli_unwritable_outputs_fail_first(option, capsys, tmp_path):
     finally:
         readonly.chmod(0o700)
     assert (tmp_path / "file").read_text() == "mine"
+
+
+def test_cli_outputs_under_a_file_or_unwritable_fail_first(capsys, tmp_path, monkeypatch):
+    """A folder output under a regular file, or one that cannot be made: one line, nothing
+    computed (figures would take minutes first)."""
+    (tmp_path / "file").write_text("mine")
+    one_line_error(cli_main, ["figures", "--out", str(tmp_path / "file" / "x")], capsys,
+                   "--out")
+    one_line_error(cli_main, ["figures", "--out", str(tmp_path / "file")], capsys, "--out")
+
+    def read_only(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr("tempfile.mkstemp", read_only)
+    one_line_error(cli_main, ["figures", "--out", str(tmp_path / "new")], capsys, "--out")
+    one_line_error(cli_main, ["flutter", "--eigen-plot", str(tmp_path / "a.png")], capsys,
+                   "--eigen-plot")
+    assert (tmp_path / "file").read_text() == "mine" and not (tmp_path / "new").exists()
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """`nes-env ... | head -n 1`: no BrokenPipeError traceback, whatever the command prints."""
+    import subprocess
+    import sys
+
+    script = ("import sys\nfrom nes_env.cli.parsing import quiet_pipe\n"
+              "@quiet_pipe\ndef main():\n    for i in range(200000):\n        print(i)\n"
+              "    return 0\nsys.exit(main())\n")
+    done = subprocess.run(f"{sys.executable} -c '{script}' | head -n 1", shell=True,
+                          capture_output=True, text=True, timeout=120)
+    assert done.stdout == "0\n" and "Traceback" not in done.stderr, done.stderr
+
+
+def test_unreachable_dask_scheduler_one_line(capsys):
+    one_line_error(baselines_main, ["search", "--dask", "tcp://127.0.0.1:1", "--maxiter", "1"],
+                   capsys, "--dask")
+
+
+def test_a_law_file_with_bad_gains_is_refused_naming_file_and_gain(tmp_path):
+    from baselines import resolve_policy
+    from baselines.configs import CONFIG_DIR
+
+    doc = json.loads((CONFIG_DIR / "groundhook.json").read_text())
+    for bad in (float("nan"), 1e308, -1.0):
+        path = tmp_path / "law.json"
+        path.write_text(json.dumps({**doc, "gains": {**doc["gains"], "damping_high": bad}}))
+        with pytest.raises(ValueError, match=r"law\.json: damping_high = .* is invalid"):
+            resolve_policy(str(path))
+    path.write_bytes(bytes(range(256)) * 40)  # a binary file: said in a short line
+    with pytest.raises(ValueError) as err:
+        resolve_policy(str(path))
+    assert len(str(err.value)) < 200 and "not UTF-8" in str(err.value)
+
+
+@pytest.mark.parametrize("schedule", [0, "", {}, 1.5])
+def test_a_gust_schedule_that_is_not_a_list_is_refused(schedule):
+    with pytest.raises(ValueError, match="gust_schedule"):
+        AirfoilNESEnv(gust_schedule=schedule)
+
+
+def test_vector_env_bad_seeds_and_actions_one_line():
+    venv = AirfoilNESVectorEnv(num_envs=64)
+    for seed in (1.5, "3", -1, [0] * 63, [0.5] * 64, True):
+        with pytest.raises(ValueError, match="seed") as err:
+            venv.reset(seed=seed)
+        assert "\n" not in str(err.value)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="actions") as err:
+        venv.step(np.full((64, 2), 3.0))
+    assert "\n" not in str(err.value) and len(str(err.value)) < 300
+    with pytest.raises(ValueError, match="num_envs"):
+        AirfoilNESVectorEnv(num_envs=10**6)
+    with pytest.raises(ValueError, match="render_mode"):
+        AirfoilNESEnv(render_mode=1)
 
 
 def test_cli_full_disk_leaves_no_truncated_output(capsys, tmp_path, monkeypatch):
@@ -180,6 +275,7 @@ def test_train_overwrite_never_removes_what_it_did_not_write(capsys, tmp_path):
     (["--device", "cuda"], "--device"),
     (["--timesteps", "0"], "--timesteps"),
     (["--n-envs", "0"], "--n-envs"),
+    (["--n-envs", "100000"], "--n-envs"),
     (["--variant", "nope"], "--variant"),
 ])
 def test_train_bad_options_one_line(argv, name, capsys, tmp_path):

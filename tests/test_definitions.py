@@ -41,11 +41,12 @@ def test_each_structural_limit_ends_the_episode(coordinate):
     index, name, kw = LIMITS[coordinate]
     env = gym.make("nes_env/AirfoilNES-v1", **kw)
     obs, _ = env.reset(seed=0, options={"speed": 19.5, "gust_amplitude": 1.0})
-    for k in range(1, 1001):
+    for _ in range(1000):
         obs, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
         if terminated or truncated:
             break
     assert terminated and not truncated, f"{coordinate} never reached {name}"
+    k = round(info["time"] / 0.01)  # the step it ended at
     assert info["terminated_by"] == "structural_limit"
     state, limit = env.unwrapped.state, kw[name]
     assert np.all(np.isfinite(state)) and 0.5 * limit <= abs(state[index]) <= limit
@@ -228,3 +229,24 @@ def test_every_failure_the_cli_claims_exits_1_in_one_line(error, monkeypatch, ca
     assert main(["normal-form"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"failed: {kind.__name__}: it did not work" in err
+
+
+def test_every_hyperparameter_file_sets_the_same_task_for_an_env_id():
+    """An env id's entry sets the same task in every algorithm's file (the design entries
+    all centre on the optimized-passive reference design), so the algorithms are compared
+    on one task and an untrained design policy flies the reference, not the paper's NES."""
+    import yaml
+
+    from baselines.configs import placement_kwargs
+    from training.config import HYPERPARAMS_DIR, TRAIN_SECTION
+
+    tasks: dict[str, dict] = {}
+    for path in sorted(HYPERPARAMS_DIR.glob("*.yml")):
+        for env_id, entry in yaml.safe_load(path.read_text()).items():
+            if env_id == TRAIN_SECTION:
+                continue
+            kwargs = entry.get("env_kwargs") or {}
+            assert tasks.setdefault(env_id, kwargs) == kwargs, (path.name, env_id)
+    reference = placement_kwargs("optimized-passive")
+    for env_id, kwargs in tasks.items():
+        assert {k: kwargs[k] for k in reference} == reference, env_id

@@ -26,9 +26,17 @@ def quick_run(tmp_path_factory):
 
 
 def test_quick_run_writes_every_output(quick_run):
+    from training.rundir import MARKER, is_checkpoint, run_outputs
+
     for name in OUTPUTS:
-        assert (quick_run / name).exists(), name
+        assert list(quick_run.glob(name)), name
     assert list((quick_run / "checkpoints").glob("model_*_steps.zip"))
+    # every file the run wrote is one --overwrite knows to remove (none forgotten)
+    written = {p for p in quick_run.rglob("*") if p.is_file() and p.name != MARKER}
+    known = set(run_outputs(quick_run)) | {p for p in written if is_checkpoint(p)}
+    assert written == known, sorted(str(p.relative_to(quick_run)) for p in written - known)
+    assert {p.name for p in run_outputs(quick_run)} >= {"evaluations_test.json",
+                                                        "evaluations_stress.json"}
     results = json.loads((quick_run / "results.json").read_text())
     assert results["config"]["algo"] == "ppo" and results["config"]["quick"] is True
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",

@@ -22,13 +22,16 @@ from typing import Any
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError
 
-__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "TRAIN_SECTION", "RunConfig", "build_config",
-           "load_hyperparams", "resolve_env_kwargs"]
+__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_N_ENVS", "TRAIN_SECTION", "RunConfig",
+           "build_config", "load_hyperparams", "resolve_env_kwargs"]
 
 ALGOS = ("ppo", "sac", "td3", "tqc")
 ENV_IDS = {"semi-active": SEMI_ACTIVE_ID, "design": DESIGN_ID}
 DEFAULT_ALGO = {"semi-active": "ppo", "design": "sac"}
 HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the package
+# Training envs at most: each holds an SB3 rollout or replay row per step; 4096 already
+# fill several GB with PPO's n_steps of 256 (a bounded cost, refused up front).
+MAX_N_ENVS = 4096
 TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
              "noise_std", "env_wrapper")
@@ -129,7 +132,7 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     if timesteps is not None:
         hp["n_timesteps"] = _count("timesteps", timesteps)
     if n_envs is not None:
-        hp["n_envs"] = _count("n_envs", n_envs, 1, 100_000)
+        hp["n_envs"] = _count("n_envs", n_envs, 1, MAX_N_ENVS)
     quick_train = (options.get("quick") or {}) if quick else {}
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     for key in _TRAIN_KEYS:

@@ -15,13 +15,15 @@ from pathlib import Path
 
 from nes_env.files import OutputError, check_output, write_text
 
-__all__ = ["MARKER", "OUTPUTS", "clear_run", "is_run_folder", "latest_checkpoint",
-           "prepare_run_folder"]
+__all__ = ["MARKER", "OUTPUTS", "clear_run", "is_checkpoint", "is_run_folder",
+           "latest_checkpoint", "prepare_run_folder", "run_outputs"]
 
 MARKER = ".nes-env-run"
+# What a run writes, as names and patterns (a test checks that every file a run leaves in
+# its folder matches one, so an output cannot be forgotten here).
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
-           "results.md", "evaluations_test.json", "learning_curve.png", "comparison.png",
+           "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
            "timeseries.png", "rollouts.rrd")
 _CHECKPOINT = re.compile(r"model_(?:replay_buffer_|vecnormalize_)?\d+_steps\.(?:zip|pkl)")
 
@@ -35,14 +37,23 @@ def _protected(path: Path) -> bool:
     return resolved in (Path.cwd().resolve(), Path.home().resolve(), Path("/").resolve())
 
 
+def run_outputs(run_dir: Path) -> list[Path]:
+    """The files of ``run_dir`` that train.py writes (:data:`OUTPUTS`; checkpoints aside)."""
+    return sorted({p for pattern in OUTPUTS for p in run_dir.glob(pattern) if p.is_file()})
+
+
+def is_checkpoint(path: Path) -> bool:
+    return path.is_file() and _CHECKPOINT.fullmatch(path.name) is not None
+
+
 def clear_run(run_dir: Path) -> None:
     """Remove what train.py wrote into a run folder (outputs, its checkpoints); nothing else."""
-    for name in OUTPUTS:
-        (run_dir / name).unlink(missing_ok=True)
+    for path in run_outputs(run_dir):
+        path.unlink()
     ckpt = run_dir / "checkpoints"
     if ckpt.is_dir():
         for p in ckpt.iterdir():
-            if p.is_file() and _CHECKPOINT.fullmatch(p.name):
+            if is_checkpoint(p):
                 p.unlink()
         if not any(ckpt.iterdir()):
             ckpt.rmdir()

@@ -60,6 +60,12 @@ def _usage(prog: str) -> str:
 
 def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     """Run ``nes-env COMMAND ...``; the exit code."""
+    from .parsing import quiet_pipe
+
+    return quiet_pipe(_dispatch)(argv, prog)
+
+
+def _dispatch(argv: Sequence[str] | None, prog: str) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage(prog), end="", file=sys.stdout if argv else sys.stderr)

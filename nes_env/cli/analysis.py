@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.continuation import ShootingError
+from ..files import check_output_folder
 from ..params import (
     MODELS,
     NES_KEYWORDS,
@@ -28,14 +29,17 @@ from ..params import (
     System,
     wing_preset,
 )
-from ..tasks.config import RANGES
+from ..tasks.config import MIN_NES_MASS_RATIO, RANGES, Range
 from .parsing import (
     OneLineParser,
+    distinct_outputs,
+    figure_path,
     integer,
     option_name,
     output_path,
     parse_amplitudes,
     parse_speeds,
+    quiet_pipe,
     ranged,
     real,
     run_reporting,
@@ -47,14 +51,24 @@ __all__ = ["add_system_options", "build_parser", "main", "system_from_args"]
 _WING_OVERRIDES = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2")
 
 
+def _mass_ratio(text: str) -> float:
+    """m2/m1: 0 (no NES) or in [MIN_NES_MASS_RATIO, 1] (a lighter sink is unresolvable)."""
+    value = ranged("nes_mass_ratio")(text)
+    if 0.0 < value < MIN_NES_MASS_RATIO:
+        raise argparse.ArgumentTypeError(f"{text} is invalid: valid range 0 (no NES) or "
+                                         f"[{MIN_NES_MASS_RATIO:g}, 1]")
+    return value
+
+
 def add_system_options(parser: argparse.ArgumentParser) -> None:
     """The wing/NES options shared by every command."""
     g = parser.add_argument_group("wing and NES")
     g.add_argument("--wing", choices=sorted(WING_PRESETS), default="subcritical",
                    help="wing preset (default: subcritical, Sect. 5.3)")
     d = NESParams()
-    g.add_argument("--nes-mass-ratio", type=ranged("nes_mass_ratio"), default=d.mass_ratio,
-                   help=f"m2/m1 in [0, 1]; 0 removes the NES (default {d.mass_ratio})")
+    g.add_argument("--nes-mass-ratio", type=_mass_ratio, default=d.mass_ratio,
+                   help=f"m2/m1: 0 removes the NES, else in [{MIN_NES_MASS_RATIO:g}, 1] "
+                        f"(default {d.mass_ratio})")
     g.add_argument("--nes-location", type=real(), default=d.location,
                    help="d from the elastic axis, positive aft [semichords], on the chord "
                         f"[−1−a, 1−a] (default {d.location})")
@@ -91,8 +105,9 @@ def _cmd_flutter(args: argparse.Namespace) -> dict:
     from ..analysis.flutter import flutter_speed
 
     system = system_from_args(args)
-    paths = {opt: output_path(opt, getattr(args, opt), args.overwrite)
+    paths = {opt: figure_path(opt, getattr(args, opt), args.overwrite)
              for opt in ("eigen_plot", "location_plot")}
+    distinct_outputs(**paths)
     result = flutter_speed(system).as_dict()
     if paths["eigen_plot"]:
         from ..analysis.figures import plot_eigenvalues
@@ -193,9 +208,16 @@ def _cmd_normal_form(args: argparse.Namespace) -> dict:
 
 
 _POSITIONAL = ("path",)  # arguments given without an option name
-# The second parameters a fold of cycles can be continued in (wing and NES fields).
-FOLD_PARAMETERS = ("cs", "k_h1", "k_h2", "k_theta1", "k_theta2", "C_h", "C_theta", "k_n2",
-                   "C_y2", "k_n0")
+# The second parameters a fold of cycles can be continued in (wing and NES fields), each
+# with the range a continuation may sweep it over (the env keywords' where they have one).
+FOLD_RANGES = {
+    "cs": RANGES["cs"], "k_h1": RANGES["k_h1"], "k_h2": RANGES["k_h2"],
+    "k_theta1": RANGES["k_theta1"], "k_theta2": RANGES["k_theta2"],
+    "C_h": Range(0.0, 1e4, "kg/s"), "C_theta": Range(0.0, 1e3, "kg m²/s"),
+    "k_n2": RANGES["nes_stiffness"], "C_y2": RANGES["nes_damping"],
+    "k_n0": Range(0.0, 1e9, "N/m"),
+}
+FOLD_PARAMETERS = tuple(FOLD_RANGES)
 # A sweep flies every speed up and down for each amplitude: at most this much simulated time.
 MAX_SWEEP_SECONDS = 1e6
 
@@ -272,7 +294,7 @@ def _cmd_bifurcation(args: argparse.Namespace) -> dict:
     from ..analysis.figures import plot_bifurcation
 
     speeds = parse_speeds(args.speeds)
-    out = output_path("out", args.out, args.overwrite)
+    out = figure_path("out", args.out, args.overwrite)
     if args.policy is not None:
         return _cmd_closed_loop(args, speeds, out)
     system = system_from_args(args)
@@ -318,13 +340,16 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
     from ..analysis.fold_curves import continue_fold, with_parameter
 
     system = system_from_args(args)
-    out = output_path("out", args.out, args.overwrite)
+    out = figure_path("out", args.out, args.overwrite)
     try:
         p_lo, p_hi = (float(v) for v in args.range.split(":"))
     except ValueError:
         raise ParameterError("range", args.range, "LOW:HIGH") from None
-    if not (math.isfinite(p_lo) and math.isfinite(p_hi) and p_lo < p_hi):
-        raise ParameterError("range", args.range, "LOW:HIGH, finite, LOW < HIGH")
+    valid = FOLD_RANGES[args.parameter]
+    if not (math.isfinite(p_lo) and math.isfinite(p_hi) and p_lo < p_hi
+            and valid.low <= p_lo and p_hi <= valid.high):
+        raise ParameterError("range", args.range, f"LOW:HIGH with {valid.low:g} ≤ LOW < HIGH "
+                             f"≤ {valid.high:g} ({args.parameter}'s range, {valid.unit})")
     if args.parameter in ("k_n2", "C_y2", "k_n0") and not system.nes.active:
         raise ParameterError("parameter", args.parameter, "a wing field without an NES "
                              "(--nes-mass-ratio 0)")
@@ -365,9 +390,7 @@ def _cmd_fold(args: argparse.Namespace) -> dict:
 def _cmd_figures(args: argparse.Namespace) -> dict:
     from ..analysis.figures import paper_figures
 
-    out = Path(args.out)
-    if out.exists() and any(out.iterdir()) and not args.overwrite:
-        raise ParameterError("out", args.out, "an empty or new folder (or --overwrite)")
+    out = check_output_folder(args.out, overwrite=args.overwrite, name="out")
     paths = paper_figures(out, settle=args.settle, overwrite=args.overwrite)
     if not args.json:
         for p in paths:
@@ -419,14 +442,15 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
     p.add_argument("--amplitudes", default=None,
                    help="initial pitch amplitudes θ0 [rad] of the sweep chains (default 0.01; "
                         "with --policy 0.01,0.3)")
-    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=None,
-                   help="settling time per speed [s] in (0, 600] (default 60; with --policy 20)")
+    p.add_argument("--settle", type=real(0.01, 600.0, unit="s"), default=None,
+                   help="settling time per speed [s] in [0.01, 600] (default 60; with --policy "
+                        "20)")
     p.add_argument("--policy", default=None, metavar="POLICY",
                    help="the closed loop: a train.py run folder, an rl_zoo3 experiment folder, "
                         "a model .zip, or a named passive NES or semi-active law (as "
                         "`python -m baselines evaluate --policy` takes it)")
-    p.add_argument("--window", type=real(0.0, 600.0, low_open=True, unit="s"), default=10.0,
-                   help="measured window per speed [s] in (0, 600]")
+    p.add_argument("--window", type=real(0.1, 600.0, unit="s"), default=10.0,
+                   help="measured window per speed [s] in [0.1, 600] (default 10)")
     p.add_argument("--continuation", action="store_true",
                    help="also continue the LCO branch from the Hopf point (shooting)")
     add_figure_options(p, "save the diagram")
@@ -450,8 +474,8 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
 
     p = sub.add_parser("figures", help="reproduce the paper's Figs. 3-7 and 10-13 as PNG")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--settle", type=real(0.0, 600.0, low_open=True, unit="s"), default=60.0,
-                   help="settling time per speed [s] in (0, 600]")
+    p.add_argument("--settle", type=real(0.01, 600.0, unit="s"), default=60.0,
+                   help="settling time per speed [s] in [0.01, 600]")
     p.add_argument("--overwrite", action="store_true", help="write into a non-empty folder")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_figures)
@@ -465,6 +489,7 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
     return parser
 
 
+@quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     """Run one analysis command (``argv`` starts with its name)."""
     args = build_parser(prog).parse_or_code(argv)

@@ -17,7 +17,7 @@ from ..evaluation.evaluate import evaluate
 from ..evaluation.report import comparison_chart, markdown_table, write_json
 from ..files import OutputError, write_text
 from ..params import ParameterError
-from .parsing import OneLineParser, integer, output_path, real, run_reporting
+from .parsing import OneLineParser, integer, output_path, quiet_pipe, real, run_reporting
 
 __all__ = ["build_parser", "main"]
 
@@ -72,7 +72,10 @@ def _cmd_compare(args) -> int:
             raise OutputError("out", out_dir, "a folder path (this is a file)")
         for name in ("results.md", "results.json", "comparison.png"):
             output_path("out", str(out_dir / name), args.overwrite)
-    names = args.policies or all_config_names()
+    names = all_config_names() if args.policies is None else args.policies
+    if not names or len(set(names)) != len(names):
+        raise ParameterError("policies", " ".join(names), "one or more distinct policy names "
+                             "or files (leave --policies out for every named baseline)")
     evals = [evaluate(resolve_policy(name), args.suite, suite_path=args.suite_file,
                       env_kwargs=_env_kwargs(args.env_kwargs)) for name in names]
     table = markdown_table(evals)
@@ -93,9 +96,7 @@ def _cmd_search(args) -> int:
 
     executor = None
     if args.dask:
-        from distributed import Client
-
-        executor = Client(args.dask).get_executor()
+        executor = _dask_executor(args.dask)
     elif args.workers > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
@@ -120,6 +121,18 @@ def _cmd_search(args) -> int:
                     overwrite=args.overwrite)
         print(f"wrote {out}")
     return 0
+
+
+def _dask_executor(address: str, timeout: float = 10.0):
+    """An executor on the Dask scheduler at ``address``, or one line saying none answers."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout).get_executor()
+    except (OSError, TimeoutError, ValueError) as err:
+        raise ParameterError("dask", address, f"the address of a running Dask scheduler "
+                             f"(none answered within {timeout:g} s: {type(err).__name__})"
+                             ) from None
 
 
 def _search_law(args, out: Path | None) -> int:
@@ -149,7 +162,8 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
 
     def common(p):
         p.add_argument("--suite", default="test", help="suite name in the suite file")
-        p.add_argument("--suite-file", default=None, help="suite JSON (default: shipped v1)")
+        p.add_argument("--suite-file", default=None,
+                       help="suite JSON (default: the shipped nes_env/evaluation/suites/v2.json)")
         p.add_argument("--env-kwargs", default=None,
                        help="JSON object of env keyword arguments (they update the policy's "
                             "own: a run's or a law's)")
@@ -158,7 +172,8 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="evaluate one policy on a suite")
     p.add_argument("--policy", required=True,
                    help="a baseline name (" + ", ".join(all_config_names()) + "), a config "
-                        ".json, a train.py run folder, or an SB3 model .zip")
+                        ".json, a train.py run folder, an rl_zoo3 experiment folder "
+                        "(logs/<algo>/<env>_<n>), or an SB3 model .zip")
     p.add_argument("--env-id", default=None,
                    help="the semi-active task an active policy acts in (default: the "
                         f"policy's own, else {SEMI_ACTIVE_ID})")
@@ -202,6 +217,7 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
     return parser
 
 
+@quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     """Run one evaluation command (``argv`` starts with its name)."""
     args = build_parser(prog).parse_or_code(argv)

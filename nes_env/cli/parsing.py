@@ -16,8 +16,9 @@ from ..files import check_output
 from ..params import ParameterError, check_value
 from ..tasks.config import RANGES
 
-__all__ = ["OneLineParser", "integer", "option_name", "output_path", "parse_amplitudes",
-           "parse_speeds", "ranged", "real", "run_reporting"]
+__all__ = ["OneLineParser", "distinct_outputs", "figure_path", "integer", "option_name",
+           "output_path", "parse_amplitudes",
+           "parse_speeds", "quiet_pipe", "ranged", "real", "run_reporting"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -40,7 +41,15 @@ class OneLineParser(argparse.ArgumentParser):
         for a in (sys.argv[1:] if args is None else args):
             if isinstance(a, str) and a.startswith("--") and a.endswith("=--"):
                 self.error(f"argument {a.split('=')[0]}: expected a value, got '--'")
-        return super().parse_known_args(args, namespace)
+        parsed, rest = super().parse_known_args(args, namespace)
+        # an empty value is never "not given": --run-dir= or --resume '' is refused, not
+        # taken as the default (which for --resume would start a full run)
+        for action in self._actions:
+            value = getattr(parsed, action.dest, None)
+            empty = value == "" or (isinstance(value, list) and "" in value)
+            if action.option_strings and empty and action.default != value:
+                self.error(f"argument {action.option_strings[0]}: expected a value, got ''")
+        return parsed, rest
 
 
 def real(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
@@ -84,12 +93,33 @@ def option_name(parameter: str) -> str:
 
 
 def output_path(option: str, path: str | None, overwrite: bool,
-                 suffix: str | None = None) -> Path | None:
-    """A new, writable output file, checked before any computation; an existing one only
-    with ``--overwrite`` (nothing lost silently)."""
+                suffix: str | tuple[str, ...] | None = None) -> Path | None:
+    """A new, writable output file, checked before any computation (None if not asked for);
+    an existing one only with ``--overwrite`` (nothing lost silently)."""
     if path is None:
         return None
     return check_output(path, overwrite=overwrite, name=option, suffix=suffix)
+
+
+def figure_path(option: str, path: str | None, overwrite: bool) -> Path | None:
+    """:func:`output_path` for a figure: a format matplotlib writes (.png, .pdf, .svg, ...),
+    checked before the figure is computed."""
+    from ..plotting import figure_suffixes
+
+    return output_path(option, path, overwrite, figure_suffixes())
+
+
+def distinct_outputs(**paths: Path | None) -> None:
+    """Refuse two output options naming one file (the second would replace the first)."""
+    seen: dict[Path, str] = {}
+    for option, path in paths.items():
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise ParameterError(option, str(path), f"a path other than --"
+                                 f"{seen[key].replace('_', '-')}'s")
+        seen[key] = option
 
 
 def parse_speeds(text: str):
@@ -128,8 +158,39 @@ def run_reporting(prog: str, fn, *, failures: tuple = (), positional: tuple = ()
         where = err.name if err.name in positional else option_name(err.name)
         print(f"{prog}: error: {where}: {err}", file=sys.stderr)
     except failures as err:
-        print(f"{prog}: failed: {type(err).__name__}: {err}", file=sys.stderr)
+        print(f"{prog}: failed: {type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return 1, None
-    except (ValueError, FileExistsError, FileNotFoundError, IsADirectoryError) as err:
-        print(f"{prog}: error: {err}", file=sys.stderr)
+    except BrokenPipeError:  # the reader went away: quiet_pipe ends the command
+        raise
+    except (ValueError, OSError) as err:  # bad values; files that cannot be read or written
+        print(f"{prog}: error: {_one_line(err)}", file=sys.stderr)
     return 2, None
+
+
+def _one_line(err: BaseException, limit: int = 300) -> str:
+    """An error's message on one line of at most ``limit`` characters."""
+    text = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, OSError) and err.filename is not None and str(err.filename) not in text:
+        text = f"{err.filename}: {text}"
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def quiet_pipe(main):
+    """``main`` (a command's) ending quietly when its output goes into a closed pipe
+    (``nes-env replay --summary | head -n 1``): no BrokenPipeError traceback, exit 141 as
+    a shell reports SIGPIPE."""
+    import functools
+    import os
+
+    @functools.wraps(main)
+    def run(*args, **kwargs):
+        try:
+            code = main(*args, **kwargs)
+            sys.stdout.flush()
+            return code
+        except BrokenPipeError:
+            devnull = os.open(os.devnull, os.O_WRONLY)  # Python's advice: no flush at exit
+            os.dup2(devnull, sys.stdout.fileno())
+            return 141
+
+    return run

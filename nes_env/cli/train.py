@@ -14,13 +14,13 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from training.config import ALGOS, ENV_IDS, RunConfig, build_config
+from training.config import ALGOS, ENV_IDS, MAX_N_ENVS, RunConfig, build_config
 from training.run import Interrupted, train
 from training.rundir import latest_checkpoint, prepare_run_folder
 
 from ..files import check_output, write_text
 from ..params import ParameterError
-from .parsing import OneLineParser, integer, run_reporting
+from .parsing import OneLineParser, integer, quiet_pipe, run_reporting
 
 __all__ = ["build_parser", "main"]
 
@@ -37,7 +37,8 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                         "section), e.g. damping-only, ideal")
     p.add_argument("--timesteps", type=integer(1, 10**11), default=None,
                    help="override n_timesteps (with --resume: the new total to train to)")
-    p.add_argument("--n-envs", type=integer(1, 100_000), default=None, help="override n_envs")
+    p.add_argument("--n-envs", type=integer(1, MAX_N_ENVS), default=None,
+                   help=f"override n_envs, in [1, {MAX_N_ENVS}]")
     p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
                    help="an integer in [0, 2^32) (default 0)")
     p.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda[:N]")
@@ -117,6 +118,7 @@ def _new_config(args) -> tuple[RunConfig, Path]:
     return cfg, run_dir
 
 
+@quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "train.py") -> int:
     """Train one run (see ``--help``); the exit code."""
     args = build_parser(prog).parse_or_code(argv)

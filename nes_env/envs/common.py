@@ -58,12 +58,25 @@ def checked_action(action, shape: tuple[int, ...], name: str = "action") -> np.n
         a = np.ascontiguousarray(a, dtype=np.float64)
         if valid_action(a.reshape(-1)):
             return a
-    raise ValueError(f"{name} = {action!r} is invalid: valid range finite real values in "
-                     f"[-1, 1] of shape {shape}")
+    raise ValueError(f"{name} = {_brief(action)} is invalid: valid range finite real values "
+                     f"in [-1, 1] of shape {shape}")
+
+
+def _brief(value) -> str:
+    """A value as a short one-line text (an array by its shape, dtype and first entries)."""
+    try:
+        a = np.asarray(value)
+    except Exception:  # an object numpy cannot take
+        a = None
+    if a is not None and a.size > 4:
+        first = np.array2string(a.reshape(-1)[:4], separator=", ", max_line_width=10**6)
+        return f"array of shape {a.shape}, {a.dtype}, first {first}"
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 120 else text[:119] + "…"
 
 
 def check_render_mode(render_mode: str | None, modes: list[str]) -> str | None:
-    if render_mode is not None and render_mode not in modes:
+    if render_mode is not None and (not isinstance(render_mode, str) or render_mode not in modes):
         raise ValueError(f"render_mode = {render_mode!r} is invalid: valid values {modes} "
                          "or None")
     return render_mode

@@ -47,6 +47,11 @@ from .common import check_render_mode, checked_action, task_parameters
 __all__ = ["AirfoilNESVectorEnv"]
 
 
+# Sub-envs one vector env may hold: each keeps its own generator, episode start and
+# disturbance, about 30 µs and a few kB to make; 65,536 take a few seconds and ~0.5 GB.
+MAX_NUM_ENVS = 65_536
+
+
 def _count(name: str, value, high: float) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise ParameterError(name, value, f"an integer in [1, {high:g}]")
@@ -74,7 +79,7 @@ class AirfoilNESVectorEnv(VectorEnv):
             raise ParameterError("autoreset_mode", autoreset_mode,
                                  "AutoresetMode.SAME_STEP or AutoresetMode.NEXT_STEP")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.num_envs = _count("num_envs", num_envs, 1e6)
+        self.num_envs = _count("num_envs", num_envs, MAX_NUM_ENVS)
         self.max_episode_steps = _count("max_episode_steps", max_episode_steps, 1e9)
         self.config = EnvConfig.from_kwargs(**kwargs)
         check_tunable_start(self.config)
@@ -135,15 +140,20 @@ class AirfoilNESVectorEnv(VectorEnv):
         per_env = options if isinstance(options, list | tuple) else [options] * n
         if len(per_env) != n:
             raise ValueError(f"options is invalid: valid a dict, None or a list of {n} dicts")
+        valid = f"an integer ≥ 0, None or a list of {n} of them"
         if seed is None:
             seeds = [None] * n
-        elif isinstance(seed, int | np.integer):
+        elif isinstance(seed, int | np.integer) and not isinstance(seed, bool):
             seeds = [int(seed) + i for i in range(n)]
-        else:
+        elif isinstance(seed, list | tuple):
             seeds = list(seed)
             if len(seeds) != n:
-                raise ValueError(f"seed = {seed!r} is invalid: valid values an int, None or "
-                                 f"a list of {n} seeds")
+                raise ParameterError("seed", seed, valid)
+        else:  # 1.5, "3", an array: one line naming it
+            raise ParameterError("seed", seed, valid)
+        if any(s is not None and (isinstance(s, bool) or not isinstance(s, int | np.integer)
+                                  or s < 0) for s in seeds):
+            raise ParameterError("seed", seed, valid)
         super().reset(seed=seeds[0])
         for i, s in enumerate(seeds):
             if s is not None or self._rngs[i] is None:

@@ -29,9 +29,9 @@ from ..params import (
 )
 
 __all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "GROUPS", "LIGHT_TURBULENCE",
-           "MODERATE_TURBULENCE", "OBSERVATIONS", "OUT_OF_LAB", "RANGES", "RESET_MODES",
-           "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range", "keyword",
-           "keyword_rows", "keyword_table"]
+           "MIN_NES_MASS_RATIO", "MODERATE_TURBULENCE", "OBSERVATIONS", "OUT_OF_LAB", "RANGES",
+           "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range",
+           "keyword", "keyword_rows", "keyword_table"]
 
 TUNABLE = ("stiffness", "damping")
 TURBULENCE = (None, "dryden", "von_karman")
@@ -59,6 +59,9 @@ class Range(NamedTuple):
 
 
 MAX_SCHEDULED_GUSTS = 100
+# Below this mass ratio (but 0) the NES's own frequency is far beyond what a 1 ms RK4 step
+# resolves: a keyword of 1e-320 would only end in overflow warnings.
+MIN_NES_MASS_RATIO = 1e-6
 # Keywords that are (low, high) pairs: both ends in the keyword's range, low ≤ high.
 PAIRS = ("stiffness_range", "damping_range", "speed_range", "gust_amplitude_range",
          "gust_length_range")
@@ -241,6 +244,9 @@ class EnvConfig:
                      else value)
         set_(self, "nes_location", check_value("nes_location", self.nes_location,
                                                unit="semichords"))
+        if 0.0 < self.nes_mass_ratio < MIN_NES_MASS_RATIO:  # a stiff, unresolvable sink
+            raise ParameterError("nes_mass_ratio", self.nes_mass_ratio,
+                                 f"0 (no NES) or in [{MIN_NES_MASS_RATIO:g}, 1]")
         for name, limit in (("initial_pitch_range", "pitch_limit"),
                             ("initial_plunge_range", "plunge_limit")):
             if self.reset_mode == "random_state" and getattr(self, name) >= getattr(self, limit):
@@ -418,8 +424,12 @@ def _schedule(schedule) -> tuple[tuple[float, float, float], ...]:
     valid = ("a list of at most 100 (start [s], U_ds [m/s], H [m]) in "
              f"{_interval(RANGES['gust_start'])} × {_interval(RANGES['gust_amplitude_range'])} × "
              f"{_interval(RANGES['gust_length_range'])}")
+    if schedule is None:
+        schedule = ()
+    if not isinstance(schedule, list | tuple):  # 0, "" or {} are not "no gusts"
+        raise ParameterError("gust_schedule", schedule, valid)
     try:
-        entries = [tuple(g) for g in (schedule or ())]
+        entries = [tuple(g) for g in schedule]
     except TypeError:
         raise ParameterError("gust_schedule", schedule, valid) from None
     if len(entries) > MAX_SCHEDULED_GUSTS or any(len(g) != 3 for g in entries):

@@ -41,6 +41,10 @@ nes_env/AirfoilNESDesign-v1:
   normalize: {norm_obs: false, norm_reward: true}
   policy_kwargs: {net_arch: [64, 64]}
   env_kwargs:
+    nes_mass_ratio: 0.05   # the reference design: the optimized passive NES
+    nes_location: 1.6846953040188868
+    nes_stiffness: 69365.93093530522
+    nes_damping: 0.9011520674942305
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
