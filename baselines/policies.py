@@ -33,7 +33,8 @@ from .configs import env_keywords, load_config, named_config
 __all__ = ["DesignPolicy", "ResolvedPolicy", "resolve_policy"]
 
 
-def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy:
+def _run_folder(run_dir: Path, model_path: Path | None = None,
+                normalisation: Path | None = None) -> ResolvedPolicy:
     """A train.py run folder: its best model (or ``model_path``), normalisation, env."""
     try:
         cfg = json.loads((run_dir / "config.json").read_text())
@@ -45,8 +46,8 @@ def _run_folder(run_dir: Path, model_path: Path | None = None) -> ResolvedPolicy
                          f"({type(err).__name__}: {err})") from None
     if model_path is None:
         model_path = run_dir / "best_model.zip"
-    stats = run_dir / ("best_vecnormalize.pkl" if model_path.name == "best_model.zip"
-                       else "vecnormalize.pkl")
+    stats = normalisation or run_dir / ("best_vecnormalize.pkl" if model_path.name ==
+                                        "best_model.zip" else "vecnormalize.pkl")
     if not model_path.exists():
         raise ParameterError("policy", str(run_dir), "a run folder with best_model.zip")
     model = load_model(model_path, algo)
@@ -68,9 +69,15 @@ def _zoo_yaml(path: Path) -> dict:
     return yaml.load(path.read_text(), Loader=_Loader) or {}
 
 
-def _zoo_folder(folder: Path) -> ResolvedPolicy:
+def _is_zoo_folder(folder: Path) -> bool:
+    return folder.is_dir() and any((p / "args.yml").is_file() for p in folder.iterdir()
+                                   if p.is_dir())
+
+
+def _zoo_folder(folder: Path, model_path: Path | None = None,
+                normalisation: Path | None = None) -> ResolvedPolicy:
     """An rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``): its model (the best one if
-    the zoo kept it), normalisation, env id and keywords."""
+    the zoo kept it, or ``model_path``), normalisation, env id and keywords."""
     try:
         sub = next(p for p in folder.iterdir() if (p / "args.yml").is_file())
         args = _zoo_yaml(sub / "args.yml")
@@ -81,35 +88,57 @@ def _zoo_folder(folder: Path) -> ResolvedPolicy:
                          f"({type(err).__name__}: {err})") from None
     env_kwargs = env_keywords({**(config.get("env_kwargs") or {}),
                                **(args.get("env_kwargs") or {})})
-    model_path = folder / "best_model.zip"
-    if not model_path.exists():
-        model_path = folder / f"{sub.name}.zip"
+    if model_path is None:
+        model_path = folder / "best_model.zip"
+        if not model_path.exists():
+            model_path = folder / f"{sub.name}.zip"
     model = load_model(model_path, algo if algo in ALGORITHMS else None)
-    return policy_from_model(model, load_normaliser(sub / "vecnormalize.pkl"), f"zoo-{algo}",
-                             env_id, env_kwargs)
+    norm = load_normaliser(normalisation or sub / "vecnormalize.pkl")
+    return policy_from_model(model, norm, f"zoo-{algo}", env_id, env_kwargs)
 
 
-def resolve_policy(policy) -> ResolvedPolicy:
-    """Any policy the evaluation takes (see the module docstring), resolved."""
+def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedPolicy:
+    """Any policy the evaluation takes (see the module docstring), resolved.
+    ``normalisation``: a VecNormalize file for a model's observations (instead of the one
+    its run or experiment folder holds)."""
     if isinstance(policy, ResolvedPolicy | NESParams | DesignPolicy) or (
             callable(policy) and not isinstance(policy, str | Path)):
+        if normalisation is not None:
+            raise ParameterError("normalization", str(normalisation), "given only with a "
+                                 "model (a run folder, an rl_zoo3 folder, a .zip)")
         return as_policy(policy)
     path = Path(str(policy))
+    norm_path = None
+    if normalisation is not None:
+        norm_path = Path(normalisation)
+        if not norm_path.is_file():
+            raise ParameterError("normalization", str(normalisation), "an existing "
+                                 "VecNormalize file (vecnormalize.pkl)")
     if path.is_dir():
         if (path / "config.json").exists():
-            return _run_folder(path)
-        if any((p / "args.yml").is_file() for p in path.iterdir() if p.is_dir()):
-            return _zoo_folder(path)
+            return _run_folder(path, normalisation=norm_path)
+        if _is_zoo_folder(path):
+            return _zoo_folder(path, normalisation=norm_path)
         raise ParameterError("policy", str(policy), "a train.py run folder (with config.json) "
                              "or an rl_zoo3 experiment folder")
     if path.suffix == ".zip":
         if not path.is_file():
             raise ParameterError("policy", str(policy), "an existing model file")
         if (path.parent / "config.json").exists():  # a model inside its run folder
-            return _run_folder(path.parent, path)
-        note = (f"{path.name}: no run folder beside it, so it is assumed to act in "
-                f"{SEMI_ACTIVE_ID} with its default keywords and no observation normalisation")
-        return policy_from_model(load_model(path), None, path.stem, SEMI_ACTIVE_ID, {}, note)
+            return _run_folder(path.parent, path, norm_path)
+        if _is_zoo_folder(path.parent):  # a model inside its rl_zoo3 experiment folder
+            return _zoo_folder(path.parent, path, norm_path)
+        beside = path.parent / "vecnormalize.pkl"
+        norm_path = norm_path or (beside if beside.is_file() else None)
+        said = (f"the observation normalisation of {norm_path}" if norm_path else
+                "no observation normalisation")
+        note = (f"{path.name}: no run or rl_zoo3 folder around it, so it is assumed to act in "
+                f"{SEMI_ACTIVE_ID} with its default keywords and {said}")
+        norm = load_normaliser(norm_path) if norm_path else None
+        return policy_from_model(load_model(path), norm, path.stem, SEMI_ACTIVE_ID, {}, note)
+    if normalisation is not None:
+        raise ParameterError("normalization", str(normalisation), "given only with a model "
+                             "(a run folder, an rl_zoo3 folder, a .zip)")
     cfg = load_config(path) if path.suffix == ".json" else named_config(str(policy))
     if cfg["kind"] == "law":
         from .semi_active import law_from_config

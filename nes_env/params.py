@@ -254,7 +254,7 @@ class System:
         # the chord ends are 1 ± a, so a location typed as the documented 1.6847 must pass
         # although 1 − a rounds to 1.6846999999999999
         tol = 1e-9
-        if not lo - tol <= self.nes.location <= hi + tol:  # with or without its mass
+        if self.nes.active and not lo - tol <= self.nes.location <= hi + tol:
             raise ParameterError(
                 "nes_location", self.nes.location,
                 f"[{lo:.4f}, {hi:.4f}] (the chord, from the elastic axis)", "semichords")

@@ -185,18 +185,16 @@ def test_vector_env_bad_seeds_and_actions_one_line():
 
 
 def test_cli_full_disk_leaves_no_truncated_output(capsys, tmp_path, monkeypatch):
-    """A write that fails half-way (a full disk) leaves nothing at the output path."""
-    import nes_env.files as files
-
+    """A write that fails half-way (a full disk) leaves nothing at the output path, and
+    says so in one line (exit 2), not a traceback."""
     def full(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr("matplotlib.figure.Figure.savefig", full)
     out = tmp_path / "fig3.png"
-    with pytest.raises(OSError):
-        cli_main(["flutter", "--eigen-plot", str(out)])
+    line = one_line_error(cli_main, ["flutter", "--eigen-plot", str(out)], capsys)
+    assert "No space left on device" in line
     assert not out.exists() and list(tmp_path.iterdir()) == []
-    del files
 
 
 @pytest.mark.parametrize("content", [b"", b"hello, not a recording\n", None, "truncated",
@@ -459,3 +457,15 @@ def test_property_cli_options_refuse_bad_values_in_one_line(case, value, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
     assert option in err[0] or option.replace("--", "").replace("-", "_") in err[0], err
+
+
+def test_autoreset_mode_for_a_sync_vector_env_says_the_spelling():
+    from gymnasium.vector import AutoresetMode
+
+    with pytest.raises(ValueError, match="vector_kwargs") as err:
+        gym.make_vec("nes_env/AirfoilNES-v1", num_envs=2, vectorization_mode="sync",
+                     autoreset_mode=AutoresetMode.SAME_STEP)
+    assert "\n" not in str(err.value)
+    venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=2, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP

@@ -242,6 +242,25 @@ def test_evaluate_a_saved_sb3_model(tmp_path):
     b = evaluate(resolve_policy(str(path)), "test")
     assert a.as_dict() == b.as_dict() and a.policy == "model"
     assert baselines_main(["evaluate", "--policy", str(tmp_path / "missing.zip")]) == 2
+    assert a.env_id == "nes_env/AirfoilNES-v1" and a.as_dict()["env_kwargs"] == {}
+    # a normalisation beside a bare zip is used (and said); or one given explicitly
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    norm = VecNormalize(DummyVecEnv([lambda: gym.make("nes_env/AirfoilNES-v1")]))
+    norm.obs_rms.mean[:] = 0.5
+    norm.save(str(tmp_path / "vecnormalize.pkl"))
+    beside = resolve_policy(str(path))
+    assert "vecnormalize.pkl" in beside.note
+    obs = np.zeros((3, 10), dtype=np.float32)
+    (tmp_path / "vecnormalize.pkl").rename(tmp_path / "stats.pkl")
+    plain, given = (resolve_policy(str(path)),
+                    resolve_policy(str(path), normalisation=tmp_path / "stats.pkl"))
+    assert "no observation normalisation" in plain.note and "stats.pkl" in given.note
+    assert not np.array_equal(plain.policy(obs), given.policy(obs))
+    with pytest.raises(ValueError, match="normalization"):
+        resolve_policy(str(path), normalisation=tmp_path / "nothing.pkl")
+    with pytest.raises(ValueError, match="normalization"):
+        resolve_policy("optimized-passive", normalisation=tmp_path / "stats.pkl")
 
 
 def test_turbulent_scenarios_score_the_same_both_ways(tmp_path):

@@ -51,8 +51,18 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     assert algorithm_of(model) == algo
     ev = evaluate(resolve_policy(folder), "test")
     assert ev.kind == "semi-active" and ev.aggregate["n"] == 24 and ev.note == ""
-    bare = evaluate(resolve_policy(model), "test")  # no run folder beside it: says what it assumes
-    assert "assumed" in bare.note
+    # the zoo's own zip inside its experiment folder is read with that folder's task
+    inside = evaluate(resolve_policy(model), "test")
+    assert inside.note == "" and inside.as_dict()["aggregate"] == ev.as_dict()["aggregate"]
+    assert inside.env_id == "nes_env/AirfoilNES-v1" and inside.env_kwargs == ev.env_kwargs
+    assert inside.as_dict()["env_kwargs"]["nes_location"] > 1.6  # the file's placement
+    import shutil
+
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(model, alone / "m.zip")  # a bare zip: says what it assumes
+    bare = evaluate(resolve_policy(alone / "m.zip"), "test")
+    assert "assumed" in bare.note and "no observation normalisation" in bare.note
 
 
 def test_hyperparameter_files_place_the_nes_where_the_best_passive_design_is():

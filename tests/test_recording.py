@@ -269,3 +269,32 @@ def test_a_recording_keeps_the_drawn_wing(tmp_path):
     (rid,) = list_recordings(path)
     meta = load_episode(path, rid)["meta"]
     assert meta["wing_k_h0"] == info["wing_k_h0"] and meta["wing_C_theta"] == info["wing_C_theta"]
+
+
+def test_a_long_episode_streams_in_pieces_and_reads_back_whole(tmp_path, monkeypatch):
+    """A recording is written CHUNK_ROWS steps at a time (bounded memory, whatever the
+    length): read back, it equals the same episode written in one piece."""
+    import nes_env.recording.writer as writer
+    from nes_env.evaluation.rollouts import policy_rollouts
+    from nes_env.evaluation.suites import load_suite
+    from nes_env.recording import RrdRecorder, load_episode
+    from nes_env.recording.episode import episode_from_rollout
+
+    scenarios, _ = load_suite("test")
+    rollout = policy_rollouts(lambda obs: np.zeros((len(obs), 2)), scenarios[:1],
+                              {"tunable": ("stiffness", "damping")})[0]
+    ep = episode_from_rollout(rollout, "piecewise", {"episode": 0})
+    whole, pieces = tmp_path / "whole.rrd", tmp_path / "pieces.rrd"
+    with RrdRecorder(whole) as rec:
+        rec.record(ep)
+    monkeypatch.setattr(writer, "CHUNK_ROWS", 7)
+    with RrdRecorder(pieces) as rec:
+        rec.record(ep)
+    a, b = load_episode(whole), load_episode(pieces)
+    assert a["meta"] == b["meta"] and a["events"] == b["events"]
+    for kind in ("series", "geometry"):
+        assert a[kind].keys() == b[kind].keys()
+        for key in a[kind]:
+            np.testing.assert_array_equal(a[kind][key][0], b[kind][key][0])
+            np.testing.assert_array_equal(a[kind][key][1], b[kind][key][1])
+    assert "action/0" in b["series"] and len(b["series"]["action/0"][0]) == rollout.rewards.size

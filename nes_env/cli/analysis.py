@@ -42,7 +42,7 @@ from .parsing import (
     quiet_pipe,
     ranged,
     real,
-    run_reporting,
+    run_command,
 )
 
 __all__ = ["add_system_options", "build_parser", "main", "system_from_args"]
@@ -98,7 +98,12 @@ def add_figure_options(parser: argparse.ArgumentParser, out_help: str) -> None:
 def system_from_args(args: argparse.Namespace) -> System:
     overrides = {n: getattr(args, n) for n in _WING_OVERRIDES if getattr(args, n) is not None}
     nes = NESParams.from_keywords(**{k: getattr(args, k) for k in NES_KEYWORDS.values()})
-    return System(wing_preset(args.wing, **overrides), nes, args.model)
+    wing = wing_preset(args.wing, **overrides)
+    lo, hi = wing.nes_location_range
+    if not lo - 1e-9 <= nes.location <= hi + 1e-9:  # typed, so refused even without a mass
+        raise ParameterError("nes_location", nes.location, f"[{lo:.4f}, {hi:.4f}] (the "
+                             "chord, from the elastic axis)", "semichords")
+    return System(wing, nes, args.model)
 
 
 def _cmd_flutter(args: argparse.Namespace) -> dict:
@@ -492,12 +497,8 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
 @quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     """Run one analysis command (``argv`` starts with its name)."""
-    args = build_parser(prog).parse_or_code(argv)
-    if isinstance(args, int):
-        return args
-    code, result = run_reporting(f"{prog} {args.command}", lambda: args.run(args),
-                                 failures=(ShootingError, FloatingPointError,
-                                           np.linalg.LinAlgError), positional=_POSITIONAL)
+    code, result, args = run_command(build_parser(prog), argv, prog, failures=(
+        ShootingError, FloatingPointError, np.linalg.LinAlgError), positional=_POSITIONAL)
     if code is not None:
         return code
     if args.json and result is not None:

@@ -17,7 +17,7 @@ from ..evaluation.evaluate import evaluate
 from ..evaluation.report import comparison_chart, markdown_table, write_json
 from ..files import OutputError, write_text
 from ..params import ParameterError
-from .parsing import OneLineParser, integer, output_path, quiet_pipe, real, run_reporting
+from .parsing import OneLineParser, integer, output_path, quiet_pipe, real, run_command
 
 __all__ = ["build_parser", "main"]
 
@@ -50,7 +50,8 @@ def _env_kwargs(text: str | None) -> dict:
 def _cmd_evaluate(args) -> int:
     out = output_path("json", args.json, args.overwrite)
     record = output_path("record", args.record, args.overwrite, ".rrd")
-    ev = evaluate(resolve_policy(args.policy), args.suite, suite_path=args.suite_file,
+    ev = evaluate(resolve_policy(args.policy, args.normalization), args.suite,
+                  suite_path=args.suite_file,
                   env_kwargs=_env_kwargs(args.env_kwargs), env_id=args.env_id,
                   keep_rollouts=record is not None)
     if ev.note:
@@ -174,6 +175,9 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
                    help="a baseline name (" + ", ".join(all_config_names()) + "), a config "
                         ".json, a train.py run folder, an rl_zoo3 experiment folder "
                         "(logs/<algo>/<env>_<n>), or an SB3 model .zip")
+    p.add_argument("--normalization", default=None, metavar="PKL",
+                   help="a VecNormalize file for a model's observations (default: the one in "
+                        "its run or rl_zoo3 folder, or a vecnormalize.pkl beside a bare zip)")
     p.add_argument("--env-id", default=None,
                    help="the semi-active task an active policy acts in (default: the "
                         f"policy's own, else {SEMI_ACTIVE_ID})")
@@ -220,9 +224,6 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
 @quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "nes-env") -> int:
     """Run one evaluation command (``argv`` starts with its name)."""
-    args = build_parser(prog).parse_or_code(argv)
-    if isinstance(args, int):
-        return args
-    code, result = run_reporting(f"{prog} {args.command}", lambda: args.run(args))
+    code, result, _ = run_command(build_parser(prog), argv, prog)
     return result if code is None else code
 

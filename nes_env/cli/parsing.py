@@ -17,8 +17,8 @@ from ..params import ParameterError, check_value
 from ..tasks.config import RANGES
 
 __all__ = ["OneLineParser", "distinct_outputs", "figure_path", "integer", "option_name",
-           "output_path", "parse_amplitudes",
-           "parse_speeds", "quiet_pipe", "ranged", "real", "run_reporting"]
+           "output_path", "parse_amplitudes", "parse_speeds", "quiet_pipe", "ranged", "real",
+           "run_command", "run_reporting"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -165,6 +165,18 @@ def run_reporting(prog: str, fn, *, failures: tuple = (), positional: tuple = ()
     except (ValueError, OSError) as err:  # bad values; files that cannot be read or written
         print(f"{prog}: error: {_one_line(err)}", file=sys.stderr)
     return 2, None
+
+
+def run_command(parser: OneLineParser, argv, prog: str, *, failures: tuple = (),
+                positional: tuple = ()):
+    """Parse ``argv`` (a subcommand that sets ``run``) and run it through
+    :func:`run_reporting`: (exit code or None, the result, the parsed arguments)."""
+    args = parser.parse_or_code(argv)
+    if isinstance(args, int):
+        return args, None, None
+    code, result = run_reporting(f"{prog} {args.command}", lambda: args.run(args),
+                                 failures=failures, positional=positional)
+    return code, result, args
 
 
 def _one_line(err: BaseException, limit: int = 300) -> str:

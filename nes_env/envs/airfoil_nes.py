@@ -182,6 +182,10 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         # the signature (every EnvConfig field with its default) is generated below
         known = _KEYWORDS
         unknown = sorted(set(keywords) - known)
+        if "autoreset_mode" in unknown:  # given to make_vec(..., vectorization_mode="sync")
+            raise ParameterError("autoreset_mode", keywords["autoreset_mode"], "a keyword of "
+                                 "the native vector env only: for Gymnasium's sync or async "
+                                 "vector env pass vector_kwargs={'autoreset_mode': ...}")
         if unknown:  # one line naming it, as for every bad value (not a TypeError)
             name = unknown[0]
             raise ParameterError(name, keywords[name], "a keyword of AirfoilNES: "

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from nes_env.envs import DESIGN_ID, design_kwargs
+from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID, design_kwargs
 from nes_env.envs.policy import DesignPolicy, as_policy
 from nes_env.params import NESParams
 
@@ -50,10 +50,13 @@ class Evaluation:
     rollouts: list[Rollout] | None = field(default=None, repr=False, compare=False)
     kind: str = "semi-active"  # "passive", "design" or "semi-active"
     note: str = ""             # what was assumed to evaluate the policy
+    env_id: str | None = None  # the task it was flown in, and its keywords (the suite's
+    env_kwargs: dict = field(default_factory=dict)  # per-scenario ones come on top)
 
     def as_dict(self) -> dict[str, Any]:
         return {"policy": self.policy, "kind": self.kind, "suite": self.suite,
                 "suite_version": self.suite_version, "note": self.note,
+                "env_id": self.env_id, "env_kwargs": _jsonable(self.env_kwargs),
                 "episodes": [asdict(e) for e in self.episodes], "aggregate": self.aggregate}
 
     def record(self, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -69,6 +72,15 @@ class Evaluation:
         for k, r in enumerate(self.rollouts):
             rid = f"{self.policy}-{r.scenario.name}-seed-{r.scenario.seed}"
             recorder.record(episode_from_rollout(r, rid, {"episode": k, "policy": self.policy}))
+
+
+def _jsonable(value):
+    """Keyword values as JSON has them (tuples as lists)."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    return value
 
 
 def record_evaluations(path: str | Path, evaluations: Sequence[Evaluation], *,
@@ -133,6 +145,9 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
         rollouts = policy_rollouts(resolved.policy, scenarios, kwargs,
                                    env_id or resolved.env_id)
     episodes = [episode_metrics(r) for r in rollouts]
+    flown_in = {"passive": (SEMI_ACTIVE_ID, dict(env_kwargs or {})),
+                "design": (env_id or resolved.env_id, kwargs)}.get(
+        resolved.kind, (env_id or resolved.env_id, kwargs))
     return Evaluation(name or resolved.name, suite, version, episodes, aggregate(episodes),
                       rollouts if keep_rollouts else None, kind=resolved.kind,
-                      note=resolved.note)
+                      note=resolved.note, env_id=flown_in[0], env_kwargs=flown_in[1])

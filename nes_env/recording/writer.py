@@ -87,49 +87,43 @@ def default_blueprint():
         column_shares=[2, 3]))
 
 
-def write_episode(rec, ep: EpisodeData) -> None:
-    """Send one episode's columns to the recording stream ``rec``.
+# Rows sent per chunk: a recording streams to its file in pieces of this many steps, so the
+# memory it takes is bounded whatever the episode's length (2e6 steps in one piece took ten
+# times the simulation's own memory).
+CHUNK_ROWS = 50_000
+
+
+def write_episode(rec, ep: EpisodeData, chunk_rows: int | None = None) -> None:
+    """Send one episode's columns to the recording stream ``rec``, ``chunk_rows`` steps at a
+    time (each piece flushed to the sink before the next is made).
 
     Everything goes through ``send_columns`` (static values with no index), so chunks reach
     the file in the order they were made, which ``rrd route`` relies on."""
     import rerun as rr
 
-    from ..geometry import section_geometry
-
+    chunk_rows = chunk_rows or CHUNK_ROWS
     n = len(ep.time)
-    steps = np.arange(n)
-    idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("time", duration=ep.time)]
-
-    def group(entity, names, values, index=idx):
-        values = np.ascontiguousarray(values, dtype=np.float64).reshape(len(values), -1)
-        rows, m = values.shape
+    series = [("wing/state", STATE_SERIES, ep.states),
+              ("nes/placement", ("location", "mass_ratio"),
+               np.broadcast_to([ep.system.nes.location, ep.system.nes.mass_ratio], (n, 2))),
+              *info_series(ep)]
+    for entity, names, values in series:  # the series' names, once
         rec.send_columns(entity, indexes=[], columns=rr.SeriesLines.columns(
-            names=list(names)).partition([m]))
-        rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(
-            scalars=values.ravel()).partition(np.full(rows, m)))
-
-    group("wing/state", STATE_SERIES, ep.states)
-    group("nes/placement", ("location", "mass_ratio"),
-          np.tile([ep.system.nes.location, ep.system.nes.mass_ratio], (n, 1)))
-    for entity, labels, values in info_series(ep):
-        group(entity, labels, values)
-    if ep.actions is not None and len(ep.actions):
-        act_idx = [rr.TimeColumn("step", sequence=steps[1:]),
-                   rr.TimeColumn("time", duration=ep.time[1:])]
-        group("action/values", [str(k) for k in range(ep.actions.shape[1])], ep.actions,
-              act_idx)
-    g = section_geometry(ep.system, ep.states)
-    one_each = np.ones(n, dtype=np.int64)  # one strip per row; 3-D arrays convert fast
-    rec.send_columns("section/outline", indexes=idx, columns=rr.LineStrips2D.columns(
-        strips=g.outline.astype(np.float32)).partition(one_each))
-    rec.send_columns("section/elastic_axis", indexes=idx,
-                     columns=rr.Points2D.columns(positions=g.elastic_axis))
-    if ep.system.nes.active:
-        rec.send_columns("section/nes", indexes=idx,
-                         columns=rr.Points2D.columns(positions=g.nes_mass))
-        spring = np.stack([g.nes_anchor, g.nes_mass], axis=1).astype(np.float32)
-        rec.send_columns("section/nes_spring", indexes=idx, columns=rr.LineStrips2D.columns(
-            strips=spring).partition(one_each))
+            names=list(names)).partition([np.shape(values)[1]]))
+    has_actions = ep.actions is not None and len(ep.actions) > 0
+    if has_actions:
+        rec.send_columns("action/values", indexes=[], columns=rr.SeriesLines.columns(
+            names=[str(k) for k in range(ep.actions.shape[1])]).partition(
+            [ep.actions.shape[1]]))
+    for lo in range(0, n, chunk_rows):
+        rows = slice(lo, min(n, lo + chunk_rows))
+        _send_rows(rec, ep, rows, series)
+        if has_actions:  # action k is taken at step k + 1
+            a_rows = slice(max(0, rows.start - 1) if lo else 0, rows.stop - 1)
+            steps = np.arange(a_rows.start, a_rows.stop) + 1
+            if len(steps):
+                _send_scalars(rec, "action/values", ep.actions[a_rows], steps, ep.time[steps])
+        rec.flush()
     if ep.events:
         ev_steps = np.array([s for s, _, _ in ep.events])
         rec.send_columns("events", indexes=[
@@ -140,6 +134,42 @@ def write_episode(rec, ep: EpisodeData) -> None:
     meta = {k: [v] for k, v in {**ep.meta, "length": ep.length,
                                  "return": ep.total_return}.items() if v is not None}
     rec.send_columns("episode", indexes=[], columns=rr.AnyValues.columns(**meta))
+
+
+def _send_scalars(rec, entity: str, values, steps: np.ndarray, times: np.ndarray) -> None:
+    import rerun as rr
+
+    values = np.ascontiguousarray(values, dtype=np.float64).reshape(len(steps), -1)
+    rows, m = values.shape
+    rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps),
+                                      rr.TimeColumn("time", duration=times)],
+                     columns=rr.Scalars.columns(scalars=values.ravel()).partition(
+                         np.full(rows, m)))
+
+
+def _send_rows(rec, ep: EpisodeData, rows: slice, series) -> None:
+    """Steps ``rows`` of every series and of the section's geometry."""
+    import rerun as rr
+
+    from ..geometry import section_geometry
+
+    steps = np.arange(rows.start, rows.stop)
+    times = ep.time[rows]
+    for entity, _, values in series:
+        _send_scalars(rec, entity, values[rows], steps, times)
+    idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("time", duration=times)]
+    g = section_geometry(ep.system, ep.states[rows])
+    one_each = np.ones(len(steps), dtype=np.int64)  # one strip per row
+    rec.send_columns("section/outline", indexes=idx, columns=rr.LineStrips2D.columns(
+        strips=g.outline.astype(np.float32)).partition(one_each))
+    rec.send_columns("section/elastic_axis", indexes=idx,
+                     columns=rr.Points2D.columns(positions=g.elastic_axis))
+    if ep.system.nes.active:
+        rec.send_columns("section/nes", indexes=idx,
+                         columns=rr.Points2D.columns(positions=g.nes_mass))
+        spring = np.stack([g.nes_anchor, g.nes_mass], axis=1).astype(np.float32)
+        rec.send_columns("section/nes_spring", indexes=idx, columns=rr.LineStrips2D.columns(
+            strips=spring).partition(one_each))
 
 
 def _rerun_cli() -> list[str]:
