@@ -169,6 +169,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
     :class:`~nes_env.tasks.config.EnvConfig`:
 
     ## Version History
+    * nes-env 0.2.0 (both versions): the terminal cost counts to `horizon_steps` (default
+      1000, the registered limit), no longer to a custom `max_episode_steps` the env found
+      by walking the call stack; the registered numbers are unchanged.
     * v1: the device is self-powered (`actuation="self-powered"`, η = 0.8, store of
       0.5 J/m, observed) and responds with τ = 1/190 s; actuator work and energy flows in
       `info`; a `reward_work` term (weight 0).
