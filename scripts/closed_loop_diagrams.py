@@ -1,7 +1,7 @@
 """The closed-loop bifurcation diagrams of a trained agent, the best passive NES and the
 classical semi-active laws, superposed, with the summary the README quotes.
 
-Run: ``python scripts/closed_loop_diagrams.py --run RUN_DIR --out docs/closed_loop.png``
+Run: ``python scripts/closed_loop_diagrams.py --run RUN_DIR --out docs/figures/closed_loop.png``
 (RUN_DIR: a ``train.py`` run of the semi-active task, e.g. the default run). Each diagram
 is ``nes-env bifurcation --policy P --speeds 12:22:0.1`` (from rest at θ0 = 0.01 and 0.3 rad
 at every speed, and swept up and down; 20 s settle, 10 s window); prints per policy where

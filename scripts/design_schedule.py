@@ -1,7 +1,7 @@
 """What a learned design (or scheduled NES) chooses against the flight condition, beside the
 best settings of each test scenario found one by one (the oracle schedule).
 
-Run: ``python scripts/design_schedule.py --run RUN_DIR --out docs/scheduled_nes.png``
+Run: ``python scripts/design_schedule.py --run RUN_DIR --out docs/figures/scheduled_nes.png``
 (RUN_DIR: a ``train.py --env design`` run, e.g. ``--variant scheduled``). Prints, and plots
 against the gust peak U_ds for several speeds, the cubic stiffness and damping the policy
 picks, the per-scenario optimum of the test suite at the same placement (differential
