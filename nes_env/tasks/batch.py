@@ -27,15 +27,13 @@ _RATIO = WORKSPACE.slice("speed_ratio").start
 
 
 class TaskBatch:
-    """``n`` rows of the task configured by ``config``; the terminal cost counts to the
-    config's horizon (``horizon_steps``, else ``episode_limit``, else 1000). ``windy``: the
-    rows fly through a disturbance, whose half-step samples the caller writes into
-    :attr:`gusts` before each :meth:`step`."""
+    """``n`` rows of the task configured by ``config``; the terminal cost counts to its
+    ``horizon_steps`` (default 1000). ``windy``: the rows fly through a disturbance, whose
+    half-step samples the caller writes into :attr:`gusts` before each :meth:`step`."""
 
-    def __init__(self, config: EnvConfig, n: int, episode_limit: int | None = None,
-                 windy: bool = False):
+    def __init__(self, config: EnvConfig, n: int, windy: bool = False):
         self.config, self.n = config, n
-        self.const = config.const_array(episode_limit)
+        self.const = config.const_array()
         self.substeps = config.substeps
         self.WS = np.zeros((n, WORKSPACE.size))
         self.states = self.WS[:, WORKSPACE.slice("state")]  # views into the rows
