@@ -1,8 +1,10 @@
-"""Write ``nes_env/evaluation/suites/v2.json``: v1's ``train`` and ``test`` suites bit for
-bit, and a ``stress`` suite that asks what an aeroelastician asks of a controller out of the lab.
+"""Write ``nes_env/evaluation/suites/v3.json``: v1's ``train`` and ``test`` suites bit for
+bit, v2's ``stress`` suite that asks what an aeroelastician asks of a controller out of the
+lab, and v3's ``test-large``, the test suite's conditions drawn 144 times for statistical power.
 
 Run: ``python scripts/make_suites.py [--out PATH] [--overwrite]`` (the shipped file is
-what it writes; ``tests/test_baselines.py`` checks that it still does).
+what it writes; ``tests/test_baselines.py`` checks that it still does; ``--version 2`` writes
+v2.json as shipped).
 
 The stress suite: 24 episodes of 20 s (twice the training episodes) at speeds outside the
 training range on both sides — 16.5 and 17.0 m/s, deep in the bistable band below the
@@ -28,6 +30,7 @@ from nes_env.files import write_text  # noqa: E402
 
 V1 = ROOT / "nes_env" / "evaluation" / "suites" / "v1.json"
 V2 = ROOT / "nes_env" / "evaluation" / "suites" / "v2.json"
+V3 = V2.with_name("v3.json")
 
 STRESS_SPEEDS = (16.5, 17.0, 19.5, 20.0)              # m/s, outside 17.2–19.2 on both sides
 # (model, σ_w [m/s], perturbed wing and noisy sensors) for each speed
@@ -39,6 +42,12 @@ DURATION = 20.0           # s
 WING_UNCERTAINTY = 0.1
 SENSOR_NOISE = 0.01
 FIRST_SEED = 3000
+
+# test-large: the test suite's box, drawn as a Latin hypercube
+TEST_LARGE_SIZE = 144
+TEST_LARGE_BOX = {"speed": (17.4, 19.2), "gust_amplitude": (1.0, 4.0), "gust_length": (1.5, 2.5)}
+TEST_LARGE_DRAW_SEED = 20261216
+TEST_LARGE_FIRST_SEED = 7000
 
 
 def stress_suite() -> list[dict]:
@@ -57,6 +66,45 @@ def stress_suite() -> list[dict]:
     return out
 
 
+def test_large_suite() -> list[dict]:
+    """144 scenarios over the test suite's box of conditions (Latin hypercube, fixed draw)."""
+    import numpy as np
+
+    rng = np.random.default_rng(TEST_LARGE_DRAW_SEED)
+    n = TEST_LARGE_SIZE
+    columns = {}
+    for key, (low, high) in TEST_LARGE_BOX.items():
+        unit = (rng.permutation(n) + rng.random(n)) / n   # one draw in each of n strata
+        columns[key] = np.round(low + (high - low) * unit, 3)
+    # like the test suite, no speed and no gust of the train suite (a coincidence moves 1 mm/s)
+    train = json.loads(V1.read_text())["suites"]["train"]
+    train_speeds = {s["speed"] for s in train}
+    train_gusts = {(s["gust_amplitude"], s["gust_length"]) for s in train}
+    for i in range(n):
+        while float(columns["speed"][i]) in train_speeds:
+            columns["speed"][i] = round(float(columns["speed"][i]) + 0.001, 3)
+        if (float(columns["gust_amplitude"][i]), float(columns["gust_length"][i])) in train_gusts:
+            columns["gust_length"][i] = round(float(columns["gust_length"][i]) + 0.001, 3)
+    return [{"name": f"test-large-{i:03d}", "wing": "subcritical", "cs": 0.0,
+             "speed": float(columns["speed"][i]),
+             "gust_amplitude": float(columns["gust_amplitude"][i]),
+             "gust_length": float(columns["gust_length"][i]),
+             "turbulence": None, "duration": 10.0, "seed": TEST_LARGE_FIRST_SEED + i}
+            for i in range(n)]
+
+
+def suites_v3() -> dict:
+    v2 = suites_v2()
+    return {
+        "version": 3,
+        "description": v2["description"] + " Version 3 adds the test-large suite: 144 "
+        "episodes of 10 s over the test suite's conditions (speed 17.4–19.2 m/s, gust peak "
+        "1–4 m/s, gradient 1.5–2.5 m) drawn as a Latin hypercube, seeds 7000–7143; train, "
+        "test and stress are v2's, unchanged.",
+        "suites": {**v2["suites"], "test-large": test_large_suite()},
+    }
+
+
 def suites_v2() -> dict:
     v1 = json.loads(V1.read_text())
     return {
@@ -73,10 +121,13 @@ def suites_v2() -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=V2)
+    parser.add_argument("--version", type=int, choices=(2, 3), default=3)
+    parser.add_argument("--out", type=Path, default=None, help="default: the shipped file")
     parser.add_argument("--overwrite", action="store_true")
     args = parser.parse_args()
-    write_text(args.out, json.dumps(suites_v2(), indent=1, ensure_ascii=False) + "\n",
+    doc, shipped = (suites_v3(), V3) if args.version == 3 else (suites_v2(), V2)
+    args.out = args.out or shipped
+    write_text(args.out, json.dumps(doc, indent=1, ensure_ascii=False) + "\n",
                overwrite=args.overwrite)
     print(f"wrote {args.out}")
     return 0

@@ -28,7 +28,7 @@ from nes_env.tasks.device import initial_settings
 def test_shipped_suites_are_distinct_and_cover_the_regimes():
     train, v = load_suite("train")
     test, _ = load_suite("test")
-    assert v == 2 and len(train) >= 20 and len(test) >= 20
+    assert v == 3 and len(train) >= 20 and len(test) >= 20
     assert not {s.seed for s in train} & {s.seed for s in test}
     u_f = flutter_speed(System(wing_preset("subcritical"))).speed
     for suite in (train, test):
@@ -38,25 +38,30 @@ def test_shipped_suites_are_distinct_and_cover_the_regimes():
         assert min(amps) <= 1.0 and max(amps) >= 3.5  # small to large gusts
 
 
-def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
-    """v2 is what scripts/make_suites.py writes; its train and test are v1's bit for bit
-    (their env keywords too); the stress suite leaves the training conditions."""
+def _make_suites():
     import importlib.util
     from pathlib import Path
-
-    from nes_env.evaluation.suites import DEFAULT_SUITE_FILE
 
     script = Path(__file__).parents[1] / "scripts" / "make_suites.py"
     spec = importlib.util.spec_from_file_location("make_suites", script)
     make = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(make)
-    assert json.loads(DEFAULT_SUITE_FILE.read_text()) == make.suites_v2()
+    return make
+
+
+def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
+    """v2 is what scripts/make_suites.py writes; its train and test are v1's bit for bit
+    (their env keywords too); the stress suite leaves the training conditions."""
+    from nes_env.evaluation.suites import DEFAULT_SUITE_FILE
+
+    v2 = DEFAULT_SUITE_FILE.with_name("v2.json")
+    assert json.loads(v2.read_text()) == _make_suites().suites_v2()
     v1 = DEFAULT_SUITE_FILE.with_name("v1.json")
     for name in ("train", "test"):
-        old, new = load_suite(name, v1)[0], load_suite(name)[0]
+        old, new = load_suite(name, v1)[0], load_suite(name, v2)[0]
         assert old == new and [s.env_kwargs() for s in old] == [s.env_kwargs() for s in new]
         assert all(set(s.env_kwargs()) == {"wing", "cs"} for s in new)
-    stress, version = load_suite("stress")
+    stress, version = load_suite("stress", v2)
     train = load_suite("train")[0]
     train_speeds = [s.speed for s in train]
     assert version == 2 and len(stress) == 24
@@ -69,6 +74,37 @@ def test_suite_v2_keeps_train_and_test_and_adds_the_stress_suite():
     assert len(perturbed) == 12 and all(s.sensor_noise > 0 for s in perturbed)
     assert perturbed[0].env_kwargs()["wing_uncertainty"] == 0.1
     assert not {s.seed for s in stress} & {s.seed for s in train + load_suite("test")[0]}
+
+
+def test_suite_v3_is_v2_bit_for_bit_plus_test_large_over_the_test_box():
+    """v3 (the default) is what make_suites.py writes: v2's suites unchanged, and 144 test-large
+    episodes inside the test suite's box of conditions, each stratum drawn once, sharing no
+    speed, gust or seed with the train suite."""
+    from nes_env.evaluation.suites import DEFAULT_SUITE_FILE
+
+    doc = json.loads(DEFAULT_SUITE_FILE.read_text())
+    assert DEFAULT_SUITE_FILE.name == "v3.json" and doc == _make_suites().suites_v3()
+    v2 = DEFAULT_SUITE_FILE.with_name("v2.json")
+    for name in ("train", "test", "stress"):
+        assert load_suite(name)[0] == load_suite(name, v2)[0]
+    large, version = load_suite("test-large")
+    test, train = load_suite("test")[0], load_suite("train")[0]
+    assert version == 3 and len(large) == 144 >= 120
+    for key in ("speed", "gust_amplitude", "gust_length"):
+        values = np.array([getattr(s, key) for s in large])
+        low, high = min(getattr(s, key) for s in test), max(getattr(s, key) for s in test)
+        assert low <= values.min() and values.max() <= high
+        # a Latin hypercube: each of 144 equal strata holds one value, but for rounding to
+        # 1e-3 across a boundary (independent draws would fill about 91)
+        strata = np.floor((values - low) / (high - low) * 144 - 1e-9).clip(0, 143)
+        assert len(np.unique(strata)) >= 136
+    assert not {s.speed for s in large} & {s.speed for s in train}
+    assert not ({(s.gust_amplitude, s.gust_length) for s in large}
+                & {(s.gust_amplitude, s.gust_length) for s in train})
+    seeds = {s.seed for s in large}
+    assert len(seeds) == 144 and not seeds & {s.seed for s in train + test}
+    assert all(s.duration == 10.0 and s.turbulence is None and s.wing == "subcritical"
+               for s in large)
 
 
 def _write_suite(tmp_path, scenario_patch=None, drop=None):

@@ -22,7 +22,8 @@ from typing import Any
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError
 
-__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_N_ENVS", "TRAIN_SECTION", "RunConfig",
+__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_N_ENVS", "MAX_TORCH_THREADS", "TRAIN_SECTION",
+           "RunConfig",
            "build_config", "load_hyperparams", "resolve_env_kwargs"]
 
 ALGOS = ("ppo", "sac", "td3", "tqc")
@@ -32,6 +33,7 @@ HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the pa
 # Training envs at most: each holds an SB3 rollout or replay row per step; 4096 already
 # fill several GB with PPO's n_steps of 256 (a bounded cost, refused up front).
 MAX_N_ENVS = 4096
+MAX_TORCH_THREADS = 256
 TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
              "noise_std", "env_wrapper")
@@ -58,6 +60,9 @@ class RunConfig:
     hyperparams_file: str = ""
     variant: str | None = None
     env_wrapper: str | None = None  # "module.Class" applied to each env (the zoo's key)
+    # torch's intra-op threads while training: fixed, so a run's numbers do not depend on the
+    # machine's load or on OMP_NUM_THREADS (torch's float32 reductions depend on the count)
+    torch_threads: int = 1
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -113,13 +118,14 @@ def _count(name: str, value, low: int = 1, high: int = 10**12) -> int:
 
 def build_config(*, algo: str | None, env: str, seed: int, device: str, timesteps: int | None,
                  n_envs: int | None, quick: bool, variant: str | None = None,
-                 hyperparams_dir: Path | None = None) -> RunConfig:
+                 hyperparams_dir: Path | None = None, torch_threads: int = 1) -> RunConfig:
     if env not in ENV_IDS:
         raise ParameterError("env", env, "one of " + ", ".join(ENV_IDS))
     algo = algo or DEFAULT_ALGO[env]
     if algo not in ALGOS:
         raise ParameterError("algo", algo, "one of " + ", ".join(ALGOS))
     _count("seed", seed, 0, 2**32 - 1)
+    _count("torch_threads", torch_threads, 1, MAX_TORCH_THREADS)
     hp, options, path = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
     variants = options.get("variants") or {}
     if variant is not None:
@@ -149,7 +155,7 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         checkpoint_freq=int(float(quick_train.get("checkpoint_freq",
                                                   options.get("checkpoint_freq", 50_000)))),
         algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
-        variant=variant, env_wrapper=zoo.get("env_wrapper"))
+        variant=variant, env_wrapper=zoo.get("env_wrapper"), torch_threads=int(torch_threads))
 
 
 def _normalize(value) -> dict | None:

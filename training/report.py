@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import time
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from nes_env.evaluation.report import markdown_table
 from nes_env.files import write_text
 from nes_env.plotting import save_figure, subplots
 
-__all__ = ["REPORT_SUITES", "learning_curve", "report",
+__all__ = ["REPORT_SUITES", "baseline_evaluation", "learning_curve", "report",
            "results_markdown", "timeseries_plot"]
 
 
@@ -115,9 +116,23 @@ def _suite_evaluations(run_dir: Path, cfg, suite: str, bar) -> tuple[Evaluation,
     bar.update()
     evals = []
     for name in all_config_names():
-        evals.append(evaluate(resolve_policy(name), suite, keep_rollouts=suite == "test"))
+        evals.append(baseline_evaluation(name, suite))
         bar.update()
     return rl, evals
+
+
+@lru_cache(maxsize=64)
+def baseline_evaluation(name: str, suite: str) -> Evaluation:
+    """A named baseline on a suite (with rollouts on the test suite, for the plots).
+
+    The same in every run of a process — baselines are fixed files flown on fixed
+    scenarios — so the runs of one process (several seeds in one worker, a test session)
+    evaluate each baseline once. Callers read it and do not change it.
+    """
+    from baselines import resolve_policy
+    from nes_env.evaluation.evaluate import evaluate
+
+    return evaluate(resolve_policy(name), suite, keep_rollouts=suite == "test")
 
 
 def _comparisons(rl: Evaluation, evals: Sequence[Evaluation], best_passive: str

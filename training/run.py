@@ -27,11 +27,32 @@ from nes_env.sb3.models import algorithm_class, policy_from_model
 from .config import RunConfig, resolve_env_kwargs
 from .rundir import latest_checkpoint
 
-__all__ = ["Interrupted", "make_vec_env", "train"]
+__all__ = ["Interrupted", "make_vec_env", "pin_torch_threads", "train", "train_run"]
 
 
 class Interrupted(Exception):
     """Training stopped by the user; the message says what was saved and how to resume."""
+
+
+def pin_torch_threads(n: int) -> None:
+    """Run torch on exactly ``n`` intra-op threads and one inter-op thread.
+
+    torch's float32 reductions (matrix products, sums in the losses) split their work by
+    its thread count, which by default follows ``OMP_NUM_THREADS`` or the cores: two runs
+    of the same command on differently loaded machines then differ at 1e-8 after one
+    update and in policy after millions of steps. A fixed count removes that; the env's
+    compiled kernels need nothing (each row of a batch is computed alone, whatever the
+    number of threads). The inter-op count can only be set before torch first uses it; a
+    process that already did keeps its own (it is not used by the small MLPs trained here).
+    """
+    import torch
+
+    torch.set_num_threads(int(n))
+    if torch.get_num_interop_threads() != 1:
+        try:
+            torch.set_num_interop_threads(1)
+        except RuntimeError:
+            pass
 
 
 def make_vec_env(cfg: RunConfig, run_dir: Path, resume: bool = False):
@@ -137,6 +158,7 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
     from .report import report
 
     t0 = time.perf_counter()
+    pin_torch_threads(cfg.torch_threads)
     if not (run_dir / "config.json").exists():  # what the run folder is (the report reads it)
         write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
     venv = make_vec_env(cfg, run_dir, resume)
@@ -184,6 +206,17 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         raise Interrupted(f"interrupted while evaluating: the trained model is saved in "
                           f"{run_dir}; write the report with: python train.py --resume "
                           f"{run_dir}") from None
+
+
+def train_run(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool = True
+              ) -> dict:
+    """:func:`train`, then ``results.json`` with the wall time, written last: a run folder
+    with it is a finished run."""
+    t0 = time.perf_counter()
+    results = train(cfg, run_dir, resume=resume, progress=progress)
+    results["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    write_text(run_dir / "results.json", json.dumps(results, indent=1) + "\n", overwrite=True)
+    return results
 
 
 def _save_checkpoint(run_dir: Path, model, save_replay_buffer: bool) -> None:

@@ -24,7 +24,10 @@ MARKER = ".nes-env-run"
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
            "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
-           "timeseries.png", "rollouts.rrd")
+           "timeseries.png", "rollouts.rrd",
+           # an experiment over seeds (training.seeds): its file and the report over seeds
+           "experiment.json", "aggregate.json", "aggregate.md", "performance_profile.png")
+_SEED_FOLDER = re.compile(r"seed\d+")
 _CHECKPOINT = re.compile(r"model_(?:replay_buffer_|vecnormalize_)?\d+_steps\.(?:zip|pkl)")
 
 
@@ -47,9 +50,16 @@ def is_checkpoint(path: Path) -> bool:
 
 
 def clear_run(run_dir: Path) -> None:
-    """Remove what train.py wrote into a run folder (outputs, its checkpoints); nothing else."""
+    """Remove what train.py wrote into a run folder (outputs, its checkpoints, the seed run
+    folders of an experiment); nothing else."""
     for path in run_outputs(run_dir):
         path.unlink()
+    for sub in run_dir.iterdir():
+        if sub.is_dir() and _SEED_FOLDER.fullmatch(sub.name) and is_run_folder(sub):
+            clear_run(sub)
+            (sub / MARKER).unlink()
+            if not any(sub.iterdir()):
+                sub.rmdir()
     ckpt = run_dir / "checkpoints"
     if ckpt.is_dir():
         for p in ckpt.iterdir():

@@ -164,7 +164,7 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
     def common(p):
         p.add_argument("--suite", default="test", help="suite name in the suite file")
         p.add_argument("--suite-file", default=None,
-                       help="suite JSON (default: the shipped nes_env/evaluation/suites/v2.json)")
+                       help="suite JSON (default: the shipped nes_env/evaluation/suites/v3.json)")
         p.add_argument("--env-kwargs", default=None,
                        help="JSON object of env keyword arguments (they update the policy's "
                             "own: a run's or a law's)")

@@ -14,9 +14,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from training.config import ALGOS, ENV_IDS, MAX_N_ENVS, RunConfig, build_config
-from training.run import Interrupted, train
+from training.config import ALGOS, ENV_IDS, MAX_N_ENVS, MAX_TORCH_THREADS, RunConfig, build_config
+from training.run import Interrupted, train_run
 from training.rundir import latest_checkpoint, prepare_run_folder
+from training.seeds import SeedFailure, load_experiment, parse_seeds, prepare_experiment, run_seeds
 
 from ..files import check_output, write_text
 from ..params import ParameterError
@@ -41,6 +42,18 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                    help=f"override n_envs, in [1, {MAX_N_ENVS}]")
     p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
                    help="an integer in [0, 2^32) (default 0)")
+    p.add_argument("--seeds", default=None, metavar="FIRST:STOP|A,B,...",
+                   help="train several seeds (e.g. 0:5 = seeds 0 to 4) as Dask tasks, each in "
+                        "its own run folder, then report over seeds (IQM, bootstrap CIs)")
+    p.add_argument("--workers", type=integer(1, 1024), default=None,
+                   help="with --seeds: local worker processes (default: one per core, at "
+                        "most one per seed)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="with --seeds: run on this Dask cluster instead of a local one (its "
+                        "workers must share this file system)")
+    p.add_argument("--torch-threads", type=integer(1, MAX_TORCH_THREADS), default=1,
+                   help="torch's threads while training (default 1: the same numbers on any "
+                        "machine and load; recorded in config.json)")
     p.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda[:N]")
     p.add_argument("--run-dir", default=None,
                    help="default: runs/<algo>-<env>[-<variant>]-seed<seed>")
@@ -71,19 +84,27 @@ def _check_device(device: str) -> str:
     return device
 
 
-_RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite")
+_RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite", "seeds")
+
+
+def _refuse_fixed_options(args, allowed: str = "--timesteps, --no-progress") -> None:
+    """A resumed run keeps its configuration: refuse an option that would change it."""
+    given = [k for k in _RESUME_FIXED if getattr(args, k) not in (None, False)]
+    defaults = (("env", "semi-active"), ("seed", 0), ("device", "cpu"), ("torch_threads", 1))
+    given += [k for k, d in defaults if getattr(args, k) != d]
+    if given:
+        raise ParameterError(given[0].replace("_", "-"), getattr(args, given[0]),
+                             f"not given with --resume (a resumed run keeps its "
+                             f"configuration; only {allowed})")
 
 
 def _resumed_config(args) -> tuple[RunConfig, Path]:
     run_dir = Path(args.resume)
-    given = [k for k in _RESUME_FIXED if getattr(args, k) not in (None, False)]
-    if args.env != "semi-active" or args.seed != 0 or args.device != "cpu":
-        given += [k for k, d in (("env", "semi-active"), ("seed", 0), ("device", "cpu"))
-                  if getattr(args, k) != d]
-    if given:
-        raise ParameterError(given[0].replace("_", "-"), getattr(args, given[0]),
-                             "not given with --resume (a resumed run keeps its configuration; "
-                             "only --timesteps, --no-progress)")
+    _refuse_fixed_options(args)
+    for name in ("workers", "scheduler"):
+        if getattr(args, name) is not None:
+            raise ParameterError(name, getattr(args, name), "given only with --seeds (or "
+                                 "--resume of an experiment folder)")
     try:
         cfg = RunConfig.from_dict(json.loads((run_dir / "config.json").read_text()))
     except FileNotFoundError:
@@ -108,7 +129,7 @@ def _new_config(args) -> tuple[RunConfig, Path]:
     _check_device(args.device)
     cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                       variant=args.variant)
+                       variant=args.variant, torch_threads=args.torch_threads)
     variant = f"-{cfg.variant}" if cfg.variant else ""
     default = f"runs/{cfg.algo}-{cfg.env}{variant}-seed{cfg.seed}" + ("-quick" if args.quick
                                                                         else "")
@@ -116,6 +137,64 @@ def _new_config(args) -> tuple[RunConfig, Path]:
     prepare_run_folder(run_dir, args.overwrite)
     write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
     return cfg, run_dir
+
+
+def _check_seed_options(args) -> list[int] | None:
+    """The seeds of --seeds (None without it); --workers and --scheduler only with it."""
+    if args.seeds is None:
+        for name in ("workers", "scheduler"):
+            if getattr(args, name) is not None and not args.resume:
+                raise ParameterError(name, getattr(args, name), "given only with --seeds "
+                                     "(or --resume of an experiment folder)")
+        return None
+    if args.seed != 0:
+        raise ParameterError("seed", args.seed, "not given with --seeds (the seeds are "
+                             "--seeds')")
+    if args.workers is not None and args.scheduler is not None:
+        raise ParameterError("workers", args.workers, "not given with --scheduler (the "
+                             "cluster has its own workers)")
+    return parse_seeds(args.seeds)
+
+
+def _new_experiment(args, seeds: list[int]) -> tuple[RunConfig, Path]:
+    _check_device(args.device)
+    cfg = build_config(algo=args.algo, env=args.env, seed=seeds[0], device=args.device,
+                       timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
+                       variant=args.variant, torch_threads=args.torch_threads)
+    variant = f"-{cfg.variant}" if cfg.variant else ""
+    span = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
+    default = f"runs/{cfg.algo}-{cfg.env}{variant}-seeds{span}" + ("-quick" if args.quick
+                                                                      else "")
+    experiment = Path(args.run_dir or default)
+    prepare_experiment(cfg, seeds, experiment, args.overwrite)
+    return cfg, experiment
+
+
+def _experiment(args, prog: str):
+    """Train (or continue) an experiment over seeds and report over them."""
+    if args.resume:
+        experiment = Path(args.resume)
+        cfg, seeds = load_experiment(experiment)
+        _refuse_fixed_options(args, "--workers, --scheduler, --no-progress")
+        if args.timesteps is not None:
+            raise ParameterError("timesteps", args.timesteps, "not given with --resume of an "
+                                 "experiment (each seed keeps its configuration)")
+    else:
+        seeds = _check_seed_options(args)
+        cfg, experiment = _new_experiment(args, seeds)
+    check_output(experiment / "aggregate.json", overwrite=True, name="run_dir")
+    t0 = time.perf_counter()
+    try:
+        run_seeds(cfg, seeds, experiment, scheduler=args.scheduler, workers=args.workers,
+                  progress=not args.no_progress)
+    except SeedFailure as failed:
+        print(f"{prog}: {failed}", file=sys.stderr)
+        return experiment, 1, time.perf_counter() - t0
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: the finished seeds and every checkpoint are kept in "
+                          f"{experiment}; continue with: python train.py --resume "
+                          f"{experiment}") from None
+    return experiment, 0, time.perf_counter() - t0
 
 
 @quiet_pipe
@@ -126,11 +205,14 @@ def main(argv: Sequence[str] | None = None, prog: str = "train.py") -> int:
         return args
 
     def run():
+        if _check_seed_options(args) is not None or (
+                args.resume and load_experiment(Path(args.resume)) is not None):
+            return ("experiment", *_experiment(args, prog))
         cfg, run_dir = _resumed_config(args) if args.resume else _new_config(args)
         check_output(run_dir / "results.json", overwrite=True, name="run_dir")
         t0 = time.perf_counter()
-        results = train(cfg, run_dir, resume=bool(args.resume), progress=not args.no_progress)
-        return run_dir, results, time.perf_counter() - t0
+        train_run(cfg, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+        return "run", run_dir, 0, time.perf_counter() - t0
 
     try:
         code, done = run_reporting(prog, run)
@@ -143,9 +225,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "train.py") -> int:
         return 130
     if code is not None:
         return code
-    run_dir, results, wall = done
-    results["wall_seconds"] = round(wall, 1)
-    write_text(run_dir / "results.json", json.dumps(results, indent=1) + "\n", overwrite=True)
-    print((run_dir / "results.md").read_text())
+    kind, run_dir, rc, wall = done
+    report = run_dir / ("results.md" if kind == "run" else "aggregate.md")
+    if report.exists():
+        print(report.read_text())
     print(f"wall time {wall:.0f} s; outputs in {run_dir}/")
-    return 0
+    return rc

@@ -16,7 +16,11 @@ Per episode (states sampled every control interval):
   over all structural damper dissipation, ∫ (C_y2 ẏ2² + C_h ḣ² + C_θ θ̇²) dt), all
   integrated by the RK4 kernel itself.
 
-Aggregates: mean and 95 % confidence half-width (Student t) of each, outcome counts.
+Aggregates: mean and 95 % confidence half-width (Student t) of each, outcome counts, and
+the failure (divergence) rate with its exact Clopper–Pearson 95 % interval. Paired
+comparisons of two policies on the same scenarios: :func:`paired_difference` (a metric:
+t interval and sign test) and :func:`paired_failures` (structural failures: McNemar's
+exact test).
 """
 
 from __future__ import annotations
@@ -34,7 +38,8 @@ from nes_env.tasks.episode import wing_flutter_speed
 
 from .rollouts import Rollout
 
-__all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics", "paired_difference"]
+__all__ = ["METRICS", "EpisodeResult", "aggregate", "episode_metrics", "failure_rate",
+           "paired_difference", "paired_failures"]
 
 LCO_THRESHOLD = 0.02      # rad
 ENVELOPE_WINDOW = 0.5     # s
@@ -120,7 +125,34 @@ def aggregate(episodes: Sequence[EpisodeResult]) -> dict[str, Any]:
         out[name] = {"mean": float(vals.mean()), "ci95": half, "n": int(vals.size)}
     for outcome in ("decayed", "lco", "diverged"):
         out[f"n_{outcome}"] = sum(e.outcome == outcome for e in episodes)
+    out["failure_rate"] = failure_rate(out["n_diverged"], len(episodes))
     return out
+
+
+def failure_rate(failures: int, n: int) -> dict[str, Any]:
+    """``failures`` of ``n`` episodes as a rate with its exact (Clopper–Pearson) 95 %
+    interval: after 0 of 24 the rate may still be 14 %, after 0 of 144 2.5 %."""
+    if n == 0:
+        return {"rate": None, "low": None, "high": None, "failures": 0, "n": 0}
+    ci = stats.binomtest(int(failures), int(n)).proportion_ci(0.95, method="exact")
+    return {"rate": failures / n, "low": float(ci.low), "high": float(ci.high),
+            "failures": int(failures), "n": int(n)}
+
+
+def paired_failures(a, b) -> dict[str, Any]:
+    """Structural failures of ``a`` and ``b`` (two Evaluations) paired by scenario: how
+    many episodes only one of them failed, and McNemar's exact two-sided p value (the
+    binomial test on those discordant pairs; the episodes both or neither failed carry no
+    information on which fails less)."""
+    fa = {e.scenario: e.outcome == "diverged" for e in a.episodes}
+    pairs = [(fa[e.scenario], e.outcome == "diverged") for e in b.episodes if e.scenario in fa]
+    only_a = sum(x and not y for x, y in pairs)
+    only_b = sum(y and not x for x, y in pairs)
+    discordant = only_a + only_b
+    p = float(stats.binomtest(only_a, discordant).pvalue) if discordant else 1.0
+    return {"against": b.policy, "n": len(pairs), "only_a_failed": only_a,
+            "only_b_failed": only_b, "both_failed": sum(x and y for x, y in pairs),
+            "mcnemar_p": p}
 
 
 def paired_difference(a, b, metric: str = "return") -> dict:

@@ -4,9 +4,11 @@ A suite file (JSON) holds ``{"version": int, "suites": {name: [scenario, ...]}}`
 scenario fixes the wing preset, c_s, flight speed [m/s], 1-cosine gust peak [m/s] and
 gradient [m], turbulence (null, or a model, σ_w and L), duration [s] and seed, and
 optionally (0 when absent) the spread of the wing drawn from the seed and the sensors'
-noise. The package ships ``nes_env/evaluation/suites/v2.json`` (the default: ``train`` and
-``test``, and the ``stress`` suite, written by ``scripts/make_suites.py``) and ``v1.json``
-(the same ``train`` and ``test``, as first released).
+noise. The package ships ``nes_env/evaluation/suites/v3.json`` (the default, written by
+``scripts/make_suites.py``: ``train`` and ``test``, the ``stress`` suite, and ``test-large``,
+the test suite's conditions drawn 144 times), ``v2.json`` (the same without test-large) and
+``v1.json`` (``train`` and ``test``, as first released). A suite keeps its scenarios bit for
+bit from one file version to the next.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from nes_env.tasks.config import OUT_OF_LAB
 
 __all__ = ["DEFAULT_SUITE_FILE", "Scenario", "SuiteError", "load_suite"]
 
-DEFAULT_SUITE_FILE = Path(__file__).with_name("suites") / "v2.json"
+DEFAULT_SUITE_FILE = Path(__file__).with_name("suites") / "v3.json"
 
 
 class SuiteError(ValueError):
@@ -130,7 +132,7 @@ def _out_of_lab(where: str, raw: dict, name: str) -> float:
 
 
 def load_suite(name: str, path: str | Path | None = None) -> tuple[list[Scenario], int]:
-    """The scenarios of suite ``name`` in the file (default: the shipped v2) and its version."""
+    """The scenarios of suite ``name`` in the file (default: the shipped v3) and its version."""
     path = Path(path) if path is not None else DEFAULT_SUITE_FILE
     try:
         doc = json.loads(path.read_text())

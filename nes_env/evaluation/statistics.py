@@ -1,0 +1,127 @@
+"""Statistics over training seeds, as Agarwal et al. (NeurIPS 2021) recommend for RL results.
+
+Scores are matrices (runs × scenarios): one row per training seed of a learned policy, a
+single row for a deterministic baseline. The uncertainty has two sources — which seeds were
+trained, and which scenarios were drawn — so every interval here is a stratified bootstrap
+over both (``rliable``'s ``StratifiedBootstrap`` with ``task_bootstrap=True``: scenarios
+resampled, then seeds within each), percentile 95 %, with a fixed generator so that the same
+scores give the same interval on any machine.
+
+- :func:`iqm_interval`: the interquartile mean (mean of the middle 50 % of all runs ×
+  scenarios) and its interval — robust to the few diverged episodes that dominate a mean;
+- :func:`improvement_probability`: P(X better than Y) on a scenario drawn at random, X and
+  Y each from a random seed (ties count half), and its interval;
+- :func:`performance_profile`: the fraction of runs × scenarios whose score is below each
+  threshold (lower is better, as for RMS pitch), with a band.
+
+``rliable`` needs ``arch``, which does not import with pandas ≥ 3: the ``train`` extra pins
+``pandas<3``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["BOOTSTRAP_REPS", "BOOTSTRAP_SEED", "improvement_probability", "iqm",
+           "iqm_interval", "mean_interval", "performance_profile",
+           "probability_of_improvement"]
+
+BOOTSTRAP_REPS = 2000
+BOOTSTRAP_SEED = 0
+
+
+def _scores(x) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 2 or a.size == 0 or not np.all(np.isfinite(a)):
+        raise ValueError(f"scores must be a finite (runs, scenarios) matrix, got shape "
+                         f"{a.shape}")
+    return a
+
+
+def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
+    import warnings
+
+    from rliable import library as rly
+
+    with warnings.catch_warnings():  # arch asks for a Generator; rliable hands a RandomState
+        warnings.simplefilter("ignore", FutureWarning)
+        point, ci = rly.get_interval_estimates(
+            {"x": data}, lambda d: np.array([func(d)]), task_bootstrap=True, reps=reps,
+            random_state=np.random.RandomState(BOOTSTRAP_SEED))
+    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
+
+
+def iqm(scores) -> float:
+    """The interquartile mean of every entry (rliable's ``aggregate_iqm``)."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(_scores(scores)))
+
+
+def iqm_interval(scores, reps: int = BOOTSTRAP_REPS) -> dict[str, float]:
+    """IQM of a (runs, scenarios) matrix and its stratified bootstrap 95 % interval."""
+    from rliable import metrics
+
+    point, low, high = _interval(_scores(scores), metrics.aggregate_iqm, reps)
+    return {"iqm": point, "low": low, "high": high}
+
+
+def mean_interval(scores, reps: int = BOOTSTRAP_REPS) -> dict[str, float]:
+    """The mean of a (runs, scenarios) matrix (e.g. failure indicators) and its stratified
+    bootstrap 95 % interval."""
+    point, low, high = _interval(_scores(scores), np.mean, reps)
+    return {"mean": point, "low": low, "high": high}
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, lower_is_better: bool = True
+                               ) -> float:
+    """rliable's ``probability_of_improvement`` (the Mann–Whitney U of each scenario over
+    its runs, averaged over scenarios), vectorised: it is called thousands of times in a
+    bootstrap, where scipy's test per scenario costs minutes. x: (n, m), y: (k, m)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if lower_is_better:
+        x, y = -x, -y
+    dx = x[:, None, :] - y[None, :, :]  # (n, k, m)
+    per_scenario = np.mean((dx > 0) + 0.5 * (dx == 0), axis=(0, 1))
+    return float(np.mean(per_scenario))
+
+
+def improvement_probability(x, y, lower_is_better: bool = True, reps: int = BOOTSTRAP_REPS
+                            ) -> dict[str, float]:
+    """P(X improves on Y) with its interval. ``y`` may have one row (a deterministic
+    baseline); the two are resampled by the same scenarios (they flew the same ones)."""
+    x, y = _scores(x), _scores(y)
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"x and y must score the same scenarios: {x.shape} vs {y.shape}")
+    n = x.shape[0]
+    # one (runs, scenarios, 2) array: a bootstrap resamples scenarios of both together;
+    # the baseline's rows are copies when it has fewer runs (it is deterministic)
+    stacked = np.stack([x, np.resize(y, x.shape) if y.shape[0] != n else y], axis=-1)
+
+    def func(d):
+        return probability_of_improvement(d[..., 0], d[..., 1], lower_is_better)
+
+    point, low, high = _interval(stacked, func, reps)
+    return {"probability": point, "low": low, "high": high}
+
+
+def performance_profile(scores: dict[str, np.ndarray], thresholds: Sequence[float],
+                        reps: int = 2000) -> dict[str, dict[str, list[float]]]:
+    """For each policy the fraction of its runs × scenarios with a score below each
+    threshold (lower is better), with the stratified bootstrap band (rliable's
+    ``create_performance_profile`` on the negated scores)."""
+    from rliable import library as rly
+
+    taus = np.asarray(thresholds, dtype=float)
+    state = np.random.get_state()  # rliable's profile draws from numpy's global generator
+    np.random.seed(BOOTSTRAP_SEED)
+    try:
+        point, band = rly.create_performance_profile(
+            {k: -_scores(v) for k, v in scores.items()}, -taus, task_bootstrap=True,
+            reps=reps)
+    finally:
+        np.random.set_state(state)
+    return {k: {"threshold": taus.tolist(), "fraction": point[k].tolist(),
+                "low": band[k][0].tolist(), "high": band[k][1].tolist()} for k in scores}

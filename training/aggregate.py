@@ -1,0 +1,282 @@
+"""The report over training seeds: each seed's best model and the baselines on large suites,
+with the statistics an RL reviewer asks for.
+
+:func:`aggregate_runs` evaluates every finished run folder's best model (as ``python -m
+baselines evaluate --policy RUN_DIR`` does) and the baselines it is compared with — the
+runs' best passive NES (chosen on the test suite by the runs' own reports), the
+switched-stiffness and groundhook laws and no NES — on ``test-large`` and ``stress``, and
+writes ``aggregate.json``, ``aggregate.md`` and ``performance_profile.png`` (each
+atomically). Per suite:
+
+- a row per policy: interquartile mean of RMS θ and of the return over seeds × scenarios
+  with stratified bootstrap 95 % intervals (:mod:`nes_env.evaluation.statistics`,
+  ``rliable``), the failure rate with its interval (a baseline: exact Clopper–Pearson; the
+  learned policy: the mean over seeds with the bootstrap interval, since its seeds fly the
+  same scenarios), and the probability that the learned policy improves on it;
+- a row per seed: its means, failures (Clopper–Pearson), and paired tests against the best
+  passive NES and the switched-stiffness law (t interval and sign test on RMS θ and
+  return, McNemar's exact test on failures);
+- the performance profile of RMS θ (fraction of runs × scenarios below each threshold).
+
+:func:`headline_table` renders the per-policy rows as the README shows them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nes_env.evaluation.evaluate import Evaluation
+from nes_env.evaluation.metrics import failure_rate, paired_difference, paired_failures
+from nes_env.evaluation.statistics import (
+    improvement_probability,
+    iqm_interval,
+    mean_interval,
+    performance_profile,
+)
+from nes_env.files import write_text
+from nes_env.plotting import save_figure, subplots
+
+from .report import baseline_evaluation
+
+__all__ = ["AGGREGATE_OUTPUTS", "AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_runs",
+           "headline_table", "run_metadata"]
+
+AGGREGATE_SUITES = ("test-large", "stress")
+COMPARED_LAWS = ("switched-stiffness", "groundhook", "no-nes")
+AGGREGATE_OUTPUTS = ("aggregate.json", "aggregate.md", "performance_profile.png")
+RL = "rl"  # the learned policy's key in the tables
+PROFILE_THRESHOLDS = np.geomspace(1e-4, 1.0, 41)  # RMS θ [rad]
+
+
+def _matrix(evals: Sequence[Evaluation], metric: str, names: Sequence[str]) -> np.ndarray:
+    """(runs, scenarios) of one metric, scenarios in the order ``names``."""
+    rows = []
+    for ev in evals:
+        by = {e.scenario: e.metrics[metric] for e in ev.episodes}
+        rows.append([by[n] for n in names])
+    return np.array(rows, dtype=float)
+
+
+def _failures(evals: Sequence[Evaluation], names: Sequence[str]) -> np.ndarray:
+    rows = []
+    for ev in evals:
+        by = {e.scenario: float(e.outcome == "diverged") for e in ev.episodes}
+        rows.append([by[n] for n in names])
+    return np.array(rows)
+
+
+def _policy_row(evals: Sequence[Evaluation], rl: Sequence[Evaluation], names: list[str],
+                is_rl: bool) -> dict[str, Any]:
+    rms, ret = _matrix(evals, "rms_theta", names), _matrix(evals, "return", names)
+    fails = _failures(evals, names)
+    row: dict[str, Any] = {"runs": len(evals), "scenarios": len(names),
+                           "rms_theta": iqm_interval(rms), "return": iqm_interval(ret)}
+    if is_rl:
+        mean = mean_interval(fails)
+        row["failure_rate"] = {"rate": mean["mean"], "low": mean["low"],
+                               "high": mean["high"], "failures": int(fails.sum()),
+                               "n": int(fails.size), "interval": "stratified bootstrap"}
+    else:
+        row["failure_rate"] = {**failure_rate(int(fails.sum()), fails.size),
+                               "interval": "Clopper-Pearson"}
+        rl_rms, rl_ret = _matrix(rl, "rms_theta", names), _matrix(rl, "return", names)
+        row["rl_improves_rms_theta"] = improvement_probability(rl_rms, rms, True)
+        row["rl_improves_return"] = improvement_probability(rl_ret, ret, False)
+    return row
+
+
+def _seed_row(seed: int, ev: Evaluation, against: dict[str, Evaluation]) -> dict[str, Any]:
+    a = ev.aggregate
+    row = {"seed": seed, "return_mean": a["return"]["mean"], "return_ci95": a["return"]["ci95"],
+           "rms_theta_mean": a["rms_theta"]["mean"],
+           "failure_rate": failure_rate(a["n_diverged"], a["n"])}
+    for label, base in against.items():
+        row[label] = {"return": paired_difference(ev, base, "return"),
+                      "rms_theta": paired_difference(ev, base, "rms_theta"),
+                      "failures": paired_failures(ev, base)}
+    return row
+
+
+def run_metadata(wall_seconds: float | None = None) -> dict[str, Any]:
+    """What produced a result: the commit, the machine's CPUs, the package versions."""
+    from importlib import metadata
+
+    def version(name: str) -> str | None:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return None
+
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = bool(subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                     "--untracked-files=no"], capture_output=True, text=True,
+                                    timeout=10).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = "", False
+    return {"commit": (commit + ("+changes" if dirty else "")) or None,
+            "cpu_count": os.cpu_count(), "machine": platform.machine(),
+            "python": platform.python_version(),
+            "packages": {n: version(n) for n in ("nes-env", "numpy", "scipy", "numba", "torch",
+                                                 "stable-baselines3", "gymnasium", "rliable")},
+            "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "wall_seconds": None if wall_seconds is None else round(wall_seconds, 1)}
+
+
+def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
+                   suites: Sequence[str] = AGGREGATE_SUITES, train_seconds: float | None = None,
+                   progress: bool = False) -> dict[str, Any]:
+    """Evaluate the runs and the baselines on ``suites``; write the outputs into
+    ``out_dir``; return aggregate.json's dict."""
+    from tqdm.auto import tqdm
+
+    from baselines import resolve_policy
+    from nes_env.evaluation.evaluate import evaluate
+
+    t0 = time.perf_counter()
+    runs = []
+    for d in run_dirs:
+        results = json.loads((Path(d) / "results.json").read_text())
+        runs.append((Path(d), results))
+    if not runs:
+        raise ValueError("no finished run to aggregate")
+    best = sorted({r["best_passive"] for _, r in runs})
+    best_passive = max(best, key=best.count)  # the runs agree: a fixed choice on the test suite
+    seeds = [int(r["config"]["seed"]) for _, r in runs]
+    names = [best_passive, *COMPARED_LAWS]
+    bar = tqdm(total=len(suites) * (len(runs) + len(names)), desc="aggregating seeds",
+               disable=not progress)
+    out: dict[str, Any] = {
+        "config": {k: v for k, v in runs[0][1]["config"].items() if k != "seed"},
+        "seeds": seeds, "runs": [str(d) for d, _ in runs], "best_passive": best_passive,
+        "suites": {}}
+    for suite in suites:
+        rl = []
+        for d, _ in runs:
+            rl.append(evaluate(resolve_policy(d), suite))
+            bar.update()
+        base = {}
+        for name in names:
+            base[name] = baseline_evaluation(name, suite)
+            bar.update()
+        scenarios = [e.scenario for e in rl[0].episodes]
+        policies = {RL: _policy_row(rl, rl, scenarios, True)}
+        for name, ev in base.items():
+            policies[name] = _policy_row([ev], rl, scenarios, False)
+        against = {"vs_best_passive": base[best_passive],
+                   "vs_switched_stiffness": base["switched-stiffness"]}
+        profile = performance_profile(
+            {RL: _matrix(rl, "rms_theta", scenarios),
+             **{n: _matrix([ev], "rms_theta", scenarios) for n, ev in base.items()}},
+            PROFILE_THRESHOLDS)
+        out["suites"][suite] = {
+            "suite_version": rl[0].suite_version, "episodes": len(scenarios),
+            "policies": policies,
+            "per_seed": [_seed_row(s, ev, against) for s, ev in zip(seeds, rl, strict=True)],
+            "profile": profile}
+    bar.close()
+    out["metadata"] = run_metadata(train_seconds)
+    out["metadata"]["aggregate_seconds"] = round(time.perf_counter() - t0, 1)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_text(out_dir / "aggregate.json", json.dumps(out, indent=1) + "\n", overwrite=True)
+    write_text(out_dir / "aggregate.md", aggregate_markdown(out), overwrite=True)
+    profile_plot(out, out_dir / "performance_profile.png")
+    return out
+
+
+def _ci(d: dict, fmt: str) -> str:
+    return f"{fmt.format(d['iqm'])} [{fmt.format(d['low'])}, {fmt.format(d['high'])}]"
+
+
+def _rate(d: dict) -> str:
+    return (f"{100 * d['rate']:.1f} % [{100 * d['low']:.1f}, {100 * d['high']:.1f}] "
+            f"({d['failures']}/{d['n']})")
+
+
+def _prob(d: dict | None) -> str:
+    if d is None:
+        return "—"
+    return f"{d['probability']:.2f} [{d['low']:.2f}, {d['high']:.2f}]"
+
+
+def headline_table(agg: dict, suite: str) -> str:
+    """The per-policy rows of one suite as a Markdown table (what the README shows)."""
+    s = agg["suites"][suite]
+    n_seeds = len(agg["seeds"])
+    lines = ["| policy | IQM RMS θ [rad] | IQM return | failure rate | P(RL better): RMS θ | "
+             "P(RL better): return |", "| --- | --- | --- | --- | --- | --- |"]
+    for name, row in s["policies"].items():
+        label = (f"**RL, {n_seeds} seeds**" if name == RL else
+                 f"{name} (best passive)" if name == agg["best_passive"] else name)
+        lines.append(f"| {label} | {_ci(row['rms_theta'], '{:.4f}')} | "
+                     f"{_ci(row['return'], '{:.2f}')} | {_rate(row['failure_rate'])} | "
+                     f"{_prob(row.get('rl_improves_rms_theta'))} | "
+                     f"{_prob(row.get('rl_improves_return'))} |")
+    return "\n".join(lines) + "\n"
+
+
+def _seed_table(s: dict) -> str:
+    lines = ["| seed | mean return | mean RMS θ [rad] | failures | vs best passive: Δ RMS θ "
+             "(sign p) | failures only RL / only it (McNemar p) | vs switched stiffness: "
+             "Δ RMS θ (sign p) | failures only RL / only it (McNemar p) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in s["per_seed"]:
+        cells = [str(r["seed"]), f"{r['return_mean']:.2f} ± {r['return_ci95']:.2f}",
+                 f"{r['rms_theta_mean']:.4f}", _rate(r["failure_rate"])]
+        for key in ("vs_best_passive", "vs_switched_stiffness"):
+            d, f = r[key]["rms_theta"], r[key]["failures"]
+            cells += [f"{d['mean_difference']:+.4f} ± {d['ci95']:.4f} ({d['sign_test_p']:.2g})",
+                      f"{f['only_a_failed']} / {f['only_b_failed']} ({f['mcnemar_p']:.2g})"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def aggregate_markdown(agg: dict) -> str:
+    cfg = agg["config"]
+    device = cfg["env_id"] + (f", variant {cfg['variant']}" if cfg.get("variant") else "")
+    parts = [f"# {cfg['algo'].upper()} on `{device}` over seeds {agg['seeds']} "
+             f"({cfg['n_timesteps']} steps each)", "",
+             "Interquartile means over seeds × scenarios with stratified bootstrap 95 % "
+             "intervals (rliable; scenarios and seeds resampled); failure rate: the share of "
+             "episodes that reached a structural limit (a baseline: Clopper–Pearson exact "
+             "interval; RL: mean over seeds, bootstrap interval); P(RL better): the "
+             "probability that a random seed of the agent does better than the policy on a "
+             "random scenario (ties count half)."]
+    for suite, s in agg["suites"].items():
+        parts += ["", f"## The {suite} suite (v{s['suite_version']}, {s['episodes']} episodes)",
+                  "", headline_table(agg, suite), "Per seed, paired by scenario (Δ: RL − the "
+                  "policy, mean ± 95 % half-width):", "", _seed_table(s)]
+    m = agg["metadata"]
+    parts += ["", f"Commit {m['commit']}, {m['cpu_count']} CPUs, "
+              f"aggregated in {m['aggregate_seconds']} s."]
+    return "\n".join(parts) + "\n"
+
+
+def profile_plot(agg: dict, path: Path) -> Path:
+    """The performance profile of RMS θ on each suite: one curve per policy, with its band."""
+    suites = list(agg["suites"])
+    fig, axes = subplots(1, len(suites), figsize=(5.5 * len(suites), 4.2),
+                         constrained_layout=True, squeeze=False)
+    for ax, suite in zip(axes[0], suites, strict=True):
+        for name, p in agg["suites"][suite]["profile"].items():
+            label = f"RL ({len(agg['seeds'])} seeds)" if name == RL else name
+            line, = ax.semilogx(p["threshold"], p["fraction"], label=label)
+            ax.fill_between(p["threshold"], p["low"], p["high"], color=line.get_color(),
+                            alpha=0.2)
+        ax.set_xlabel("RMS θ threshold τ [rad]")
+        ax.set_ylabel("fraction of episodes with RMS θ < τ")
+        ax.set_title(f"{suite} suite")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    return save_figure(fig, path, overwrite=True)
