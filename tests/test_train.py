@@ -189,3 +189,75 @@ def test_bad_arguments(tmp_path, capsys):
     assert main(["--quick", "--timesteps", "0", "--run-dir", str(tmp_path / "x")]) == 2
     assert "timesteps" in capsys.readouterr().err
     assert main(["--resume", str(tmp_path / "missing")]) == 2
+    capsys.readouterr()
+    for argv, name in ((["--seeds", "3:3"], "seeds"), (["--seeds", "0,0"], "seeds"),
+                       (["--seeds", "0:200"], "seeds"), (["--seeds", "a:b"], "seeds"),
+                       (["--seeds", "0:2", "--seed", "4"], "seed"),
+                       (["--workers", "2"], "workers"), (["--scheduler", "tcp://x:1"],
+                                                         "scheduler"),
+                       (["--seeds", "0:2", "--workers", "2", "--scheduler", "tcp://x:1"],
+                        "workers"),
+                       (["--seeds", "0:2", "--torch-threads", "0"], "torch-threads")):
+        assert main(["--quick", "--run-dir", str(tmp_path / "y"), *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert name in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "y").exists()  # refused before anything was made
+
+
+def _without_times(results: dict) -> dict:
+    return {k: v for k, v in results.items()
+            if k not in ("train_seconds", "report_seconds", "wall_seconds")}
+
+
+def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed(
+        quick_run, tmp_path, capsys):
+    """Three --quick seeds as tasks on a LocalCluster of two single-threaded workers (their
+    OMP_NUM_THREADS=1, two trainings at once on this machine) while the lone run of the
+    fixture trained in this process with the default threads: seed 0 gives the same
+    results.json bit for bit. Seed 2's folder is spoiled (its checkpoints folder is a
+    file): it fails with its seed named, the others finish and are aggregated; --resume
+    of the experiment then aggregates again without training what is finished."""
+    from training.config import build_config
+    from training.seeds import SeedFailure, prepare_experiment, run_seeds, seed_dir
+
+    experiment = tmp_path / "seeds"
+    cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                       n_envs=None, quick=True)
+    prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
+    assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
+        ["test"]
+    (seed_dir(experiment, 2) / "checkpoints").write_text("not a folder")
+    with pytest.raises(SeedFailure, match=r"1 of 3 seeds failed \(seed 2: "):
+        run_seeds(cfg, [0, 1, 2], experiment, workers=2, suites=("test",), progress=False)
+    assert "seed 2 failed" in capsys.readouterr().err
+    lone = json.loads((quick_run / "results.json").read_text())
+    seed0 = json.loads((seed_dir(experiment, 0) / "results.json").read_text())
+    assert _without_times(seed0) == _without_times(lone)
+    assert (seed_dir(experiment, 1) / "results.json").exists()
+    assert not (seed_dir(experiment, 2) / "results.json").exists()
+    agg = json.loads((experiment / "aggregate.json").read_text())
+    assert agg["seeds"] == [0, 1] and agg["best_passive"] == lone["best_passive"]
+    test = agg["suites"]["test"]
+    assert [r["seed"] for r in test["per_seed"]] == [0, 1] and test["episodes"] == 24
+    rl = test["policies"]["rl"]
+    assert rl["runs"] == 2 and rl["rms_theta"]["low"] <= rl["rms_theta"]["iqm"] \
+        <= rl["rms_theta"]["high"]
+    assert set(test["policies"]) == {"rl", lone["best_passive"], "switched-stiffness",
+                                     "groundhook", "no-nes"}
+    # a per-seed row is that seed's own evaluation on the suite
+    assert test["per_seed"][0]["return_mean"] == pytest.approx(lone["rl"]["return"]["mean"],
+                                                               abs=0, rel=0)
+    assert agg["metadata"]["cpu_count"] and agg["metadata"]["packages"]["rliable"]
+    assert (experiment / "performance_profile.png").stat().st_size > 0
+    assert "| **RL, 2 seeds** |" in (experiment / "aggregate.md").read_text()
+    # resuming trains what is unfinished: drop the spoiled seed (training it anew costs a
+    # minute) and nothing is trained, the report is written again
+    doc = json.loads((experiment / "experiment.json").read_text())
+    doc["seeds"] = [0, 1]
+    (experiment / "experiment.json").write_text(json.dumps(doc))
+    before = (seed_dir(experiment, 0) / "results.json").read_text()
+    assert main(["--resume", str(experiment), "--no-progress"]) == 0
+    assert (seed_dir(experiment, 0) / "results.json").read_text() == before
+    out = json.loads((experiment / "aggregate.json").read_text())
+    assert set(out["suites"]) == {"test"} and out["seeds"] == [0, 1]
+    assert out["suites"] == agg["suites"]  # the same numbers, bootstrap intervals included

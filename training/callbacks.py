@@ -13,8 +13,8 @@ from stable_baselines3.common.logger import CSVOutputFormat
 
 from nes_env.tasks.step import INFO
 
-__all__ = ["AppendingCSVOutputFormat", "EnvTermsLogger", "SuiteEvalCallback",
-           "appending_monitor"]
+__all__ = ["AppendingCSVOutputFormat", "EnvTermsLogger", "PinnedTorchThreads",
+           "SuiteEvalCallback", "appending_monitor"]
 
 # Every value of a step's info (reward terms, device, energy flows), averaged per rollout.
 _TERMS = (*INFO.names, "nes_mass_ratio", "nes_location")
@@ -47,6 +47,36 @@ def appending_monitor(venv, filename: Path, resume: bool):
     monitor.results_writer = ResultsWriter(str(filename), header={"t_start": monitor.t_start},
                                            override_existing=not keep)
     return monitor
+
+
+class PinnedTorchThreads(BaseCallback):
+    """Keeps torch on the run's thread count through training.
+
+    numba's OpenMP layer and torch share one OpenMP runtime: a parallel env kernel that
+    runs on two threads sets the count torch then uses for its next forward pass and
+    update. Pinning it back after every env step (before the policy acts again) and before
+    every update keeps a run's numbers independent of how many threads the env used.
+    """
+
+    def __init__(self, n: int):
+        super().__init__()
+        self.n = int(n)
+
+    def _pin(self) -> None:
+        import torch
+
+        if torch.get_num_threads() != self.n:
+            torch.set_num_threads(self.n)
+
+    def _on_training_start(self) -> None:
+        self._pin()
+
+    def _on_step(self) -> bool:
+        self._pin()
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self._pin()
 
 
 class EnvTermsLogger(BaseCallback):

@@ -47,7 +47,7 @@ def pin_torch_threads(n: int) -> None:
     """
     import torch
 
-    torch.set_num_threads(int(n))
+    torch.set_num_threads(int(n))  # kept so by callbacks.PinnedTorchThreads
     if torch.get_num_interop_threads() != 1:
         try:
             torch.set_num_interop_threads(1)
@@ -154,7 +154,12 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
     from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import AppendingCSVOutputFormat, EnvTermsLogger, SuiteEvalCallback
+    from .callbacks import (
+        AppendingCSVOutputFormat,
+        EnvTermsLogger,
+        PinnedTorchThreads,
+        SuiteEvalCallback,
+    )
     from .report import report
 
     t0 = time.perf_counter()
@@ -185,8 +190,9 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
     remaining = cfg.n_timesteps - model.num_timesteps
     if remaining > 0:
         try:
-            model.learn(remaining, callback=CallbackList([EnvTermsLogger(), evaluator,
-                                                          checkpoints]),
+            model.learn(remaining, callback=CallbackList([
+                            PinnedTorchThreads(cfg.torch_threads), EnvTermsLogger(), evaluator,
+                            checkpoints]),
                         progress_bar=progress, reset_num_timesteps=not resume)
         except KeyboardInterrupt:
             _save_checkpoint(run_dir, model, checkpoints.save_replay_buffer)

@@ -67,10 +67,15 @@ def seed_dir(experiment: Path, seed: int) -> Path:
 
 
 def prepare_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
-                       overwrite: bool) -> None:
-    """Make the experiment folder and a run folder per seed, each with its config.json."""
+                       overwrite: bool, suites: Sequence[str] | None = None) -> None:
+    """Make the experiment folder and a run folder per seed, each with its config.json;
+    ``suites``: what the report over seeds evaluates (default
+    :data:`training.aggregate.AGGREGATE_SUITES`)."""
+    from .aggregate import AGGREGATE_SUITES
+
     prepare_run_folder(experiment, overwrite)
-    doc = {"seeds": list(seeds), "config": {**cfg.as_dict(), "seed": None}}
+    doc = {"seeds": list(seeds), "aggregate_suites": list(suites or AGGREGATE_SUITES),
+           "config": {**cfg.as_dict(), "seed": None}}
     write_text(experiment / EXPERIMENT_FILE, json.dumps(doc, indent=1) + "\n", overwrite=True)
     for seed in seeds:
         d = seed_dir(experiment, seed)
@@ -79,20 +84,22 @@ def prepare_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
                    + "\n", overwrite=True)
 
 
-def load_experiment(experiment: Path) -> tuple[RunConfig, list[int]] | None:
-    """(the configuration, the seeds) of an experiment folder, or None if it is not one."""
+def load_experiment(experiment: Path) -> tuple[RunConfig, list[int], list[str]] | None:
+    """(the configuration, the seeds, the report's suites) of an experiment folder, or None
+    if it is not one."""
     path = experiment / EXPERIMENT_FILE
     if not path.is_file():
         return None
     try:
         doc = json.loads(path.read_text())
         seeds = [int(s) for s in doc["seeds"]]
+        suites = [str(s) for s in doc["aggregate_suites"]]
         cfg = RunConfig.from_dict({**doc["config"], "seed": seeds[0]})
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ParameterError("resume", str(experiment), f"an experiment folder with a "
                              f"readable {EXPERIMENT_FILE} ({type(err).__name__}: {err})"
                              ) from None
-    return cfg, seeds
+    return cfg, seeds, suites
 
 
 def _train_task(cfg_dict: dict, run_dir: str) -> dict:
@@ -119,19 +126,20 @@ def _client(scheduler: str | None, workers: int):
                                  f"scheduler (none answered within 10 s: "
                                  f"{type(err).__name__})") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, env={"NES_ENV_NUM_THREADS": "1"})
+                           dashboard_address=":0", env={"NES_ENV_NUM_THREADS": "1"})
     return Client(cluster), cluster
 
 
 def run_seeds(cfg: RunConfig, seeds: Sequence[int], experiment: Path, *,
               scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True) -> dict:
-    """Train every unfinished seed as a Dask task, then aggregate the finished ones.
-    Returns aggregate.json's dict; raises :class:`SeedFailure` (after aggregating the
-    others) when a seed failed."""
+              suites: Sequence[str] | None = None, progress: bool = True) -> dict:
+    """Train every unfinished seed as a Dask task, then aggregate the finished ones (on
+    ``suites``, default :data:`training.aggregate.AGGREGATE_SUITES`). Returns
+    aggregate.json's dict; raises :class:`SeedFailure` (after aggregating the others) when
+    a seed failed."""
     from distributed import as_completed
 
-    from .aggregate import aggregate_runs
+    from .aggregate import AGGREGATE_SUITES, aggregate_runs
 
     t0 = time.perf_counter()
     todo = [s for s in seeds if not (seed_dir(experiment, s) / "results.json").exists()]
@@ -159,8 +167,8 @@ def run_seeds(cfg: RunConfig, seeds: Sequence[int], experiment: Path, *,
     train_seconds = time.perf_counter() - t0
     finished = [seed_dir(experiment, s) for s in seeds
                 if (seed_dir(experiment, s) / "results.json").exists()]
-    agg = aggregate_runs(finished, experiment, train_seconds=train_seconds,
-                         progress=progress) if finished else {}
+    agg = aggregate_runs(finished, experiment, suites=suites or AGGREGATE_SUITES,
+                         train_seconds=train_seconds, progress=progress) if finished else {}
     if failures:
         lines = "; ".join(f"seed {s}: {e}" for s, e in sorted(failures.items()))
         raise SeedFailure(f"{len(failures)} of {len(seeds)} seeds failed ({lines}); "

@@ -174,19 +174,19 @@ def _experiment(args, prog: str):
     """Train (or continue) an experiment over seeds and report over them."""
     if args.resume:
         experiment = Path(args.resume)
-        cfg, seeds = load_experiment(experiment)
+        cfg, seeds, suites = load_experiment(experiment)
         _refuse_fixed_options(args, "--workers, --scheduler, --no-progress")
         if args.timesteps is not None:
             raise ParameterError("timesteps", args.timesteps, "not given with --resume of an "
                                  "experiment (each seed keeps its configuration)")
     else:
-        seeds = _check_seed_options(args)
+        seeds, suites = _check_seed_options(args), None
         cfg, experiment = _new_experiment(args, seeds)
     check_output(experiment / "aggregate.json", overwrite=True, name="run_dir")
     t0 = time.perf_counter()
     try:
         run_seeds(cfg, seeds, experiment, scheduler=args.scheduler, workers=args.workers,
-                  progress=not args.no_progress)
+                  suites=suites, progress=not args.no_progress)
     except SeedFailure as failed:
         print(f"{prog}: {failed}", file=sys.stderr)
         return experiment, 1, time.perf_counter() - t0

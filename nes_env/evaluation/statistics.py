@@ -4,8 +4,9 @@ Scores are matrices (runs × scenarios): one row per training seed of a learned 
 single row for a deterministic baseline. The uncertainty has two sources — which seeds were
 trained, and which scenarios were drawn — so every interval here is a stratified bootstrap
 over both (``rliable``'s ``StratifiedBootstrap`` with ``task_bootstrap=True``: scenarios
-resampled, then seeds within each), percentile 95 %, with a fixed generator so that the same
-scores give the same interval on any machine.
+resampled, then seeds within each), percentile 95 %, drawn from numpy's global generator
+seeded for the call and restored after it, so that the same scores give the same interval
+on any machine and a caller's own draws are not disturbed.
 
 - :func:`iqm_interval`: the interquartile mean (mean of the middle 50 % of all runs ×
   scenarios) and its interval — robust to the few diverged episodes that dominate a mean;
@@ -20,7 +21,9 @@ scores give the same interval on any machine.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -40,13 +43,25 @@ def _scores(x) -> np.ndarray:
     return a
 
 
-def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
-    import warnings
+@contextmanager
+def _seeded():
+    """numpy's global generator seeded with :data:`BOOTSTRAP_SEED`, then restored:
+    rliable's stratified bootstrap draws its indices from it (its ``random_state`` only
+    reaches arch's own draws)."""
+    state = np.random.get_state()
+    np.random.seed(BOOTSTRAP_SEED)
+    try:
+        with warnings.catch_warnings():  # arch asks for a Generator; rliable hands a RandomState
+            warnings.simplefilter("ignore", FutureWarning)
+            yield
+    finally:
+        np.random.set_state(state)
 
+
+def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
     from rliable import library as rly
 
-    with warnings.catch_warnings():  # arch asks for a Generator; rliable hands a RandomState
-        warnings.simplefilter("ignore", FutureWarning)
+    with _seeded():
         point, ci = rly.get_interval_estimates(
             {"x": data}, lambda d: np.array([func(d)]), task_bootstrap=True, reps=reps,
             random_state=np.random.RandomState(BOOTSTRAP_SEED))
@@ -115,13 +130,9 @@ def performance_profile(scores: dict[str, np.ndarray], thresholds: Sequence[floa
     from rliable import library as rly
 
     taus = np.asarray(thresholds, dtype=float)
-    state = np.random.get_state()  # rliable's profile draws from numpy's global generator
-    np.random.seed(BOOTSTRAP_SEED)
-    try:
+    with _seeded():
         point, band = rly.create_performance_profile(
             {k: -_scores(v) for k, v in scores.items()}, -taus, task_bootstrap=True,
             reps=reps)
-    finally:
-        np.random.set_state(state)
     return {k: {"threshold": taus.tolist(), "fraction": point[k].tolist(),
                 "low": band[k][0].tolist(), "high": band[k][1].tolist()} for k in scores}

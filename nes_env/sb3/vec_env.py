@@ -34,6 +34,11 @@ _VECTOR_KEYS = ("final_obs", "final_info")
 _PER_SUB_ENV = ("episode_start",)  # vector-env methods that take a sub-env index
 
 
+def _python(v: Any) -> Any:
+    """A numpy scalar as the Python scalar SB3's callbacks expect; anything else as it is."""
+    return v.item() if isinstance(v, np.generic) else v
+
+
 class SB3VecEnv(VecEnv):
     """SB3 ``VecEnv`` view of a Gymnasium vector env with same-step autoreset."""
 
@@ -52,15 +57,21 @@ class SB3VecEnv(VecEnv):
             self.render_mode = None
 
     def _split(self, infos: dict[str, Any]) -> list[dict[str, Any]]:
+        """One info dict per sub-env, numpy scalars as Python ones (``tolist`` converts a
+        whole column at once, as ``item`` would each value)."""
         out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for key, value in infos.items():
             if key.startswith("_") or key in _VECTOR_KEYS:
                 continue
+            column = value.tolist() if isinstance(value, np.ndarray) and value.ndim == 1 \
+                else [_python(value[i]) for i in range(self.num_envs)]
             mask = infos.get(f"_{key}")
-            for i in range(self.num_envs):
-                if mask is None or mask[i]:
-                    v = value[i]
-                    out[i][key] = v.item() if isinstance(v, np.generic) else v
+            if mask is None:
+                for row, v in zip(out, column, strict=True):
+                    row[key] = v
+            else:
+                for i in np.flatnonzero(mask):
+                    out[i][key] = column[i]
         return out
 
     def reset(self):
@@ -88,8 +99,7 @@ class SB3VecEnv(VecEnv):
                 final = infos.get("final_info", {})
                 for key, value in final.items():
                     if not key.startswith("_"):
-                        v = value[i]
-                        info_list[i][key] = v.item() if isinstance(v, np.generic) else v
+                        info_list[i][key] = _python(value[i])
         return obs, rewards.astype(np.float32), dones, info_list
 
     def close(self) -> None:
