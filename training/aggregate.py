@@ -47,8 +47,8 @@ from nes_env.plotting import save_figure, subplots
 
 from .report import baseline_evaluation
 
-__all__ = ["AGGREGATE_OUTPUTS", "AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_runs",
-           "headline_table", "run_metadata"]
+__all__ = ["AGGREGATE_OUTPUTS", "AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_markdown",
+           "aggregate_runs", "headline_table", "profile_plot", "run_metadata", "seed_table"]
 
 AGGREGATE_SUITES = ("test-large", "stress")
 COMPARED_LAWS = ("switched-stiffness", "groundhook", "no-nes")
@@ -226,7 +226,9 @@ def headline_table(agg: dict, suite: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _seed_table(s: dict) -> str:
+def seed_table(agg: dict, suite: str) -> str:
+    """The per-seed rows of one suite as a Markdown table."""
+    s = agg["suites"][suite]
     lines = ["| seed | mean return | mean RMS θ [rad] | failures | vs best passive: Δ RMS θ "
              "(sign p) | failures only RL / only it (McNemar p) | vs switched stiffness: "
              "Δ RMS θ (sign p) | failures only RL / only it (McNemar p) |",
@@ -256,7 +258,7 @@ def aggregate_markdown(agg: dict) -> str:
     for suite, s in agg["suites"].items():
         parts += ["", f"## The {suite} suite (v{s['suite_version']}, {s['episodes']} episodes)",
                   "", headline_table(agg, suite), "Per seed, paired by scenario (Δ: RL − the "
-                  "policy, mean ± 95 % half-width):", "", _seed_table(s)]
+                  "policy, mean ± 95 % half-width):", "", seed_table(agg, suite)]
     m = agg["metadata"]
     parts += ["", f"Commit {m['commit']}, {m['cpu_count']} CPUs, "
               f"aggregated in {m['aggregate_seconds']} s."]

@@ -125,8 +125,16 @@ def _client(scheduler: str | None, workers: int):
             raise ParameterError("scheduler", scheduler, f"the address of a running Dask "
                                  f"scheduler (none answered within 10 s: "
                                  f"{type(err).__name__})") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", env={"NES_ENV_NUM_THREADS": "1"})
+    import dask
+
+    # Dask's nanny gives its workers OMP/MKL/OPENBLAS_NUM_THREADS=1 (kept) and
+    # MALLOC_TRIM_THRESHOLD_=65536 (dropped: it turns off glibc's adaptive mmap threshold,
+    # and training then runs 30 % slower, measured 4.7k against 3.2k env-steps/s)
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", env={"NES_ENV_NUM_THREADS": "1"})
     return Client(cluster), cluster
 
 

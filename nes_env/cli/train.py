@@ -150,10 +150,21 @@ def _check_seed_options(args) -> list[int] | None:
     if args.seed != 0:
         raise ParameterError("seed", args.seed, "not given with --seeds (the seeds are "
                              "--seeds')")
+    _check_stats_extra()
     if args.workers is not None and args.scheduler is not None:
         raise ParameterError("workers", args.workers, "not given with --scheduler (the "
                              "cluster has its own workers)")
     return parse_seeds(args.seeds)
+
+
+def _check_stats_extra() -> None:
+    """The report over seeds needs rliable and Dask: say so before anything is trained."""
+    for module, extra in (("rliable.library", "stats"), ("distributed", "stats")):
+        try:
+            __import__(module)
+        except ImportError as err:
+            raise ParameterError("seeds", "", f"the '{extra}' extra installed (pip install "
+                                 f"'nes-env[{extra}]'; {type(err).__name__}: {err})") from None
 
 
 def _new_experiment(args, seeds: list[int]) -> tuple[RunConfig, Path]:
@@ -175,6 +186,7 @@ def _experiment(args, prog: str):
     if args.resume:
         experiment = Path(args.resume)
         cfg, seeds, suites = load_experiment(experiment)
+        _check_stats_extra()
         _refuse_fixed_options(args, "--workers, --scheduler, --no-progress")
         if args.timesteps is not None:
             raise ParameterError("timesteps", args.timesteps, "not given with --resume of an "
