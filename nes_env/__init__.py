@@ -17,7 +17,7 @@ from .params import (
 )
 from .threads import get_num_threads, set_num_threads
 
-__version__ = "0.2.0"  # the one place the version is written
+__version__ = "0.3.0"  # the one place the version is written
 
 register_envs()
 

@@ -28,6 +28,7 @@ import os
 import platform
 import subprocess
 import time
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -151,8 +152,8 @@ def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
         runs.append((Path(d), results))
     if not runs:
         raise ValueError("no finished run to aggregate")
-    best = sorted({r["best_passive"] for _, r in runs})
-    best_passive = max(best, key=best.count)  # the runs agree: a fixed choice on the test suite
+    # each run's report chose it on the test suite, independently of its agent: they agree
+    best_passive = Counter(r["best_passive"] for _, r in runs).most_common(1)[0][0]
     seeds = [int(r["config"]["seed"]) for _, r in runs]
     names = [best_passive, *COMPARED_LAWS]
     bar = tqdm(total=len(suites) * (len(runs) + len(names)), desc="aggregating seeds",
