@@ -15,7 +15,8 @@ Run:
   copy an experiment's report into ``results/NAME.json`` (refused if it exists, unless
   ``--overwrite``);
 - ``python scripts/results_tables.py write``: regenerate every marked table in README.md and
-  docs/*.md from its results file;
+  docs/*.md from its results file, and each results file's performance profile as
+  ``docs/figures/<name>-profile.png``;
 - ``python scripts/results_tables.py check``: exit 1, naming the page and the table, if a
   marked table differs from its results file (``tests/test_results.py`` runs this check).
 """
@@ -34,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
 from nes_env.params import ParameterError  # noqa: E402
-from training.aggregate import headline_table, seed_table  # noqa: E402
+from training.aggregate import headline_table, profile_plot, seed_table  # noqa: E402
 
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
@@ -113,6 +114,10 @@ def main(argv=None) -> int:
             raise ParameterError("name", args.name, "letters, digits, '.', '_' or '-'")
         return _add(args)
     if args.action == "write":
+        for path in sorted(RESULTS.glob("*.json")):
+            figure = ROOT / "docs" / "figures" / f"{path.stem}-profile.png"
+            profile_plot(load_result(path.stem)["aggregate"], figure)
+            print(f"wrote {figure.relative_to(ROOT)}")
         for page in PAGES:
             text = page.read_text()
             new = regenerate(text)

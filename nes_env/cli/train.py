@@ -211,7 +211,7 @@ def _experiment(args, prog: str):
 
 @quiet_pipe
 def main(argv: Sequence[str] | None = None, prog: str = "train.py") -> int:
-    """Train one run (see ``--help``); the exit code."""
+    """Train one run, or an experiment over seeds (see ``--help``); the exit code."""
     args = build_parser(prog).parse_or_code(argv)
     if isinstance(args, int):
         return args
