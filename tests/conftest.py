@@ -1,7 +1,17 @@
+import os
+
 import numpy as np
 import pytest
 
 from nes_env.params import NESParams, System, wing_preset
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config) -> int:
+    """``-n auto``: one worker per core, at most 4 (each holds compiled kernels and torch;
+    the slowest test file, training, bounds the time beyond that)."""
+    return max(1, min(4, os.cpu_count() or 1))
+
 
 
 @pytest.fixture

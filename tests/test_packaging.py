@@ -21,6 +21,7 @@ def _run(cmd, cwd, env=None, timeout=1200):
     return proc.stdout
 
 
+@pytest.mark.timeout(1800)  # pip installs torch and the training stack: minutes on a busy machine
 def test_wheel_in_a_clean_venv_runs_from_an_empty_folder(tmp_path):
     dist = tmp_path / "dist"
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w",

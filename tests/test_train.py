@@ -119,6 +119,7 @@ def test_resume_continues_from_the_checkpoint_and_keeps_the_curves(tmp_path, cap
 def test_an_interrupt_saves_a_checkpoint_and_says_how_to_resume(tmp_path, capsys,
                                                                 monkeypatch):
     from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
 
     calls = {"n": 0}
     real_learn = PPO.learn
@@ -126,7 +127,7 @@ def test_an_interrupt_saves_a_checkpoint_and_says_how_to_resume(tmp_path, capsys
     def learn(self, *args, **kwargs):
         callback = kwargs["callback"]
 
-        class Stop(type(callback.callbacks[0])):
+        class Stop(BaseCallback):
             def _on_step(inner):
                 calls["n"] += 1
                 if calls["n"] > 300:

@@ -111,6 +111,8 @@ def run_metadata(wall_seconds: float | None = None) -> dict[str, Any]:
     """What produced a result: the commit, the machine's CPUs, the package versions."""
     from importlib import metadata
 
+    import nes_env
+
     def version(name: str) -> str | None:
         try:
             return metadata.version(name)
@@ -129,8 +131,11 @@ def run_metadata(wall_seconds: float | None = None) -> dict[str, Any]:
     return {"commit": (commit + ("+changes" if dirty else "")) or None,
             "cpu_count": os.cpu_count(), "machine": platform.machine(),
             "python": platform.python_version(),
-            "packages": {n: version(n) for n in ("nes-env", "numpy", "scipy", "numba", "torch",
-                                                 "stable-baselines3", "gymnasium", "rliable")},
+            # nes-env from the code itself (an editable install's metadata can lag behind)
+            "packages": {"nes-env": nes_env.__version__,
+                         **{n: version(n) for n in ("numpy", "scipy", "numba", "torch",
+                                                    "stable-baselines3", "gymnasium",
+                                                    "rliable")}},
             "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "wall_seconds": None if wall_seconds is None else round(wall_seconds, 1)}
 
