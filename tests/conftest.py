@@ -13,7 +13,6 @@ def pytest_xdist_auto_num_workers(config) -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
-
 @pytest.fixture
 def subcritical_nes() -> System:
     """The paper's Sect. 5.3 wing with the Table 2 NES at d = −0.3 b."""
