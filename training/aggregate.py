@@ -48,40 +48,39 @@ from nes_env.plotting import save_figure, subplots
 
 from .report import baseline_evaluation
 
-__all__ = ["AGGREGATE_OUTPUTS", "AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_markdown",
+__all__ = ["AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_markdown",
            "aggregate_runs", "headline_table", "profile_plot", "run_metadata", "seed_table"]
 
 AGGREGATE_SUITES = ("test-large", "stress")
 COMPARED_LAWS = ("switched-stiffness", "groundhook", "no-nes")
-AGGREGATE_OUTPUTS = ("aggregate.json", "aggregate.md", "performance_profile.png")
 RL = "rl"  # the learned policy's key in the tables
 PROFILE_THRESHOLDS = np.geomspace(1e-4, 1.0, 41)  # RMS θ [rad]
 
 
-def _matrix(evals: Sequence[Evaluation], metric: str, names: Sequence[str]) -> np.ndarray:
-    """(runs, scenarios) of one metric, scenarios in the order ``names``."""
+def _matrix(evals: Sequence[Evaluation], names: Sequence[str], value) -> np.ndarray:
+    """(runs, scenarios) of ``value(episode)``, scenarios in the order ``names``."""
     rows = []
     for ev in evals:
-        by = {e.scenario: e.metrics[metric] for e in ev.episodes}
+        by = {e.scenario: value(e) for e in ev.episodes}
         rows.append([by[n] for n in names])
     return np.array(rows, dtype=float)
 
 
-def _failures(evals: Sequence[Evaluation], names: Sequence[str]) -> np.ndarray:
-    rows = []
-    for ev in evals:
-        by = {e.scenario: float(e.outcome == "diverged") for e in ev.episodes}
-        rows.append([by[n] for n in names])
-    return np.array(rows)
+def _scores(evals: Sequence[Evaluation], names: Sequence[str]) -> dict[str, np.ndarray]:
+    """RMS θ, return and failure (1.0 if diverged) as (runs, scenarios) matrices."""
+    return {"rms_theta": _matrix(evals, names, lambda e: e.metrics["rms_theta"]),
+            "return": _matrix(evals, names, lambda e: e.metrics["return"]),
+            "failed": _matrix(evals, names, lambda e: float(e.outcome == "diverged"))}
 
 
-def _policy_row(evals: Sequence[Evaluation], rl: Sequence[Evaluation], names: list[str],
-                is_rl: bool) -> dict[str, Any]:
-    rms, ret = _matrix(evals, "rms_theta", names), _matrix(evals, "return", names)
-    fails = _failures(evals, names)
-    row: dict[str, Any] = {"runs": len(evals), "scenarios": len(names),
-                           "rms_theta": iqm_interval(rms), "return": iqm_interval(ret)}
-    if is_rl:
+def _policy_row(scores: dict[str, np.ndarray], rl: dict[str, np.ndarray] | None
+                ) -> dict[str, Any]:
+    """A policy's row from its score matrices; ``rl``: the agent's, None for the agent."""
+    fails = scores["failed"]
+    row: dict[str, Any] = {"runs": fails.shape[0], "scenarios": fails.shape[1],
+                           "rms_theta": iqm_interval(scores["rms_theta"]),
+                           "return": iqm_interval(scores["return"])}
+    if rl is None:
         mean = mean_interval(fails)
         row["failure_rate"] = {"rate": mean["mean"], "low": mean["low"],
                                "high": mean["high"], "failures": int(fails.sum()),
@@ -89,9 +88,10 @@ def _policy_row(evals: Sequence[Evaluation], rl: Sequence[Evaluation], names: li
     else:
         row["failure_rate"] = {**failure_rate(int(fails.sum()), fails.size),
                                "interval": "Clopper-Pearson"}
-        rl_rms, rl_ret = _matrix(rl, "rms_theta", names), _matrix(rl, "return", names)
-        row["rl_improves_rms_theta"] = improvement_probability(rl_rms, rms, True)
-        row["rl_improves_return"] = improvement_probability(rl_ret, ret, False)
+        row["rl_improves_rms_theta"] = improvement_probability(rl["rms_theta"],
+                                                               scores["rms_theta"], True)
+        row["rl_improves_return"] = improvement_probability(rl["return"], scores["return"],
+                                                            False)
     return row
 
 
@@ -177,15 +177,14 @@ def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
             base[name] = baseline_evaluation(name, suite)
             bar.update()
         scenarios = [e.scenario for e in rl[0].episodes]
-        policies = {RL: _policy_row(rl, rl, scenarios, True)}
-        for name, ev in base.items():
-            policies[name] = _policy_row([ev], rl, scenarios, False)
+        scores = {RL: _scores(rl, scenarios),
+                  **{n: _scores([ev], scenarios) for n, ev in base.items()}}
+        policies = {name: _policy_row(sc, None if name == RL else scores[RL])
+                    for name, sc in scores.items()}
         against = {"vs_best_passive": base[best_passive],
                    "vs_switched_stiffness": base["switched-stiffness"]}
-        profile = performance_profile(
-            {RL: _matrix(rl, "rms_theta", scenarios),
-             **{n: _matrix([ev], "rms_theta", scenarios) for n, ev in base.items()}},
-            PROFILE_THRESHOLDS)
+        profile = performance_profile({n: sc["rms_theta"] for n, sc in scores.items()},
+                                      PROFILE_THRESHOLDS)
         out["suites"][suite] = {
             "suite_version": rl[0].suite_version, "episodes": len(scenarios),
             "policies": policies,
