@@ -1,7 +1,8 @@
 """What made the design agent work: the same SAC budget with the first release's action
 mapping (AirfoilNESDesign-v0: each variable over its whole range) and with v1's (centred on
 the best passive design), with and without learning from the log cost, and the scheduled
-NES with and without it.
+NES with and without it. All with gust preview (the designer told the coming gust, as v0
+and v1 are), so that the numbers docs/results.md quotes stay reproducible.
 
 Run: ``python scripts/design_ablation.py [--out DIR]`` (about 13 minutes on 2 cores: five
 trainings of 20k–30k steps); prints one line per variant of its test-suite result.
@@ -22,20 +23,25 @@ from training.config import build_config
 from training.run import train
 from training.rundir import prepare_run_folder
 
+PREVIEW_ID = "nes_env/AirfoilNESDesign-v1"
 PLACEMENT = ("nes_mass_ratio", "nes_location", "nes_stiffness", "nes_damping")
 
 
 def variants():
-    design = build_config(algo="sac", env="design", seed=0, device="cpu", timesteps=None,
-                          n_envs=None, quick=False)
+    # each entry's hyperparameters, flown in v1 (the same env as v2 but told the coming gust)
+    def config(variant=None):
+        return dataclasses.replace(build_config(
+            algo="sac", env="design", seed=0, device="cpu", timesteps=None, n_envs=None,
+            quick=False, variant=variant), env_id=PREVIEW_ID)
+
+    design = config()
     plain = {k: v for k, v in design.env_kwargs.items() if k not in PLACEMENT}
     yield "v0 mapping (whole ranges)", dataclasses.replace(
         design, env_id="nes_env/AirfoilNESDesign-v0", env_kwargs=plain)
     yield "v1 mapping (centred on the best passive design)", design
     yield "v1 mapping, log cost", dataclasses.replace(
         design, env_wrapper="training.wrappers.LogCostReward")
-    sched = build_config(algo="sac", env="design", seed=0, device="cpu", timesteps=None,
-                         n_envs=None, quick=False, variant="scheduled")
+    sched = config("scheduled")
     yield "scheduled NES, raw reward", dataclasses.replace(sched, env_wrapper=None)
     yield "scheduled NES, log cost", sched
 

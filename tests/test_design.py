@@ -1,4 +1,5 @@
-"""The passive-design task: the centred action (v1), the scheduled NES, v0's mapping."""
+"""The passive-design task: the centred action (v1), the scheduled NES, v0's mapping, what
+the designer is told (v2: the speed; gust preview only when asked)."""
 
 import gymnasium as gym
 import numpy as np
@@ -72,3 +73,52 @@ def test_log_cost_reward_keeps_the_order_and_is_for_one_step_tasks_only():
     assert transformed == sorted(transformed) and len(set(transformed)) == len(transformed)
     with pytest.raises(ValueError, match="one-step"):
         LogCostReward(gym.make("nes_env/AirfoilNES-v1"))
+
+
+def test_v2_observes_the_speed_and_not_the_coming_gust():
+    """What a designer without gust preview is told at reset cannot depend on the gust the
+    response then meets: only the speed (air data) and the wing's features."""
+    env = gym.make("nes_env/AirfoilNESDesign-v2").unwrapped
+    assert env.condition_observed == ("speed",) and env.observation_space.shape == (4,)
+    scenarios, _ = load_suite("test")
+    for sc in scenarios[:6]:
+        seen = set()
+        for amplitude, length, seed in ((0.5, 1.0, 1), (4.5, 2.5, 2), (-3.0, 1.7, sc.seed)):
+            obs, info = env.reset(seed=seed, options={"speed": sc.speed,
+                                                      "gust_amplitude": amplitude,
+                                                      "gust_length": length})
+            assert info["gust_amplitude"] == amplitude  # the gust is flown, not observed
+            seen.add(obs.tobytes())
+        assert len(seen) == 1
+    # and the speed is what it observes
+    a, _ = env.reset(seed=0, options={"speed": 17.5})
+    b, _ = env.reset(seed=0, options={"speed": 19.0})
+    assert a[0] < b[0]
+
+
+def test_gust_preview_is_v1_bit_for_bit():
+    """v2 told the gust (the `preview` variant) is the v1 env: the same observations,
+    rewards and info, so v1's numbers stay reproducible under either name."""
+    from nes_env.envs.design import GUST_PREVIEW
+
+    v1 = gym.make("nes_env/AirfoilNESDesign-v1", **PLACEMENT).unwrapped
+    v2 = gym.make("nes_env/AirfoilNESDesign-v2", condition_observed=list(GUST_PREVIEW),
+                  **PLACEMENT).unwrapped
+    assert v2.observation_space == v1.observation_space
+    rng = np.random.default_rng(5)
+    for seed in range(4):
+        o1, i1 = v1.reset(seed=seed)
+        o2, i2 = v2.reset(seed=seed)
+        assert o1.tobytes() == o2.tobytes() and i1 == i2
+        action = rng.uniform(-0.5, 0.5, 4).astype(np.float32)
+        s1, s2 = v1.step(action), v2.step(action)
+        assert s1[1] == s2[1] and s1[4] == s2[4]
+    # without preview it sees the same speed and wing entries
+    v2s = gym.make("nes_env/AirfoilNESDesign-v2", **PLACEMENT).unwrapped
+    np.testing.assert_array_equal(v2s.reset(seed=9)[0], v1.reset(seed=9)[0][[0, 3, 4, 5]])
+
+
+@pytest.mark.parametrize("value", ["speed", ("gust", "gust"), ("mach",), 3])
+def test_condition_observed_is_checked(value):
+    with pytest.raises(ValueError, match="condition_observed"):
+        AirfoilNESDesignEnv(condition_observed=value)

@@ -170,7 +170,7 @@ def test_design_env_and_the_scheduled_nes_train_with_sac(tmp_path):
     assert main(["--env", "design", "--quick", "--no-progress", "--run-dir", str(run_dir)]) == 0
     results = json.loads((run_dir / "results.json").read_text())
     assert results["config"]["algo"] == "sac" and results["config"]["env"] == "design"
-    assert results["config"]["env_id"] == "nes_env/AirfoilNESDesign-v1"
+    assert results["config"]["env_id"] == "nes_env/AirfoilNESDesign-v2"
     assert (run_dir / "best_model.zip").exists()
     sched = tmp_path / "scheduled"
     assert main(["--env", "design", "--variant", "scheduled", "--quick", "--no-progress",

@@ -32,7 +32,9 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
     p.add_argument("--algo", choices=ALGOS, default=None,
                    help="default: ppo for the semi-active env, sac for the design env")
     p.add_argument("--env", choices=sorted(ENV_IDS), default="semi-active",
-                   help="semi-active (nes_env/AirfoilNES-v1) or design (AirfoilNESDesign-v0)")
+                   help=f"semi-active ({ENV_IDS['semi-active']}) or design "
+                        f"({ENV_IDS['design']}: told the speed; --variant preview: the "
+                        "coming gust too)")
     p.add_argument("--variant", default=None,
                    help="a named variant of the entry (hyperparameter file, train.py "
                         "section), e.g. damping-only, ideal")

@@ -4,7 +4,9 @@ Each id's semantics is fixed by its registered keyword arguments: ``AirfoilNES-v
 the original instantaneous, freely powered device (its numbers are reproduced exactly);
 ``AirfoilNES-v1`` is the self-powered device with a first-order response (the class
 defaults). ``AirfoilNESDesign-v0`` maps its action over the whole design ranges;
-``AirfoilNESDesign-v1`` around a reference design (the class defaults).
+``AirfoilNESDesign-v1`` around a reference design; both observe the coming gust (gust
+preview). ``AirfoilNESDesign-v2`` observes only what is known before the encounter, the
+speed (the class defaults).
 """
 
 from __future__ import annotations
@@ -14,17 +16,20 @@ import gymnasium as gym
 from ..tasks.config import DEFAULT_HORIZON
 
 SEMI_ACTIVE_ID = "nes_env/AirfoilNES-v1"
-DESIGN_ID = "nes_env/AirfoilNESDesign-v1"
+DESIGN_ID = "nes_env/AirfoilNESDesign-v2"
 # The registered keyword arguments of each version of the semi-active task.
 SEMI_ACTIVE_VERSIONS = {
     "nes_env/AirfoilNES-v0": {"actuation": "ideal", "actuator_time_constant": 0.0},
     "nes_env/AirfoilNES-v1": {},
 }
 # ... and of the passive-design task: v0 maps an action over the whole ranges, v1 around the
-# reference design (the env's nes_* keywords).
+# reference design (the env's nes_* keywords); both are told the coming gust (preview); v2
+# only the speed.
+_PREVIEW = ("speed", "gust")
 DESIGN_VERSIONS = {
-    "nes_env/AirfoilNESDesign-v0": {"centered": False},
-    "nes_env/AirfoilNESDesign-v1": {},
+    "nes_env/AirfoilNESDesign-v0": {"centered": False, "condition_observed": _PREVIEW},
+    "nes_env/AirfoilNESDesign-v1": {"condition_observed": _PREVIEW},
+    "nes_env/AirfoilNESDesign-v2": {},
 }
 ENV_IDS = (*SEMI_ACTIVE_VERSIONS, *DESIGN_VERSIONS)
 

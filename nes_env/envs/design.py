@@ -30,29 +30,53 @@ from .common import (
     with_keyword_table,
 )
 
-__all__ = ["DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "AirfoilNESDesignEnv"]
+__all__ = ["CONDITIONS", "DESIGN_ONLY_KEYWORDS", "DEVICE_KEYWORDS", "GUST_PREVIEW", "SPEED_ONLY",
+           "AirfoilNESDesignEnv", "condition_entries"]
 
 _FEATURE_CLIP = 10.0
 # The design env's own keywords (not EnvConfig's).
-DESIGN_ONLY_KEYWORDS = ("design", "centered", "mass_ratio_range", "location_range",
-                        "response_duration", "mass_penalty")
+DESIGN_ONLY_KEYWORDS = ("design", "centered", "condition_observed", "mass_ratio_range",
+                        "location_range", "response_duration", "mass_penalty")
+# What of the flight condition the designer may be told before the encounter: the speed
+# (air data: it is known before any gust arrives) and the coming gust's peak and gradient
+# (only with gust preview, e.g. a forward-looking lidar).
+CONDITIONS = ("speed", "gust")
+SPEED_ONLY = ("speed",)
+GUST_PREVIEW = ("speed", "gust")
 # Keywords of the semi-active device and its observation: meaningless for a passive design.
 DEVICE_KEYWORDS = ("tunable", "actuation", "actuator_time_constant", "storage_efficiency",
                    "storage_capacity", "observe_nes", "observe_gust", "observation",
                    "sensor_noise", "observation_delay", "change_weight", "work_weight")
 
 
+def condition_entries(condition_observed) -> tuple[str, ...]:
+    """The observed parts of the flight condition, in canonical order (speed, gust)."""
+    try:
+        items = None if isinstance(condition_observed, str) else tuple(condition_observed)
+    except TypeError:
+        items = None
+    if items is None or len(set(items)) != len(items) or any(c not in CONDITIONS
+                                                             for c in items):
+        raise ParameterError("condition_observed", condition_observed,
+                             f"distinct entries of {CONDITIONS}")
+    return tuple(c for c in CONDITIONS if c in items)
+
+
 class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     """
     ## Description
     Passive NES design as a one-step (contextual bandit) problem. `reset` draws a flight
-    condition — speed and 1-cosine gust, as in `nes_env/AirfoilNES-v1` — and shows it; the
-    action chooses the NES (its mass ratio, location, cubic stiffness and damping, or the
+    condition — speed and 1-cosine gust, as in `nes_env/AirfoilNES-v1` — and shows what
+    of it the designer may know beforehand (`condition_observed`: by default the speed
+    only, which air data gives before the encounter; with `"gust"` also the coming gust's
+    peak and gradient, which only gust preview — a sensor that sees the gust ahead of the
+    wing — can give); the action chooses the NES (its mass ratio, location, cubic stiffness and damping, or the
     subset `design`); `step` flies the wing through the gust and a `response_duration`
     response with that fixed NES, returns one reward and ends the episode. The NES never
     changes: it is passive and needs no power. With `design=("stiffness", "damping")` and
     the placement of a good passive NES it is the **scheduled NES**: settings tuned to the
-    observed flight condition, held through it.
+    observed flight condition, held through it (v2: scheduled on the speed; v1 and v0
+    observe the gust too: gust preview).
 
     ## Action Space
     `Box(-1, 1, (k,), float32)`, one entry per variable of `design` in this order (stiffness
@@ -72,16 +96,22 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     `design` are held at the reference values.
 
     ## Observation Space
-    `Box(low, high, float32)`:
+    `Box(low, high, float32)`, the entries of `condition_observed` first (in this order),
+    then the wing's features; (4,) by default (v2), (6,) with gust preview (v1, v0):
 
     | Num | Observation | Min | Max |
     |-----|-------------|-----|-----|
-    | 0 | U / U_f0 (U_f0: flutter speed of the wing without NES) | 0 | 3 |
-    | 1 | gust peak U_ds / max \\|gust_amplitude_range\\| | -1 | 1 |
-    | 2 | gust gradient H / max(gust_length_range) | 0 | 1 |
-    | 3 | wing feature k_θ1 / 100 N m/rad² (clipped) | -10 | 10 |
-    | 4 | wing feature k_θ2 / 100 N m/rad³ (clipped) | -10 | 10 |
-    | 5 | wing feature c_s (clipped) | -10 | 10 |
+    | 0 | U / U_f0 (U_f0: flutter speed of the wing without NES; `"speed"`) | 0 | 3 |
+    | (1) | gust peak U_ds / max \\|gust_amplitude_range\\| (`"gust"`: preview) | -1 | 1 |
+    | (2) | gust gradient H / max(gust_length_range) (`"gust"`: preview) | 0 | 1 |
+    | 1 (3) | wing feature k_θ1 / 100 N m/rad² (clipped) | -10 | 10 |
+    | 2 (4) | wing feature k_θ2 / 100 N m/rad³ (clipped) | -10 | 10 |
+    | 3 (5) | wing feature c_s (clipped) | -10 | 10 |
+
+    The wing's features are known by design; the speed is air data, known before the
+    encounter. Without `"gust"` the observation does not depend on the gust the response
+    then meets (the gust is still drawn at `reset` and shown in `info`, for a log, not for
+    the policy).
 
     ## Rewards
     The per-control-step rewards of `AirfoilNES-v1` (pitch and plunge terms, and on
@@ -101,7 +131,8 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     Always terminated after the one step; a second step raises `RuntimeError` until `reset`.
 
     ## Arguments
-    `design` (all four variables), `centered` (True), `mass_ratio_range` ((0, 0.1)),
+    `design` (all four variables), `centered` (True), `condition_observed` (("speed",);
+    ("speed", "gust") for gust preview), `mass_ratio_range` ((0, 0.1)),
     `location_range` (None: the chord), `response_duration` (10 s, in (0, 600]),
     `mass_penalty` (2.0), `render_mode` (None, "rgb_array", or "human": a pygame window, the
     `render` extra), the reference design `nes_mass_ratio`, `nes_location`,
@@ -112,18 +143,25 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
     :class:`~nes_env.tasks.config.EnvConfig`:
 
     ## Version History
+    * v2: observes only what is known before the encounter (`condition_observed=("speed",)`):
+      the scheduled NES is scheduled on the speed, not on the coming gust.
     * v1: the action is centred on the reference design (`centered=True`); `design` chooses
-      which variables the action sets (the scheduled NES: stiffness and damping).
-    * v0: each variable mapped over its whole range, all four chosen (`centered=False`).
+      which variables the action sets (the scheduled NES: stiffness and damping). The
+      observation includes the coming gust's peak and gradient (gust preview,
+      `condition_observed=("speed", "gust")`; kept registered for its numbers).
+    * v0: each variable mapped over its whole range, all four chosen (`centered=False`);
+      gust preview, as v1.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1}
 
     def __init__(self, *, design=DESIGN_VARIABLES, centered: bool = True,
-                 mass_ratio_range=(0.0, 0.1), location_range=None,
+                 condition_observed=SPEED_ONLY, mass_ratio_range=(0.0, 0.1),
+                 location_range=None,
                  response_duration: float = 10.0, mass_penalty: float = 2.0,
                  render_mode: str | None = None, **kwargs: Any):
         utils.EzPickle.__init__(self, design=design, centered=centered,
+                                condition_observed=condition_observed,
                                 mass_ratio_range=mass_ratio_range,
                                 location_range=location_range,
                                 response_duration=response_duration, mass_penalty=mass_penalty,
@@ -135,6 +173,7 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
         if not isinstance(centered, bool | np.bool_):
             raise ParameterError("centered", centered, "True or False")
         variables = design_variables(design)
+        self.condition_observed = condition_entries(condition_observed)
         if not centered:  # a keyword of a chosen variable would be ignored: refuse it
             unused = sorted(k for v, k in KEYWORD.items() if v in variables and k in kwargs)
             if unused:
@@ -160,8 +199,10 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self._window = human_window(self, "nes-env: AirfoilNESDesign")
         self.action_space = spaces.Box(-1.0, 1.0, (len(variables),), np.float32)
-        high = np.array([3.0, 1.0, 1.0] + [_FEATURE_CLIP] * 3, dtype=np.float32)
-        low = np.array([0.0, -1.0, 0.0] + [-_FEATURE_CLIP] * 3, dtype=np.float32)
+        bounds = {"speed": ([0.0], [3.0]), "gust": ([-1.0, 0.0], [1.0, 1.0])}
+        low = [v for c in self.condition_observed for v in bounds[c][0]] + [-_FEATURE_CLIP] * 3
+        high = [v for c in self.condition_observed for v in bounds[c][1]] + [_FEATURE_CLIP] * 3
+        low, high = np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._features = np.clip([wing.k_theta1 / 100.0, wing.k_theta2 / 100.0, wing.cs],
                                  -_FEATURE_CLIP, _FEATURE_CLIP)
@@ -179,16 +220,24 @@ class AirfoilNESDesignEnv(gym.Env, EpisodePickle):
         c = draw_condition(self.config, self.np_random, options)
         self._condition = c
         self._last = None
-        amp = max(abs(v) for v in self.config.gust_amplitude_range) or 1.0
-        obs = np.array([min(3.0, c.speed / self._u_f0), np.clip(c.gust_amplitude / amp, -1, 1),
-                        np.clip(c.gust_length / self.config.gust_length_range[1], 0, 1),
-                        *self._features], dtype=np.float32)
+        obs = np.array([*self._condition_features(c), *self._features], dtype=np.float32)
         self._obs = obs.copy()
         info = {"speed": c.speed, "flutter_speed": self._u_f0,
                 "gust_amplitude": c.gust_amplitude, "gust_length": c.gust_length}
         if self._window is not None:
             self.render()
         return obs, info
+
+    def _condition_features(self, c) -> list[float]:
+        """The observed part of the flight condition ``c`` (``condition_observed``)."""
+        out = []
+        if "speed" in self.condition_observed:
+            out.append(min(3.0, c.speed / self._u_f0))
+        if "gust" in self.condition_observed:  # gust preview
+            amp = max(abs(v) for v in self.config.gust_amplitude_range) or 1.0
+            out += [np.clip(c.gust_amplitude / amp, -1, 1),
+                    np.clip(c.gust_length / self.config.gust_length_range[1], 0, 1)]
+        return out
 
     def step(self, action):
         if self._condition is None:
@@ -289,6 +338,9 @@ _OWN_ROWS = "".join(f"| `{name}` | `{kind}` | `{default}` | {doc} |\n" for name,
      "('mass_ratio', 'location', 'stiffness', 'damping')"),
     ("centered", "bool", "True", "the action centred on the reference design (the nes_* "
      "keywords); False: over the whole ranges (v0)"),
+    ("condition_observed", "tuple[str, ...]", "('speed',)", "what of the flight condition "
+     "is observed, of ('speed', 'gust'); 'gust' (the coming gust's peak and gradient) is "
+     "gust preview"),
     ("mass_ratio_range", "tuple[float, float]", "(0.0, 0.1)", "m2/m1 the action spans"),
     ("location_range", "tuple[float, float] or None", "None", "d the action spans "
      "[semichords] (None: the chord)"),

@@ -29,7 +29,8 @@ nes_env/AirfoilNES-v1:
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
 
-nes_env/AirfoilNESDesign-v1:
+# v2: the designer is told the speed only (what air data gives before the encounter)
+nes_env/AirfoilNESDesign-v2: &design
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -48,6 +49,8 @@ nes_env/AirfoilNESDesign-v1:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
+# v1 (gust preview: also told the coming gust), the same hyperparameters
+nes_env/AirfoilNESDesign-v1: *design
 
 train.py:
   nes_env/AirfoilNES-v1:
@@ -73,6 +76,19 @@ train.py:
         env_kwargs: {observation: sensors}
       randomized:      # the full state on wings spread by ±10 % (domain randomisation)
         env_kwargs: {wing_uncertainty: 0.1}
+  nes_env/AirfoilNESDesign-v2:
+    eval_freq: 5000
+    checkpoint_freq: 10000
+    quick:
+      n_timesteps: 1024
+      n_steps: 128
+      batch_size: 128
+      n_epochs: 2
+      eval_freq: 512
+      checkpoint_freq: 512
+    variants:
+      preview:         # told the coming gust's peak and gradient too (gust preview, as v1)
+        env_kwargs: {condition_observed: [speed, gust]}
   nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000

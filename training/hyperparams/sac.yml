@@ -2,7 +2,8 @@
 # passive-design env (one decision per episode: gamma = 0). The design env's action is
 # centred on the best passive design (optimized-passive, spelled out as for AirfoilNES-v1):
 # an untrained policy starts there and learns how to depart from it.
-nes_env/AirfoilNESDesign-v1:
+# v2: the designer is told the speed only (what air data gives before the encounter)
+nes_env/AirfoilNESDesign-v2: &design
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -24,6 +25,8 @@ nes_env/AirfoilNESDesign-v1:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
+# v1 (gust preview: also told the coming gust), the same hyperparameters
+nes_env/AirfoilNESDesign-v1: *design
 
 nes_env/AirfoilNES-v1:
   n_envs: 16
@@ -49,6 +52,29 @@ nes_env/AirfoilNES-v1:
     gust_length_range: [1.0, 2.5]
 
 train.py:
+  nes_env/AirfoilNESDesign-v2:
+    eval_freq: 5000
+    checkpoint_freq: 10000
+    quick:
+      n_timesteps: 600
+      learning_starts: 200
+      batch_size: 64
+      eval_freq: 300
+      checkpoint_freq: 300
+    variants:
+      scheduled:       # the scheduled NES: the placement fixed, k_n2 and C_y2 per condition
+        env_kwargs: {design: [stiffness, damping], mass_penalty: 0.0}
+        env_wrapper: training.wrappers.LogCostReward   # learn from log cost (same optimum)
+        ent_coef: 0.01
+        n_timesteps: 30000
+      preview:         # told the coming gust's peak and gradient too (gust preview, as v1)
+        env_kwargs: {condition_observed: [speed, gust]}
+      scheduled-preview:   # the scheduled NES with gust preview (as v1's scheduled)
+        env_kwargs: {design: [stiffness, damping], mass_penalty: 0.0,
+                     condition_observed: [speed, gust]}
+        env_wrapper: training.wrappers.LogCostReward
+        ent_coef: 0.01
+        n_timesteps: 30000
   nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000

@@ -23,7 +23,8 @@ nes_env/AirfoilNES-v1:
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
 
-nes_env/AirfoilNESDesign-v1:
+# v2: the designer is told the speed only (what air data gives before the encounter)
+nes_env/AirfoilNESDesign-v2: &design
   n_envs: 4
   n_timesteps: 20000
   policy: MlpPolicy
@@ -46,6 +47,8 @@ nes_env/AirfoilNESDesign-v1:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
+# v1 (gust preview: also told the coming gust), the same hyperparameters
+nes_env/AirfoilNESDesign-v1: *design
 
 train.py:
   nes_env/AirfoilNES-v1:
@@ -58,6 +61,18 @@ train.py:
       batch_size: 64
       eval_freq: 1000
       checkpoint_freq: 1000
+  nes_env/AirfoilNESDesign-v2:
+    eval_freq: 5000
+    checkpoint_freq: 10000
+    quick:
+      n_timesteps: 600
+      learning_starts: 200
+      batch_size: 64
+      eval_freq: 300
+      checkpoint_freq: 300
+    variants:
+      preview:         # told the coming gust's peak and gradient too (gust preview, as v1)
+        env_kwargs: {condition_observed: [speed, gust]}
   nes_env/AirfoilNESDesign-v1:
     eval_freq: 5000
     checkpoint_freq: 10000
