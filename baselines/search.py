@@ -14,6 +14,7 @@ the spawn start method — numba's OpenMP threads make fork unsafe — or
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 
@@ -26,7 +27,12 @@ from nes_env.params import NESParams, wing_preset
 
 from .configs import PASSIVE_CONFIGS
 
-__all__ = ["SearchResult", "SuiteObjective", "search_passive"]
+__all__ = ["SearchResult", "SuiteObjective", "oracle_schedule", "scenario_optimum",
+           "search_passive"]
+
+# The design ranges of the per-scenario search: log10 k_n2 [N/m³] and C_y2 [N s/m] (the
+# task's default stiffness_range and damping_range).
+SCHEDULE_BOUNDS = ((3.0, 6.0), (0.01, 2.0))
 
 
 @dataclass(frozen=True)
@@ -101,3 +107,40 @@ def search_passive(suite: str = "train", *, mass_ratio: float | None = 0.05,
         "seconds": round(seconds, 1), "env_kwargs": dict(env_kwargs or {}),
     }
     return SearchResult(best, -float(result.fun), int(result.nfev), seconds, provenance)
+
+
+def scenario_optimum(scenario: Scenario, placement: NESParams, *,
+                     starts: Sequence[NESParams] = (), maxiter: int = 25, popsize: int = 10,
+                     seed: int = 0) -> tuple[NESParams, float]:
+    """The (k_n2, C_y2) at ``placement``'s mass and location with the best return on one
+    scenario, and that return: an **oracle** (it knows the scenario's gust and turbulence),
+    the upper bound of any schedule at this placement. Differential evolution, the whole
+    population flown in one batch; ``placement`` itself and ``starts`` (e.g. what a learned
+    schedule chose) seed the population, so the optimum is never worse than any of them."""
+    def designs(x: np.ndarray) -> list[NESParams]:
+        return [NESParams(mass_ratio=placement.mass_ratio, location=placement.location,
+                          k_n2=float(10.0 ** k), C_y2=float(c)) for k, c in x.T]
+
+    def cost(x: np.ndarray) -> np.ndarray:  # x: (2, S), the population
+        rollouts = passive_rollouts(designs(x), [scenario] * x.shape[1])
+        return -np.array([r.total_reward for r in rollouts])
+
+    lows, highs = np.array(SCHEDULE_BOUNDS).T
+    rng = np.random.default_rng(seed)
+    init = lows + rng.uniform(size=(popsize * 2, 2)) * (highs - lows)
+    for k, nes in enumerate([placement, *starts][:len(init)]):
+        init[k] = np.clip([np.log10(nes.k_n2), nes.C_y2], lows, highs)
+    result = differential_evolution(cost, SCHEDULE_BOUNDS, maxiter=maxiter, init=init,
+                                    seed=seed, polish=False, tol=1e-8, vectorized=True,
+                                    updating="deferred")
+    return designs(np.asarray(result.x)[:, None])[0], -float(result.fun)
+
+
+def oracle_schedule(scenarios: Sequence[Scenario], placement: NESParams, *,
+                    starts: Sequence[Sequence[NESParams]] | None = None, **search
+                    ) -> list[NESParams]:
+    """:func:`scenario_optimum` of every scenario (``starts[i]``: scenario i's extra
+    starting designs)."""
+    starts = starts or [()] * len(scenarios)
+    return [scenario_optimum(sc, placement, starts=st, **search)[0]
+            for sc, st in zip(scenarios, starts, strict=True)]

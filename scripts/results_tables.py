@@ -9,11 +9,20 @@ that produced it. A Markdown page marks where a table of it goes::
     ... (generated: do not edit) ...
     <!-- /results -->
 
+and where several experiments are compared on one suite — each one's learned policy beside
+the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
+with what it knows when it acts::
+
+    <!-- results-compare NAME,NAME,... SUITE -->
+    ...
+    <!-- /results -->
+
 Run:
 
-- ``python scripts/results_tables.py add EXPERIMENT_DIR --name NAME --command "..."``:
-  copy an experiment's report into ``results/NAME.json`` (refused if it exists, unless
-  ``--overwrite``);
+- ``python scripts/results_tables.py add EXPERIMENT_DIR --name NAME --command "..."
+  [--label "..." --knows "..."]``: copy an experiment's report into ``results/NAME.json``
+  (refused if it exists, unless ``--overwrite``); the label names its policy in a
+  comparison, ``--knows`` says what the policy observes when it acts;
 - ``python scripts/results_tables.py write``: regenerate every marked table in README.md and
   docs/*.md from its results file, and each results file's performance profile as
   ``docs/figures/<name>-profile.png``;
@@ -35,13 +44,21 @@ sys.path.insert(0, str(ROOT))
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
 from nes_env.params import ParameterError  # noqa: E402
-from training.aggregate import headline_table, profile_plot, seed_table  # noqa: E402
+from training.aggregate import (  # noqa: E402
+    headline_table,
+    interval_text,
+    probability_text,
+    profile_plot,
+    rate_text,
+    seed_table,
+)
 
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
-BLOCK = re.compile(r"(?P<open><!-- results (?P<name>[\w.-]+) (?P<suite>[\w-]+)"
-                   r"(?P<seeds> per-seed)? -->\n)(?P<body>.*?)(?P<close><!-- /results -->)",
-                   re.S)
+BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)? (?P<name>[\w.,-]+) "
+                   r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
+                   r"(?P<close><!-- /results -->)", re.S)
+PASSIVE_KNOWS = "nothing: one design for every flight"
 
 
 def load_result(name: str, folder: Path = RESULTS) -> dict:
@@ -52,8 +69,59 @@ def load_result(name: str, folder: Path = RESULTS) -> dict:
         raise ParameterError("results", name, f"a results file ({path} is missing)") from None
 
 
+def _suite_of(result: dict, name: str, suite: str) -> dict:
+    suites = result["aggregate"]["suites"] if "aggregate" in result else result["suites"]
+    if suite not in suites:
+        raise ParameterError("suite", suite, f"a suite of results/{name}.json: "
+                             + ", ".join(suites))
+    return suites[suite]
+
+
+def _cells(row: dict, improves: tuple) -> str:
+    return (f"{interval_text(row['rms_theta'], '{:.4f}')} | "
+            f"{interval_text(row['return'], '{:.2f}')} | {rate_text(row['failure_rate'])} | "
+            f"{probability_text(improves[0])} | {probability_text(improves[1])}")
+
+
+def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
+    """Each experiment's learned policy, the best passive NES they share and any oracle, on
+    one suite: IQM RMS θ and return, the failure rate, P(better than the best passive)."""
+    lines = ["| policy | knows when it acts | IQM RMS θ [rad] | IQM return | failure rate | "
+             "P(better than best passive): RMS θ | P(better than best passive): return |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    passive, sources = None, []
+    for name in names:
+        result = load_result(name, folder)
+        s = _suite_of(result, name, suite)
+        sources.append(f"`results/{name}.json` (`{result['command']}`)")
+        if "aggregate" not in result:  # an oracle's file
+            row = s["oracle"]
+            lines.append(f"| {result['label']} | {result['knows']} | "
+                         f"{_cells(row, (row['improves_rms_theta'], row['improves_return']))} |")
+            continue
+        agg = result["aggregate"]
+        best = agg["best_passive"]
+        if passive not in (None, best):
+            raise ParameterError("results", name, f"an experiment judged against the same "
+                                 f"best passive NES ({passive}, not {best})")
+        policies = s["policies"]
+        vs = policies[best]
+        label = result.get("label", name)
+        improves = (vs["rl_improves_rms_theta"], vs["rl_improves_return"])
+        lines.append(f"| {label}, {len(agg['seeds'])} seeds | {result.get('knows', '')} | "
+                     f"{_cells(policies['rl'], improves)} |")
+        if passive is None:
+            passive = best
+            lines.insert(2, f"| {best} (best passive) | {PASSIVE_KNOWS} | "
+                            f"{_cells(vs, (None, None))} |")
+    return ("\n".join(lines) + "\n\n_Generated from " + ", ".join(sources)
+            + " by `python scripts/results_tables.py write`._\n")
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
-    """The table a marker asks for, from its results file."""
+    """The table a marker asks for, from its results file(s)."""
+    if match["compare"]:
+        return compare_table(match["name"].split(","), match["suite"], folder)
     result = load_result(match["name"], folder)
     agg = result["aggregate"]
     if match["suite"] not in agg["suites"]:
@@ -79,6 +147,7 @@ def stale_blocks(pages=PAGES, folder: Path = RESULTS) -> list[str]:
         for m in BLOCK.finditer(text):
             if m["body"] != render(m, folder):
                 out.append(f"{page.relative_to(ROOT)}: {m['name']} {m['suite']}"
+                           + (" (compare)" if m["compare"] else "")
                            + (" per-seed" if m["seeds"] else ""))
     return out
 
@@ -92,7 +161,9 @@ def _add(args) -> int:
                              "aggregate.json (python train.py --seeds ...)") from None
     out = RESULTS / f"{args.name}.json"
     check_output(out, overwrite=args.overwrite, name="name")
-    doc = {"name": args.name, "command": args.command, "aggregate": aggregate}
+    doc = {"name": args.name, "command": args.command,
+           **{k: v for k, v in (("label", args.label), ("knows", args.knows)) if v},
+           "aggregate": aggregate}
     write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
     print(f"wrote {out.relative_to(ROOT)}")
     return 0
@@ -105,6 +176,8 @@ def main(argv=None) -> int:
     add.add_argument("experiment")
     add.add_argument("--name", required=True, type=str)
     add.add_argument("--command", required=True, help="the command that produced it")
+    add.add_argument("--label", default=None, help="its policy's name in a comparison")
+    add.add_argument("--knows", default=None, help="what its policy observes when it acts")
     add.add_argument("--overwrite", action="store_true")
     sub.add_parser("write", help="regenerate the marked tables of README.md and docs/*.md")
     sub.add_parser("check", help="exit 1 if a marked table differs from its results file")
@@ -115,6 +188,8 @@ def main(argv=None) -> int:
         return _add(args)
     if args.action == "write":
         for path in sorted(RESULTS.glob("*.json")):
+            if "aggregate" not in load_result(path.stem):
+                continue  # an oracle's file: no profile
             figure = ROOT / "docs" / "figures" / f"{path.stem}-profile.png"
             profile_plot(load_result(path.stem)["aggregate"], figure)
             print(f"wrote {figure.relative_to(ROOT)}")

@@ -15,7 +15,7 @@ from baselines.configs import (
     save_config,
     tuned_mass_damper,
 )
-from baselines.search import SuiteObjective, search_passive
+from baselines.search import SuiteObjective, oracle_schedule, scenario_optimum, search_passive
 from nes_env.analysis.flutter import flutter_speed
 from nes_env.cli.evaluation import main as baselines_main
 from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollouts
@@ -200,6 +200,22 @@ def test_search_runs_and_never_loses_to_its_seeds(tmp_path):
     assert r.objective >= max(objective.score(c) for n, c in PASSIVE_CONFIGS.items()
                               if n.startswith("paper-5pct"))
     assert r.provenance["budget"]["evaluations"] == r.evaluations
+
+
+def test_the_per_scenario_optimum_is_never_worse_than_its_starts_and_replays():
+    """The oracle schedule's search: the placement held, at least as good as the placement's
+    own settings and as any start given (a learned schedule's choice), and its return is
+    what flying its design gives."""
+    best = resolve_policy("optimized-passive").policy
+    scenarios, _ = load_suite("test")
+    sc = scenarios[5]
+    start = NESParams(mass_ratio=best.mass_ratio, location=best.location, k_n2=2.5e5,
+                      C_y2=0.33)
+    nes, value = scenario_optimum(sc, best, starts=[start], maxiter=2, popsize=3)
+    assert (nes.mass_ratio, nes.location) == (best.mass_ratio, best.location)
+    flown = [r.total_reward for r in passive_rollouts([best, start, nes], [sc] * 3)]
+    assert value == flown[2] and value >= max(flown[:2])
+    assert oracle_schedule([sc], best, starts=[[start]], maxiter=2, popsize=3) == [nes]
 
 
 def test_search_through_a_process_pool():

@@ -61,3 +61,51 @@ def test_a_marker_naming_a_missing_file_or_suite_is_one_clear_error(tmp_path):
     page.write_text(f"<!-- results {name} train -->\n<!-- /results -->\n")
     with pytest.raises(ValueError, match="suite"):
         tables.stale_blocks(pages=[page])
+
+
+def test_a_comparison_puts_each_learned_policy_beside_the_shared_best_passive(tmp_path):
+    tables = _script()
+    source = next((ROOT / "results").glob("*.json"))
+    result = json.loads(source.read_text())
+    agg = result["aggregate"]
+    best = agg["best_passive"]
+    for name, label in (("a", "speed only"), ("b", "with preview")):
+        (tmp_path / f"{name}.json").write_text(json.dumps(
+            {**result, "name": name, "label": label, "knows": f"knows {name}"}))
+    row = agg["suites"]["stress"]["policies"][best]
+    oracle = {"rms_theta": {"iqm": 0.001, "low": 0.0005, "high": 0.002},
+              "return": {"iqm": -0.5, "low": -0.6, "high": -0.4},
+              "failure_rate": {"rate": 0.0, "low": 0.0, "high": 0.1, "failures": 0, "n": 24},
+              "improves_rms_theta": {"probability": 0.99, "low": 0.98, "high": 1.0},
+              "improves_return": {"probability": 0.97, "low": 0.95, "high": 0.99}}
+    (tmp_path / "o.json").write_text(json.dumps(
+        {"name": "o", "label": "the oracle", "knows": "everything", "command": "python x",
+         "suites": {"stress": {"oracle": oracle}}}))
+    table = tables.compare_table(["a", "b", "o"], "stress", tmp_path)
+    rows = [line for line in table.splitlines() if line.startswith("| ")][2:]
+    assert [r.split(" | ")[0] for r in rows] == [
+        f"| {best} (best passive)", f"| speed only, {len(agg['seeds'])} seeds",
+        f"| with preview, {len(agg['seeds'])} seeds", "| the oracle"]
+    # the learned rows' P(better) is the aggregate's P(RL better than the best passive)
+    p = row["rl_improves_rms_theta"]
+    assert f"{p['probability']:.2f} [{p['low']:.2f}, {p['high']:.2f}]" in rows[1]
+    assert rows[0].endswith("| — | — |") and "0.99 [0.98, 1.00]" in rows[3]
+    assert "knows a" in rows[1] and "everything" in rows[3]
+    other = {**result, "aggregate": {**agg, "best_passive": "tmd-5pct"}}
+    (tmp_path / "c.json").write_text(json.dumps(other))
+    with pytest.raises(ValueError, match="best passive"):
+        tables.compare_table(["a", "c"], "stress", tmp_path)
+
+
+@pytest.mark.parametrize(("argv", "name"), [
+    (["--suites", "nope"], "nope"), (["--experiments", "no-such-folder"], "experiments")])
+def test_the_oracle_script_refuses_bad_input_in_one_line(tmp_path, argv, name):
+    import subprocess
+    import sys
+
+    out = tmp_path / "oracle.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "oracle_schedule.py"),
+                           "--out", str(out), *argv], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and name in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()

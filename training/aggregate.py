@@ -48,8 +48,20 @@ from nes_env.plotting import save_figure, subplots
 
 from .report import baseline_evaluation
 
-__all__ = ["AGGREGATE_SUITES", "COMPARED_LAWS", "aggregate_markdown",
-           "aggregate_runs", "headline_table", "profile_plot", "run_metadata", "seed_table"]
+__all__ = [
+    "AGGREGATE_SUITES",
+    "COMPARED_LAWS",
+    "aggregate_markdown",
+    "aggregate_runs",
+    "headline_table",
+    "interval_text",
+    "probability_text",
+    "profile_plot",
+    "rate_text",
+    "run_metadata",
+    "score_matrices",
+    "seed_table",
+]
 
 AGGREGATE_SUITES = ("test-large", "stress")
 COMPARED_LAWS = ("switched-stiffness", "groundhook", "no-nes")
@@ -66,7 +78,7 @@ def _matrix(evals: Sequence[Evaluation], names: Sequence[str], value) -> np.ndar
     return np.array(rows, dtype=float)
 
 
-def _scores(evals: Sequence[Evaluation], names: Sequence[str]) -> dict[str, np.ndarray]:
+def score_matrices(evals: Sequence[Evaluation], names: Sequence[str]) -> dict[str, np.ndarray]:
     """RMS θ, return and failure (1.0 if diverged) as (runs, scenarios) matrices."""
     return {"rms_theta": _matrix(evals, names, lambda e: e.metrics["rms_theta"]),
             "return": _matrix(evals, names, lambda e: e.metrics["return"]),
@@ -177,8 +189,8 @@ def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
             base[name] = baseline_evaluation(name, suite)
             bar.update()
         scenarios = [e.scenario for e in rl[0].episodes]
-        scores = {RL: _scores(rl, scenarios),
-                  **{n: _scores([ev], scenarios) for n, ev in base.items()}}
+        scores = {RL: score_matrices(rl, scenarios),
+                  **{n: score_matrices([ev], scenarios) for n, ev in base.items()}}
         policies = {name: _policy_row(sc, None if name == RL else scores[RL])
                     for name, sc in scores.items()}
         against = {"vs_best_passive": base[best_passive],
@@ -200,16 +212,19 @@ def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
     return out
 
 
-def _ci(d: dict, fmt: str) -> str:
+def interval_text(d: dict, fmt: str) -> str:
+    """An IQM with its interval, as the tables print it."""
     return f"{fmt.format(d['iqm'])} [{fmt.format(d['low'])}, {fmt.format(d['high'])}]"
 
 
-def _rate(d: dict) -> str:
+def rate_text(d: dict) -> str:
+    """A failure rate, its interval and its count, as the tables print it."""
     return (f"{100 * d['rate']:.1f} % [{100 * d['low']:.1f}, {100 * d['high']:.1f}] "
             f"({d['failures']}/{d['n']})")
 
 
-def _prob(d: dict | None) -> str:
+def probability_text(d: dict | None) -> str:
+    """A probability of improvement with its interval ("—" for none)."""
     if d is None:
         return "—"
     return f"{d['probability']:.2f} [{d['low']:.2f}, {d['high']:.2f}]"
@@ -224,10 +239,11 @@ def headline_table(agg: dict, suite: str) -> str:
     for name, row in s["policies"].items():
         label = (f"**RL, {n_seeds} seeds**" if name == RL else
                  f"{name} (best passive)" if name == agg["best_passive"] else name)
-        lines.append(f"| {label} | {_ci(row['rms_theta'], '{:.4f}')} | "
-                     f"{_ci(row['return'], '{:.2f}')} | {_rate(row['failure_rate'])} | "
-                     f"{_prob(row.get('rl_improves_rms_theta'))} | "
-                     f"{_prob(row.get('rl_improves_return'))} |")
+        lines.append(f"| {label} | {interval_text(row['rms_theta'], '{:.4f}')} | "
+                     f"{interval_text(row['return'], '{:.2f}')} | "
+                     f"{rate_text(row['failure_rate'])} | "
+                     f"{probability_text(row.get('rl_improves_rms_theta'))} | "
+                     f"{probability_text(row.get('rl_improves_return'))} |")
     return "\n".join(lines) + "\n"
 
 
@@ -240,7 +256,7 @@ def seed_table(agg: dict, suite: str) -> str:
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in s["per_seed"]:
         cells = [str(r["seed"]), f"{r['return_mean']:.2f} ± {r['return_ci95']:.2f}",
-                 f"{r['rms_theta_mean']:.4f}", _rate(r["failure_rate"])]
+                 f"{r['rms_theta_mean']:.4f}", rate_text(r["failure_rate"])]
         for key in ("vs_best_passive", "vs_switched_stiffness"):
             d, f = r[key]["rms_theta"], r[key]["failures"]
             cells += [f"{d['mean_difference']:+.4f} ± {d['ci95']:.4f} ({d['sign_test_p']:.2g})",

@@ -34,6 +34,7 @@ __all__ = [
     "Rollout",
     "design_choices",
     "evaluate",
+    "evaluation_of",
     "passive_rollouts",
     "policy_rollouts",
     "record_evaluations",
@@ -144,10 +145,20 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
     else:
         rollouts = policy_rollouts(resolved.policy, scenarios, kwargs,
                                    env_id or resolved.env_id)
-    episodes = [episode_metrics(r) for r in rollouts]
     flown_in = {"passive": (SEMI_ACTIVE_ID, dict(env_kwargs or {})),
                 "design": (env_id or resolved.env_id, kwargs)}.get(
         resolved.kind, (env_id or resolved.env_id, kwargs))
-    return Evaluation(name or resolved.name, suite, version, episodes, aggregate(episodes),
-                      rollouts if keep_rollouts else None, kind=resolved.kind,
-                      note=resolved.note, env_id=flown_in[0], env_kwargs=flown_in[1])
+    return evaluation_of(rollouts, name or resolved.name, suite, version, kind=resolved.kind,
+                         keep_rollouts=keep_rollouts, note=resolved.note, env_id=flown_in[0],
+                         env_kwargs=flown_in[1])
+
+
+def evaluation_of(rollouts: Sequence[Rollout], name: str, suite: str, suite_version: int, *,
+                  kind: str, keep_rollouts: bool = False, note: str = "",
+                  env_id: str | None = None, env_kwargs: dict | None = None) -> Evaluation:
+    """The Evaluation of flown rollouts (one per scenario of ``suite``): each episode's
+    metrics and their aggregate — for what is not a policy, e.g. a per-scenario optimum."""
+    episodes = [episode_metrics(r) for r in rollouts]
+    return Evaluation(name, suite, suite_version, episodes, aggregate(episodes),
+                      list(rollouts) if keep_rollouts else None, kind=kind, note=note,
+                      env_id=env_id, env_kwargs=dict(env_kwargs or {}))
