@@ -35,8 +35,9 @@ def pages() -> dict[Path, str]:
     out = {
         DOCS / "airfoil-nes.md": f"{NOTE}# AirfoilNES (`nes_env/AirfoilNES-v1`, `-v0`)\n\n"
                                  f"{_markdown(AirfoilNESEnv.__doc__)}\n",
-        DOCS / "airfoil-nes-design.md": f"{NOTE}# AirfoilNESDesign (`nes_env/AirfoilNESDesign-v2`"
-                                        f", `-v1`, `-v0`)\n\n{_markdown(AirfoilNESDesignEnv.__doc__)}\n",
+        DOCS / "airfoil-nes-design.md": f"{NOTE}# AirfoilNESDesign (`nes_env/AirfoilNESDesign"
+                                        f"-v2`, `-v1`, `-v0`)\n\n"
+                                        f"{_markdown(AirfoilNESDesignEnv.__doc__)}\n",
         DOCS / "vector.md": f"{NOTE}# The native vector env\n\n"
                             f"{_markdown(sys.modules[AirfoilNESVectorEnv.__module__].__doc__)}\n\n"
                             f"{_markdown(AirfoilNESVectorEnv.__doc__)}\n",

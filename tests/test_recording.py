@@ -102,8 +102,17 @@ def test_recorded_series_equal_the_trajectory(recorded):
         np.testing.assert_allclose(ep["geometry"]["section/elastic_axis"][1][:, 1],
                                    -states[:, 0], atol=1e-6)  # EA at −h (z up)
         assert ep["events"][0][2].startswith("gust passed")
+        end = ep["events"][-1]  # the outcome, at the last step
+        assert end[0] == n - 1 and end[2].startswith("end at t = ")
+        assert f"return {sum(d['reward']):.4g}" in end[2]
         if d["info"][-1]["terminated_by"]:
-            assert "terminated" in ep["events"][-1][2] and ep["events"][-1][0] == n - 1
+            assert "terminated" in ep["events"][-2][2] and ep["events"][-2][0] == n - 1
+            assert d["info"][-1]["terminated_by"] in end[2]
+        # what the recording is: its name in the viewer and its settings document
+        seed = [3, 4, 5][k]
+        assert ep["name"] == f"episode {k} · seed {seed} · U = {ep['meta']['speed']:g} m/s"
+        assert f"| speed U | {ep['meta']['speed']:g} m/s |" in ep["settings"]
+        assert "| NES: m2/m1, d, k_n2, C_y2 |" in ep["settings"]
 
 
 def test_summary_rms_matches_the_env(recorded, capsys):
@@ -298,3 +307,99 @@ def test_a_long_episode_streams_in_pieces_and_reads_back_whole(tmp_path, monkeyp
             np.testing.assert_array_equal(a[kind][key][0], b[kind][key][0])
             np.testing.assert_array_equal(a[kind][key][1], b[kind][key][1])
     assert "action/0" in b["series"] and len(b["series"]["action/0"][0]) == rollout.rewards.size
+
+
+def test_one_panel_per_quantity_and_only_panels_with_something_to_show(tmp_path):
+    """Each panel holds one unit (a quantity is never drawn on another's axis); a
+    simulate recording has no reward or action panel, a passive one no actuator-work
+    panel, and the file's blueprint lists only what its episodes show."""
+    from nes_env.integrate import initial_state, simulate
+    from nes_env.params import NESParams, System, wing_preset
+    from nes_env.recording.episode import episode_from_trajectory
+    from nes_env.recording.writer import episode_series, panels
+
+    env = gym.make("nes_env/AirfoilNES-v1", max_episode_steps=60)
+    path = tmp_path / "one.rrd"
+    rec_env = RecordEpisodes(env, path)
+    rec_env.reset(seed=1)
+    for _ in range(60):
+        rec_env.step(rec_env.action_space.sample())
+    rec_env.close()
+    ep = load_episode(path)
+    assert {"wing/theta", "wing/h", "device/nes_stiffness", "device/nes_damping",
+            "reward/return", "energy/power_nes"} <= set(ep["series"])
+
+    system = System(wing_preset("subcritical"), NESParams(0.05, -0.3, 1.5e5, 0.5))
+    traj = simulate(system, 18.8, initial_state(0, 0.05, 0, 0, 0, 0), 0.5)
+    sim = episode_from_trajectory(system, traj, meta={"command": "nes-env simulate"})
+    units = {}
+    for s in episode_series(sim):
+        units.setdefault(s.entity, set()).add(s.unit)
+        assert s.title.endswith(f"[{s.unit}]") or s.unit == "-"
+    assert all(len(u) == 1 for u in units.values())
+    assert units["wing/pitch"] == {"rad"} and units["wing/displacement"] == {"m"}
+    shown = panels(sim)
+    assert not any(e.startswith(("reward", "action")) for e in shown)
+    assert "device/stiffness" in shown and "device/damping" in shown
+    assert "device/energy" not in shown  # no actuator work, no store: nothing to show
+    with RrdRecorder(tmp_path / "sim.rrd") as rec:
+        rec.record(sim)
+    assert rec._panels == shown
+    back = load_episode(tmp_path / "sim.rrd")
+    assert back["name"] == "nes-env simulate · U = 18.8 m/s"
+    assert "| speed U | 18.8 m/s |" in back["settings"]
+    assert back["events"][-1][2].startswith("end at t = 0.500 s: ran to its end")
+
+
+@pytest.mark.slow
+def test_the_web_viewer_shows_a_recording_in_a_real_browser(tmp_path):
+    """As a user opens it: ``rerun FILE --serve-web`` and headless Chromium (Debian's
+    package, driven by Playwright through its executable path). The page logs no error
+    but the offline 404s the script answers for the internet, the viewer receives the
+    recording, and the screenshot is a drawn page, not a blank one."""
+    pytest.importorskip("playwright.sync_api")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "viewer_screenshot", Path(__file__).resolve().parents[1] / "scripts" /
+        "viewer_screenshot.py")
+    viewer = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(viewer)
+    chromium = viewer.find_chromium()
+    if chromium is None:
+        pytest.skip("no Chromium installed (apt-get install chromium)")
+    sim = tmp_path / "sim.rrd"
+    assert cli_main(["simulate", "--speed", "18.8", "--theta0", "0.05", "--duration", "2",
+                     "--record", str(sim)]) == 0
+    shot = tmp_path / "viewer.png"
+    assert viewer.screenshot(sim, shot, chromium=chromium, settle=8.0) == []
+    import matplotlib.image
+
+    pixels = matplotlib.image.imread(shot)
+    assert pixels.shape[:2] == (1000, 1600)
+    assert len(np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)) > 200
+
+
+def test_an_evaluation_of_two_policies_puts_them_side_by_side(tmp_path):
+    from baselines import resolve_policy
+    from nes_env.evaluation.evaluate import evaluate, record_evaluations
+
+    evals = [evaluate(resolve_policy(name), "test", keep_rollouts=True)
+             for name in ("optimized-passive", "paper-5pct-front")]
+    path = record_evaluations(tmp_path / "two.rrd", evals)
+    ids = list_recordings(path)
+    compare = [i for i in ids if i.startswith("compare-")]
+    assert len(ids) == 72 and compare[0] == "compare-test-00-seed-5000" and len(compare) == 24
+    assert len(summarize(path)) == 48  # the episodes, not the comparisons
+    ep = load_episode(path, "compare-test-19-seed-5019")
+    assert ep["name"] == "optimized-passive vs paper-5pct-front · test-19 · seed 5019 · " \
+                        f"U = {evals[0].rollouts[19].start.speed:g} m/s"
+    for ev in evals:  # each policy's series, as its own episode recorded it
+        own = load_episode(path, f"{ev.policy}-test-19-seed-5019")
+        np.testing.assert_array_equal(ep["series"][f"theta/{ev.policy}"][1],
+                                      own["series"]["wing/theta"][1])
+        np.testing.assert_array_equal(ep["series"][f"k_n2/{ev.policy}"][1],
+                                      own["series"]["device/nes_stiffness"][1])
+    assert sorted(e[2].split(":")[0] for e in ep["events"]) == ["optimized-passive",
+                                                                "paper-5pct-front"]
+    assert "policy |" not in ep["settings"] and "| speed U |" in ep["settings"]

@@ -149,7 +149,13 @@ def _cmd_simulate(args: argparse.Namespace) -> dict:
         from ..recording.episode import episode_from_trajectory
 
         with RrdRecorder(record, overwrite=args.overwrite) as rec:
-            rec.record(episode_from_trajectory(system, traj, meta={"integrator": args.integrator}))
+            start = {k: getattr(args, k) for k in ("h0", "theta0", "y20", "h_dot0",
+                                                   "theta_dot0", "y2_dot0") if getattr(args, k)}
+            command = "nes-env simulate " + " ".join(f"--{k.replace('_', '-')} {v:g}"
+                                                     for k, v in start.items())
+            rec.record(episode_from_trajectory(system, traj, meta={
+                "command": command.strip(), "integrator": args.integrator,
+                "dt": args.dt, "duration": args.duration, **start}))
         result["record"] = str(record)
     if not args.json:
         units = {"rms_h": "m", "rms_theta": "rad", "amp_h": "m", "amp_theta": "rad", "t_end": "s"}

@@ -86,12 +86,24 @@ def _jsonable(value):
 
 def record_evaluations(path: str | Path, evaluations: Sequence[Evaluation], *,
                        overwrite: bool = False) -> Path:
-    """One ``.rrd`` file with every episode of several evaluations (same scenarios)."""
+    """One ``.rrd`` file with every episode of several evaluations (same scenarios) and,
+    with more than one, a comparison of each scenario: the policies' episodes side by
+    side in one layout (recording ids ``compare-{scenario}-seed-{seed}``)."""
     from nes_env.recording import RrdRecorder
+    from nes_env.recording.episode import episode_from_rollout
 
     with RrdRecorder(path, overwrite=overwrite) as rec:
         for ev in evaluations:
             ev.record_into(rec)
+        if len(evaluations) > 1:
+            for k, r in enumerate(evaluations[0].rollouts):
+                sc = r.scenario
+                episodes = {ev.policy: episode_from_rollout(
+                    ev.rollouts[k], f"{ev.policy}-{sc.name}",
+                    {"episode": k, "policy": ev.policy}) for ev in evaluations}
+                rec.record_comparison(f"compare-{sc.name}-seed-{sc.seed}",
+                                      f"{' vs '.join(episodes)} · {sc.name} · seed {sc.seed}"
+                                      f" · U = {r.start.speed:g} m/s", episodes)
     return Path(path)
 
 

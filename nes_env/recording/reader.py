@@ -49,9 +49,11 @@ def _unwrap(values: list):
 def load_episode(path: str | Path, recording: str | int = 0) -> dict:
     """One recorded episode as numpy arrays.
 
-    Returns ``{"recording_id", "meta": {...}, "series": {entity: (steps, values)},
-    "geometry": {entity: (steps, array)}, "events": [(step, level, text)]}``; scalar
-    series are keyed by entity path without the leading slash (``"wing/theta"``).
+    Returns ``{"recording_id", "name", "settings", "meta": {...}, "series": {entity:
+    (steps, values)}, "geometry": {entity: (steps, array)}, "events": [(step, level,
+    text)]}``; scalar series are keyed by the entity path's first part and the series'
+    name (``"wing/theta"``); ``name`` is what the viewer lists the recording as, and
+    ``settings`` the episode's settings document (Markdown; "" in older recordings).
     """
     reader = _reader(path)
     stores = reader.recordings()
@@ -66,8 +68,8 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
         if not matches:
             raise KeyError(f"recording = {recording!r} is not in {path}")
         store = matches[0]
-    out: dict = {"recording_id": store.recording_id, "meta": {}, "series": {}, "geometry": {},
-                 "events": []}
+    out: dict = {"recording_id": store.recording_id, "name": "", "settings": "", "meta": {},
+                 "series": {}, "geometry": {}, "events": []}
     parts: dict[str, list] = {}
     labels: dict[str, list[str]] = {}  # entity → its series names (static SeriesLines)
     scalars: list[tuple[str, np.ndarray, np.ndarray]] = []
@@ -78,6 +80,12 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
         if entity == "episode":
             out["meta"] = {n: _unwrap(rb.column(n).to_pylist())[0] for n in names
                            if not n.startswith("rerun.")}
+            continue
+        if entity == "__properties" and "RecordingInfo:name" in names:
+            out["name"] = _unwrap(rb.column("RecordingInfo:name").to_pylist())[0]
+            continue
+        if entity == "episode/settings" and "TextDocument:text" in names:
+            out["settings"] = _unwrap(rb.column("TextDocument:text").to_pylist())[0]
             continue
         if "SeriesLines:names" in names:
             labels[entity] = [str(v) for v in rb.column("SeriesLines:names").to_pylist()[0]]
@@ -113,12 +121,15 @@ def load_episode(path: str | Path, recording: str | int = 0) -> dict:
 
 
 def summarize(path: str | Path) -> list[dict]:
-    """Per recording: episode, seed, speed, length, return, termination and RMS pitch and
-    plunge over the final quarter of the recorded ``wing/theta`` and ``wing/h`` series (the
-    window ``simulate`` and the evaluation measure in)."""
+    """Per episode recording (not the comparisons): episode, seed, speed, length, return,
+    termination and RMS pitch and plunge over the final quarter of the recorded
+    ``wing/theta`` and ``wing/h`` series (the window ``simulate`` and the evaluation
+    measure in)."""
     rows = []
     for rid in list_recordings(path):
         ep = load_episode(path, rid)
+        if rid.startswith("compare-") and not ep["meta"]:
+            continue  # several policies side by side: their episodes are recorded too
         meta = ep["meta"]
         if "wing/theta" not in ep["series"] or "wing/h" not in ep["series"]:
             raise ValueError(f"{path}: recording {rid!r} is not an nes_env episode (no "
