@@ -93,7 +93,9 @@ def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
     for name in names:
         result = load_result(name, folder)
         s = _suite_of(result, name, suite)
-        sources.append(f"`results/{name}.json` (`{result['command']}`)")
+        meta = (result.get("aggregate") or result).get("metadata") or {}
+        sources.append(f"`results/{name}.json` (`{result['command']}`, commit "
+                       f"{meta.get('commit')}, {meta.get('cpu_count')} CPUs)")
         if "aggregate" not in result:  # an oracle's file
             row = s["oracle"]
             lines.append(f"| {result['label']} | {result['knows']} | "

@@ -118,13 +118,31 @@ def episode_from_steps(recording_id: str, system: System, start, control_dt: flo
         meta=episode_meta(start, reason, meta))
 
 
+def task_settings(config) -> dict:
+    """What of a task's configuration a recording shows beside its episode: the wing
+    preset, the device and the disturbance (turbulence only where there is some)."""
+    out = {"wing": config.wing, "actuation": config.actuation}
+    if config.actuation == "self-powered":
+        out.update(storage_efficiency=config.storage_efficiency,
+                   storage_capacity=config.storage_capacity)
+    out["actuator_time_constant"] = config.actuator_time_constant
+    if config.turbulence:
+        out.update(turbulence=config.turbulence,
+                   turbulence_intensity=config.turbulence_intensity,
+                   turbulence_scale=config.turbulence_scale)
+    if config.sensor_noise:
+        out["sensor_noise"] = config.sensor_noise
+    return out
+
+
 def episode_from_rollout(rollout, recording_id: str, meta: dict | None = None) -> EpisodeData:
     """EpisodeData of an evaluation rollout (``python -m baselines evaluate --record``)."""
     from ..tasks.step import termination_reason
 
     sc = rollout.scenario
     reason = termination_reason(rollout.status)
-    meta = {"scenario": sc.name, "seed": sc.seed, **(meta or {})}
+    meta = {"scenario": sc.name, "seed": sc.seed, **task_settings(rollout.config),
+            **(meta or {})}
     return episode_from_steps(recording_id, rollout.system, rollout.start, rollout.control_dt,
                               rollout.states, rollout.infos, rollout.actions, reason, False,
                               meta)

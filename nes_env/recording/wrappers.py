@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorWrapper
 
 from ..tasks.step import INFO
-from .episode import episode_from_steps
+from .episode import episode_from_steps, task_settings
 from .writer import RrdRecorder
 
 __all__ = ["RecordEpisodes", "RecordVectorEpisodes"]
@@ -57,7 +57,8 @@ class RecordEpisodes(gym.Wrapper):
     def _record(self, states, rows, actions, reason: str, truncated: bool, seed) -> None:
         raw = self.env.unwrapped
         rid = f"{self.prefix}episode-{self.episode_index:04d}-seed-{seed}"
-        meta = {"episode": self.episode_index, "seed": seed, "truncated": truncated}
+        meta = {"episode": self.episode_index, "seed": seed, "truncated": truncated,
+                **task_settings(raw.config)}
         start = raw.episode_start
         system = raw.episode_system
         self.recorder.record(episode_from_steps(rid, system, start, raw.config.control_dt,
@@ -158,7 +159,8 @@ class RecordVectorEpisodes(VectorWrapper):
         states, rows, acts, start, system, seed, config = self._buffers[i]
         k = int(self._episodes[i])
         rid = f"{self.prefix}env-{i:04d}-episode-{k:04d}-seed-{seed}"
-        meta = {"episode": k, "env_index": i, "seed": seed, "truncated": truncated}
+        meta = {"episode": k, "env_index": i, "seed": seed, "truncated": truncated,
+                **task_settings(config)}
         self.recorder.record(episode_from_steps(rid, system, start, config.control_dt, states,
                                                 rows, acts, reason, truncated, meta))
         self._episodes[i] += 1
