@@ -438,23 +438,10 @@ class RrdRecorder:
         self.recording_ids: list[str] = []
 
     def record(self, ep: EpisodeData) -> None:
-        import rerun as rr
-
-        if self._closed:
-            raise RuntimeError("the recorder is closed")
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=ep.recording_id,
-                                 send_properties=False)
+        """One episode as one recording."""
         shown = panels(ep)
-        if self.path is not None:
-            # the file's blueprint (written first, on close) shows what any episode shows
-            self._panels.update(shown)
-            part = Path(self._tmp.name) / f"{len(self._parts) + 1:06d}.rrd"
-            rec.save(part)
-            self._parts.append(part)
-        elif self.connect is not None:
-            rec.connect_grpc(self.connect, default_blueprint=blueprint(shown))
-        else:
-            rec.spawn(default_blueprint=blueprint(shown))
+        rec = self._open(APPLICATION_ID, ep.recording_id, blueprint(shown))
+        self._panels.update(shown)  # the file's blueprint shows what any episode shows
         write_episode(rec, ep)
         rec.disconnect()  # flushes
         self.recording_ids.append(ep.recording_id)
@@ -463,25 +450,31 @@ class RrdRecorder:
                           episodes: dict[str, EpisodeData]) -> None:
         """One recording of several policies' episodes of one scenario side by side
         (``episodes``: {policy name: its episode}), for the viewer's comparison layout."""
+        shown = comparison_panels(episodes)
+        rec = self._open(COMPARE_APPLICATION_ID, recording_id, comparison_blueprint(shown))
+        self._compare_panels.update(shown)
+        write_comparison(rec, title, episodes)
+        rec.disconnect()
+        self.recording_ids.append(recording_id)
+
+    def _open(self, application_id: str, recording_id: str, live_blueprint):
+        """A stream for one recording: to a part of the file (its blueprint is written on
+        close, from every recording's panels), or to the viewer with ``live_blueprint``."""
         import rerun as rr
 
         if self._closed:
             raise RuntimeError("the recorder is closed")
-        rec = rr.RecordingStream(COMPARE_APPLICATION_ID, recording_id=recording_id,
+        rec = rr.RecordingStream(application_id, recording_id=recording_id,
                                  send_properties=False)
-        shown = comparison_panels(episodes)
         if self.path is not None:
-            self._compare_panels.update(shown)
             part = Path(self._tmp.name) / f"{len(self._parts) + 1:06d}.rrd"
             rec.save(part)
             self._parts.append(part)
         elif self.connect is not None:
-            rec.connect_grpc(self.connect, default_blueprint=comparison_blueprint(shown))
+            rec.connect_grpc(self.connect, default_blueprint=live_blueprint)
         else:
-            rec.spawn(default_blueprint=comparison_blueprint(shown))
-        write_comparison(rec, title, episodes)
-        rec.disconnect()
-        self.recording_ids.append(recording_id)
+            rec.spawn(default_blueprint=live_blueprint)
+        return rec
 
     def close(self) -> Path | None:
         """Write the file (merging the episodes' recordings); returns its path."""
