@@ -26,10 +26,12 @@ def test_every_marked_table_equals_its_results_file():
     headline = list(tables.BLOCK.finditer(readme))
     assert headline, "the README's headline table is generated from a results file"
     for m in headline:
-        result = tables.load_result(m["name"])
-        meta = result["aggregate"]["metadata"]
-        assert meta["commit"] and meta["cpu_count"] and meta["packages"]["torch"]
-        assert meta["wall_seconds"] is not None and result["command"].startswith("python ")
+        for name in m["name"].split(","):  # a comparison names several files
+            result = tables.load_result(name)
+            meta = (result.get("aggregate") or result)["metadata"]
+            assert meta["commit"] and meta["cpu_count"] and meta["packages"]["torch"]
+            assert meta["wall_seconds"] is not None
+            assert result["command"].startswith("python ")
     assert tables.stale_blocks() == []
 
 
