@@ -65,6 +65,25 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     assert "assumed" in bare.note and "no observation normalisation" in bare.note
 
 
+@pytest.mark.slow
+def test_rl_zoo3_trains_both_design_versions_from_one_entry(tmp_path):
+    """sac.yml gives v1 (gust preview) the v2 entry's hyperparameters by a YAML alias; the
+    zoo trains both, and the v2 run (told the speed: a 4-entry observation) is evaluated
+    through the protocol in its own task."""
+    logs = tmp_path / "logs"
+    for env_id in ("nes_env/AirfoilNESDesign-v2", "nes_env/AirfoilNESDesign-v1"):
+        _zoo("rl_zoo3.train", "--algo", "sac", "--env", env_id, "--gym-packages", "nes_env",
+             "-conf", str(HYPERPARAMS / "sac.yml"), "-n", "120", "--eval-freq", "-1", "-f",
+             str(logs), "--seed", "0", "--vec-env", "dummy", "--verbose", "0", "-params",
+             "learning_starts:40", "batch_size:32", cwd=tmp_path)
+    v2 = resolve_policy(logs / "sac" / "nes_env-AirfoilNESDesign-v2_1")
+    v1 = resolve_policy(logs / "sac" / "nes_env-AirfoilNESDesign-v1_1")
+    assert (v2.kind, v2.env_id, v1.env_id) == ("design", "nes_env/AirfoilNESDesign-v2",
+                                               "nes_env/AirfoilNESDesign-v1")
+    ev = evaluate(v2, "test")
+    assert ev.kind == "design" and ev.aggregate["n"] == 24 and ev.note == ""
+
+
 def test_hyperparameter_files_place_the_nes_where_the_best_passive_design_is():
     """The zoo cannot expand a configuration name, so the files spell the placement out:
     it must stay equal to the shipped optimized-passive configuration."""
