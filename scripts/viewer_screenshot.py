@@ -120,7 +120,7 @@ def screenshot(recording: Path, out: Path | None, *, chromium: str, width: int =
                               f"(responses: {served})")
             if out is not None:  # the temporary file keeps the suffix
                 with atomic_output(out, overwrite=overwrite, name="out") as tmp:
-                    page.screenshot(path=str(tmp))
+                    page.screenshot(path=str(tmp), timeout=120_000)  # software GL is slow
             browser.close()
     finally:
         proc.terminate()

@@ -66,13 +66,19 @@ class Evaluation:
 
     def record_into(self, recorder) -> None:
         """Send every evaluated episode to an open :class:`~nes_env.recording.RrdRecorder`."""
+        for ep in self.episode_data():
+            recorder.record(ep)
+
+    def episode_data(self) -> list:
+        """Each evaluated episode as :class:`~nes_env.recording.episode.EpisodeData`
+        (recording id ``{policy}-{scenario}-seed-{seed}``)."""
         from nes_env.recording.episode import episode_from_rollout
 
         if self.rollouts is None:
             raise ValueError("this evaluation kept no rollouts: evaluate(..., keep_rollouts=True)")
-        for k, r in enumerate(self.rollouts):
-            rid = f"{self.policy}-{r.scenario.name}-seed-{r.scenario.seed}"
-            recorder.record(episode_from_rollout(r, rid, {"episode": k, "policy": self.policy}))
+        return [episode_from_rollout(r, f"{self.policy}-{r.scenario.name}-seed-{r.scenario.seed}",
+                                     {"episode": k, "policy": self.policy})
+                for k, r in enumerate(self.rollouts)]
 
 
 def _jsonable(value):
@@ -90,17 +96,16 @@ def record_evaluations(path: str | Path, evaluations: Sequence[Evaluation], *,
     with more than one, a comparison of each scenario: the policies' episodes side by
     side in one layout (recording ids ``compare-{scenario}-seed-{seed}``)."""
     from nes_env.recording import RrdRecorder
-    from nes_env.recording.episode import episode_from_rollout
 
+    data = [ev.episode_data() for ev in evaluations]  # made once, recorded and compared
     with RrdRecorder(path, overwrite=overwrite) as rec:
-        for ev in evaluations:
-            ev.record_into(rec)
+        for episodes in data:
+            for ep in episodes:
+                rec.record(ep)
         if len(evaluations) > 1:
             for k, r in enumerate(evaluations[0].rollouts):
                 sc = r.scenario
-                episodes = {ev.policy: episode_from_rollout(
-                    ev.rollouts[k], f"{ev.policy}-{sc.name}",
-                    {"episode": k, "policy": ev.policy}) for ev in evaluations}
+                episodes = {ev.policy: eps[k] for ev, eps in zip(evaluations, data, strict=True)}
                 rec.record_comparison(f"compare-{sc.name}-seed-{sc.seed}",
                                       f"{' vs '.join(episodes)} · {sc.name} · seed {sc.seed}"
                                       f" · U = {r.start.speed:g} m/s", episodes)

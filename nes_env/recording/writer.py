@@ -36,7 +36,6 @@ __all__ = [
     "comparison_blueprint",
     "comparison_panels",
     "episode_series",
-    "info_series",
     "panels",
     "recording_name",
     "require_rerun",
@@ -132,12 +131,6 @@ def episode_series(ep: EpisodeData) -> list[Series]:
             out.append(Series("reward/return", ("return",),
                               np.cumsum(ep.reward)[:, None], "-"))
     return out
-
-
-def info_series(ep: EpisodeData) -> list[tuple[str, list[str], np.ndarray]]:
-    """(entity, series labels, values (n, m)) of the episode's info values."""
-    return [(s.entity, list(s.labels), s.values) for s in episode_series(ep)
-            if s.entity.split("/")[0] != "wing"]
 
 
 def require_rerun():
@@ -284,7 +277,7 @@ def write_comparison(rec, title: str, episodes: dict[str, EpisodeData]) -> None:
     # the scenario's settings (the first episode's, less what differs between policies)
     common = replace(first, meta={k: v for k, v in first.meta.items() if k not in
                                   ("policy", "episode", "termination", "truncated")})
-    text = settings_markdown(common).replace(f"## {recording_name(common)}", f"## {title}")
+    text = settings_markdown(common, title)
     rec.send_columns("episode/settings", indexes=[], columns=rr.TextDocument.columns(
         text=[text + "\npolicies: " + ", ".join(episodes) + " (the NES row: the first's)\n"],
         media_type=["text/markdown"]))
@@ -323,9 +316,10 @@ def recording_name(ep: EpisodeData) -> str:
     return " · ".join(p for p in parts if p)
 
 
-def settings_markdown(ep: EpisodeData) -> str:
-    """The episode's settings as a Markdown table: flight, gust, wing, NES, the rest of
-    its static values (device, seed, policy, ...)."""
+def settings_markdown(ep: EpisodeData, title: str | None = None) -> str:
+    """The episode's settings as a Markdown table under ``title`` (default: the
+    recording's name): flight, gust, wing, NES, the rest of its static values (device,
+    seed, policy, ...)."""
     w, nes = ep.system.wing, ep.system.nes
     rows = [("speed U", f"{ep.speed:g} m/s")]
     m = dict(ep.meta)
@@ -345,7 +339,7 @@ def settings_markdown(ep: EpisodeData) -> str:
     rows += [(k.replace("_", " "), f"{v:.6g}" if isinstance(v, float) else str(v))
              for k, v in m.items() if v is not None and v != ""]
     table = "\n".join(f"| {k} | {v} |" for k, v in rows)
-    return f"## {recording_name(ep)}\n\n| setting | value |\n| --- | --- |\n{table}\n"
+    return f"## {title or recording_name(ep)}\n\n| setting | value |\n| --- | --- |\n{table}\n"
 
 
 def outcome_text(ep: EpisodeData) -> str:
@@ -440,7 +434,7 @@ class RrdRecorder:
     def record(self, ep: EpisodeData) -> None:
         """One episode as one recording."""
         shown = panels(ep)
-        rec = self._open(APPLICATION_ID, ep.recording_id, blueprint(shown))
+        rec = self._open(APPLICATION_ID, ep.recording_id, lambda: blueprint(shown))
         self._panels.update(shown)  # the file's blueprint shows what any episode shows
         write_episode(rec, ep)
         rec.disconnect()  # flushes
@@ -451,7 +445,8 @@ class RrdRecorder:
         """One recording of several policies' episodes of one scenario side by side
         (``episodes``: {policy name: its episode}), for the viewer's comparison layout."""
         shown = comparison_panels(episodes)
-        rec = self._open(COMPARE_APPLICATION_ID, recording_id, comparison_blueprint(shown))
+        rec = self._open(COMPARE_APPLICATION_ID, recording_id,
+                         lambda: comparison_blueprint(shown))
         self._compare_panels.update(shown)
         write_comparison(rec, title, episodes)
         rec.disconnect()
@@ -459,7 +454,8 @@ class RrdRecorder:
 
     def _open(self, application_id: str, recording_id: str, live_blueprint):
         """A stream for one recording: to a part of the file (its blueprint is written on
-        close, from every recording's panels), or to the viewer with ``live_blueprint``."""
+        close, from every recording's panels), or to the viewer with ``live_blueprint()``
+        (made only then)."""
         import rerun as rr
 
         if self._closed:
@@ -471,9 +467,9 @@ class RrdRecorder:
             rec.save(part)
             self._parts.append(part)
         elif self.connect is not None:
-            rec.connect_grpc(self.connect, default_blueprint=live_blueprint)
+            rec.connect_grpc(self.connect, default_blueprint=live_blueprint())
         else:
-            rec.spawn(default_blueprint=live_blueprint)
+            rec.spawn(default_blueprint=live_blueprint())
         return rec
 
     def close(self) -> Path | None:
