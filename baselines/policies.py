@@ -3,6 +3,8 @@
 
 - a passive NES (``NESParams``, a configuration name, a configuration ``.json``);
 - a classical semi-active law (a name, a law ``.json``): :mod:`baselines.semi_active`;
+- ``"mpc"``: model-predictive control with a perfect model, at its default settings
+  (:mod:`baselines.mpc`; a yardstick: it knows the whole state);
 - a training run folder (``train.py``'s, with ``config.json``): its best model, its
   observation normalisation, its env id and keywords, so it scores what ``results.md``
   says; or an rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``), read the same way;
@@ -97,16 +99,25 @@ def _zoo_folder(folder: Path, model_path: Path | None = None,
     return policy_from_model(model, norm, f"zoo-{algo}", env_id, env_kwargs)
 
 
+def _no_normalisation(normalisation) -> None:
+    if normalisation is not None:
+        raise ParameterError("normalization", str(normalisation), "given only with a model "
+                             "(a run folder, an rl_zoo3 folder, a .zip)")
+
+
 def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedPolicy:
     """Any policy the evaluation takes (see the module docstring), resolved.
     ``normalisation``: a VecNormalize file for a model's observations (instead of the one
     its run or experiment folder holds)."""
     if isinstance(policy, ResolvedPolicy | NESParams | DesignPolicy) or (
             callable(policy) and not isinstance(policy, str | Path)):
-        if normalisation is not None:
-            raise ParameterError("normalization", str(normalisation), "given only with a "
-                                 "model (a run folder, an rl_zoo3 folder, a .zip)")
+        _no_normalisation(normalisation)
         return as_policy(policy)
+    if str(policy) == "mpc":
+        from .mpc import MPCController
+
+        _no_normalisation(normalisation)
+        return as_policy(MPCController())
     path = Path(str(policy))
     norm_path = None
     if normalisation is not None:
@@ -136,9 +147,7 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
                 f"{SEMI_ACTIVE_ID} with its default keywords and {said}")
         norm = load_normaliser(norm_path) if norm_path else None
         return policy_from_model(load_model(path), norm, path.stem, SEMI_ACTIVE_ID, {}, note)
-    if normalisation is not None:
-        raise ParameterError("normalization", str(normalisation), "given only with a model "
-                             "(a run folder, an rl_zoo3 folder, a .zip)")
+    _no_normalisation(normalisation)
     cfg = load_config(path) if path.suffix == ".json" else named_config(str(policy))
     if cfg["kind"] == "law":
         from .semi_active import law_from_config

@@ -27,6 +27,7 @@ __all__ = [
     "ParameterError",
     "System",
     "WingParams",
+    "check_count",
     "check_value",
     "interval_text",
     "wing_preset",
@@ -69,6 +70,15 @@ def check_value(name: str, value: object, *, low: float = -math.inf, high: float
         raise ParameterError(name, value, "finite " + interval_text(low, high, low_open,
                                                                     high_open), unit)
     return x
+
+
+def check_count(name: str, value: object, low: int = 1, high: float = 10**12) -> int:
+    """``value`` as an int, or ParameterError unless it is an integer (not a bool or a
+    float) in [low, high]."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) \
+            or not low <= value <= high:
+        raise ParameterError(name, value, f"an integer in [{low:g}, {high:g}]")
+    return int(value)
 
 
 @dataclass(frozen=True)

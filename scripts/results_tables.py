@@ -9,6 +9,13 @@ that produced it. A Markdown page marks where a table of it goes::
     ... (generated: do not edit) ...
     <!-- /results -->
 
+where the device's limits are set beside every policy (``scripts/device_limits.py``: MPC,
+the per-episode optimum, the share of the achievable improvement each policy captures)::
+
+    <!-- results-limits NAME SUITE -->
+    ...
+    <!-- /results -->
+
 and where several experiments are compared on one suite — each one's learned policy beside
 the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
 with what it knows when it acts::
@@ -55,7 +62,8 @@ from training.aggregate import (  # noqa: E402
 
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
-BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)? (?P<name>[\w.,-]+) "
+BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)? "
+                   r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
 PASSIVE_KNOWS = "nothing: one design for every flight"
@@ -120,8 +128,34 @@ def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
             + " by `python scripts/results_tables.py write`._\n")
 
 
+def _share(x) -> str:
+    return "–" if x is None else f"{x:.2f}"
+
+
+def limits_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A device-limits file's rows on one suite (scripts/device_limits.py)."""
+    result = load_result(name, folder)
+    s = _suite_of(result, name, suite)
+    lines = ["| policy | knows when it acts | IQM RMS θ [rad] | IQM return | failure rate | "
+             "P(better than best passive): RMS θ | P(better than best passive): return | "
+             "share captured: mean return | share captured: IQM RMS θ |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for row in s["rows"]:
+        label = row["label"] + (f", {row['runs']} seeds" if row["runs"] > 1 else "")
+        lines.append(f"| {label} | {row['knows']} | "
+                     f"{_cells(row, (row['improves_rms_theta'], row['improves_return']))} | "
+                     f"{_share(row['captured_return'])} | {_share(row['captured_rms_theta'])} |")
+    meta = result["metadata"]
+    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
+            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
+            f"CPUs; MPC {s['mpc_seconds']} s, oracle {s['oracle_seconds']} s for the "
+            f"{s['episodes']} episodes) by `python scripts/results_tables.py write`._\n")
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
     """The table a marker asks for, from its results file(s)."""
+    if match["limits"]:
+        return limits_table(match["name"], match["suite"], folder)
     if match["compare"]:
         return compare_table(match["name"].split(","), match["suite"], folder)
     result = load_result(match["name"], folder)
@@ -150,6 +184,7 @@ def stale_blocks(pages=PAGES, folder: Path = RESULTS) -> list[str]:
             if m["body"] != render(m, folder):
                 out.append(f"{page.relative_to(ROOT)}: {m['name']} {m['suite']}"
                            + (" (compare)" if m["compare"] else "")
+                           + (" (limits)" if m["limits"] else "")
                            + (" per-seed" if m["seeds"] else ""))
     return out
 
@@ -191,7 +226,7 @@ def main(argv=None) -> int:
     if args.action == "write":
         for path in sorted(RESULTS.glob("*.json")):
             if "aggregate" not in load_result(path.stem):
-                continue  # an oracle's file: no profile
+                continue  # an oracle's or a device-limits file: no profile
             figure = ROOT / "docs" / "figures" / f"{path.stem}-profile.png"
             profile_plot(load_result(path.stem)["aggregate"], figure)
             print(f"wrote {figure.relative_to(ROOT)}")

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
-from nes_env.params import ParameterError
+from nes_env.params import ParameterError, check_count
 
 __all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_N_ENVS", "MAX_TORCH_THREADS", "TRAIN_SECTION",
            "RunConfig",
@@ -110,12 +110,6 @@ def _merge(entry: dict, override: dict) -> dict:
     return out
 
 
-def _count(name: str, value, low: int = 1, high: int = 10**12) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ParameterError(name, value, f"an integer in [{low}, {high:.0e}]")
-    return value
-
-
 def build_config(*, algo: str | None, env: str, seed: int, device: str, timesteps: int | None,
                  n_envs: int | None, quick: bool, variant: str | None = None,
                  hyperparams_dir: Path | None = None, torch_threads: int = 1) -> RunConfig:
@@ -124,8 +118,8 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     algo = algo or DEFAULT_ALGO[env]
     if algo not in ALGOS:
         raise ParameterError("algo", algo, "one of " + ", ".join(ALGOS))
-    _count("seed", seed, 0, 2**32 - 1)
-    _count("torch_threads", torch_threads, 1, MAX_TORCH_THREADS)
+    check_count("seed", seed, 0, 2**32 - 1)
+    check_count("torch_threads", torch_threads, 1, MAX_TORCH_THREADS)
     hp, options, path = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
     variants = options.get("variants") or {}
     if variant is not None:
@@ -136,9 +130,9 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     if quick:
         hp = _merge(hp, options.get("quick") or {})
     if timesteps is not None:
-        hp["n_timesteps"] = _count("timesteps", timesteps)
+        hp["n_timesteps"] = check_count("timesteps", timesteps)
     if n_envs is not None:
-        hp["n_envs"] = _count("n_envs", n_envs, 1, MAX_N_ENVS)
+        hp["n_envs"] = check_count("n_envs", n_envs, 1, MAX_N_ENVS)
     quick_train = (options.get("quick") or {}) if quick else {}
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     for key in _TRAIN_KEYS:

@@ -5,7 +5,10 @@ A policy is one of three kinds:
 - ``"passive"``: an :class:`~nes_env.params.NESParams` held fixed (nothing tunable);
 - ``"design"``: a :class:`DesignPolicy`, flight-condition observations → NES designs;
 - ``"semi-active"``: a batch callable ``obs (N, n_obs) → actions (N, k)`` acting in a
-  semi-active env id with its keyword arguments.
+  semi-active env id with its keyword arguments; or a *model-based* one (attribute
+  ``uses_model = True``, e.g. the model-predictive controller), which plans with the task's
+  own rows and is called ``policy.act(obs, batch)`` with the
+  :class:`~nes_env.tasks.batch.TaskBatch` it acts in (:func:`act` dispatches).
 
 :class:`ResolvedPolicy` carries the kind, the env it acts in and what was assumed to get
 there. :func:`as_policy` turns policy *objects* into one; names and files (a passive
@@ -25,7 +28,7 @@ from ..params import NESParams, ParameterError
 from ..tasks.config import OUT_OF_LAB
 from . import DESIGN_ID, SEMI_ACTIVE_ID
 
-__all__ = ["DesignPolicy", "ResolvedPolicy", "as_policy"]
+__all__ = ["DesignPolicy", "ResolvedPolicy", "act", "as_policy"]
 
 
 class DesignPolicy:
@@ -60,6 +63,15 @@ class ResolvedPolicy:
         delay, its own sensor chain, stay)."""
         own = {k: v for k, v in self.env_kwargs.items() if k not in OUT_OF_LAB}
         return {**own, **(env_kwargs or {})}
+
+
+def act(policy, obs: np.ndarray, batch) -> np.ndarray:
+    """A semi-active policy's actions for the batch's observations: ``policy(obs)``, or
+    ``policy.act(obs, batch)`` for a model-based policy (which reads the rows of ``batch``,
+    a :class:`~nes_env.tasks.batch.TaskBatch`, and must not change them)."""
+    if getattr(policy, "uses_model", False):
+        return policy.act(obs, batch)
+    return policy(obs)
 
 
 def as_policy(policy) -> ResolvedPolicy:

@@ -26,6 +26,7 @@ Besides the single env's info keys, the vector infos carry ``state``: the physic
 
 from __future__ import annotations
 
+import copy
 import inspect
 from typing import Any
 
@@ -34,7 +35,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..params import ParameterError, check_value
+from ..params import ParameterError, check_count
 from ..tasks.batch import TaskBatch
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
@@ -50,12 +51,6 @@ __all__ = ["AirfoilNESVectorEnv"]
 # Sub-envs one vector env may hold: each keeps its own generator, episode start and
 # disturbance, about 30 µs and a few kB to make; 65,536 take a few seconds and ~0.5 GB.
 MAX_NUM_ENVS = 65_536
-
-
-def _count(name: str, value, high: float) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ParameterError(name, value, f"an integer in [1, {high:g}]")
-    return int(check_value(name, value, low=1.0, high=high))
 
 
 class AirfoilNESVectorEnv(VectorEnv):
@@ -79,8 +74,8 @@ class AirfoilNESVectorEnv(VectorEnv):
             raise ParameterError("autoreset_mode", autoreset_mode,
                                  "AutoresetMode.SAME_STEP or AutoresetMode.NEXT_STEP")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.num_envs = _count("num_envs", num_envs, MAX_NUM_ENVS)
-        self.max_episode_steps = _count("max_episode_steps", max_episode_steps, 1e9)
+        self.num_envs = check_count("num_envs", num_envs, 1, MAX_NUM_ENVS)
+        self.max_episode_steps = check_count("max_episode_steps", max_episode_steps, 1, 1e9)
         self.config = EnvConfig.from_kwargs(**kwargs)
         check_tunable_start(self.config)
         self.tunable = self.config.tunable
@@ -240,6 +235,20 @@ class AirfoilNESVectorEnv(VectorEnv):
             frames.append(render_section(self.config.system(s.nes_mass_ratio, s.nes_location),
                                          self._states[i]))
         return tuple(frames)
+
+    def future_gusts(self, i: int, n_steps: int) -> np.ndarray:
+        """Sub-env i's gust velocity w_g [m/s] at the RK4 half steps of its next ``n_steps``
+        control steps (2 n_sub n_steps + 1 samples; empty in calm air), from a copy of its
+        disturbance (the env itself is not advanced). Foreknowledge: what a clairvoyant
+        per-episode optimum may use, never a policy."""
+        if self._disturbances[i] is None or not self._disturbances[i]:
+            return np.empty(0)
+        return copy.deepcopy(self._disturbances[i]).ahead(int(self._steps[i]), n_steps)
+
+    @property
+    def task_batch(self) -> TaskBatch:
+        """The rows the sub-envs fly (read only): what a model-based policy plans with."""
+        return self._batch
 
     def episode_start(self, i: int):
         """The :class:`~nes_env.tasks.episode.EpisodeStart` of sub-env i's current episode."""

@@ -44,6 +44,7 @@ from gymnasium.utils import seeding
 from nes_env.analysis.bifurcation import SweepPoint, classify_window, sweep_chains
 from nes_env.analysis.figures import BifurcationDiagram
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.envs.policy import act as policy_act
 from nes_env.envs.policy import as_policy
 from nes_env.params import ParameterError
 from nes_env.sb3.acting import one_torch_thread
@@ -149,7 +150,7 @@ class _Loop:
         records = np.zeros((n, n_window + 1, 3))
         for t in range(n_settle + n_window):
             actions = self.no_action if self.act is None else np.asarray(
-                self.act(batch.obs), dtype=np.float64).reshape(n, self.k)
+                policy_act(self.act, batch.obs, batch), dtype=np.float64).reshape(n, self.k)
             batch.step(actions, alive)
             alive &= batch.status == 0
             r = t - n_settle + 1  # the window's row this step ends on (0: its start)

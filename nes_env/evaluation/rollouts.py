@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.envs.policy import act as policy_act
 from nes_env.envs.vector import AirfoilNESVectorEnv
 from nes_env.params import NESParams, System
 from nes_env.tasks.config import EnvConfig
@@ -27,7 +28,7 @@ from nes_env.tasks.step import INFO, status_code
 
 from .suites import Scenario
 
-__all__ = ["Rollout", "passive_rollouts", "policy_rollouts"]
+__all__ = ["Rollout", "passive_rollouts", "policy_rollouts", "scenario_batches"]
 
 
 @dataclass
@@ -116,19 +117,14 @@ def passive_rollouts(nes: NESParams | Sequence[NESParams], scenarios: Sequence[S
     return out
 
 
-def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Sequence[Scenario],
-                    env_kwargs: dict | None = None, env_id: str = SEMI_ACTIVE_ID
-                    ) -> list[Rollout]:
-    """Run an active policy in the semi-active task ``env_id`` on every scenario at once.
-
-    The scenarios of one wing and duration run side by side in the native vector env (seed
-    and reset options from each scenario; NES placement and every other setting from
-    ``env_kwargs`` and the id's registered keywords), so ``policy`` receives a batch of
-    observations (N, n_obs) and returns actions broadcastable to (N, k). Each episode ends
-    at its first termination or after its duration; sub-env i reproduces the single env.
-    """
+def scenario_batches(scenarios: Sequence[Scenario], env_kwargs: dict | None = None,
+                     env_id: str = SEMI_ACTIVE_ID):
+    """The scenarios in the semi-active task ``env_id``, reset side by side in native vector
+    envs: yields (indices into ``scenarios``, the vector env after its reset, its config,
+    the scenarios' control steps, the reset's (obs, info)) for each group of one wing and
+    duration. Sub-env j of a group is seeded and reset with its scenario's seed and
+    options (so it reproduces the single env); the terminal cost counts to the duration."""
     env_kwargs = dict(env_kwargs or {})
-    out: list[Rollout | None] = [None] * len(scenarios)
     groups: dict[tuple, list[int]] = {}
     for i, sc in enumerate(scenarios):
         key = (repr(sorted(sc.env_kwargs().items())), sc.duration)
@@ -140,8 +136,29 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
         # a task of n_ctrl steps: the terminal cost counts to them (unless set)
         venv = AirfoilNESVectorEnv(num_envs=len(idx), max_episode_steps=n_ctrl, **{
             **kwargs, "horizon_steps": kwargs.get("horizon_steps") or n_ctrl})
-        obs, info = venv.reset(seed=[scenarios[i].seed for i in idx],
-                               options=[scenarios[i].options() for i in idx])
+        reset = venv.reset(seed=[scenarios[i].seed for i in idx],
+                           options=[scenarios[i].options() for i in idx])
+        yield idx, venv, venv.config, n_ctrl, reset
+
+
+def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Sequence[Scenario],
+                    env_kwargs: dict | None = None, env_id: str = SEMI_ACTIVE_ID
+                    ) -> list[Rollout]:
+    """Run an active policy in the semi-active task ``env_id`` on every scenario at once.
+
+    The scenarios of one wing and duration run side by side in the native vector env
+    (:func:`scenario_batches`: seed and reset options from each scenario; NES placement and
+    every other setting from ``env_kwargs`` and the id's registered keywords), so ``policy``
+    receives a batch of observations (N, n_obs) and returns actions broadcastable to (N, k).
+    Each episode ends at its first termination or after its duration; sub-env i reproduces
+    the single env. A model-based policy (``uses_model``) plans with the vector env's rows
+    (:func:`nes_env.envs.policy.act`), reset before each group.
+    """
+    out: list[Rollout | None] = [None] * len(scenarios)
+    for idx, venv, cfg, n_ctrl, (obs, info) in scenario_batches(scenarios, env_kwargs,
+                                                                env_id):
+        if getattr(policy, "uses_model", False):  # a planner starts afresh
+            policy.reset()
         n = len(idx)
         starts = [venv.episode_start(j) for j in range(n)]
         # (steps + 1, n, ...) records, filled a whole batch at a time
@@ -154,7 +171,8 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
         length = np.full(n, n_ctrl)
         running = np.ones(n, dtype=bool)
         for t in range(1, n_ctrl + 1):
-            act = np.broadcast_to(np.asarray(policy(obs), dtype=np.float32),
+            act = np.broadcast_to(np.asarray(policy_act(policy, obs, venv.task_batch),
+                                             dtype=np.float32),
                                   venv.action_space.shape)
             obs, r, terminated, truncated, step_info = venv.step(act)
             done = terminated | truncated

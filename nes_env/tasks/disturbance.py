@@ -51,6 +51,12 @@ class Disturbance:
             w += self.schedule(np.arange(lo, hi) * self.half_dt)
         return w
 
+    def ahead(self, first: int, n_steps: int) -> np.ndarray:
+        """The half-step samples of control steps ``first`` … ``first + n_steps − 1`` in one
+        array (2 n_sub n_steps + 1; each step's last sample is the next one's first)."""
+        return np.concatenate([*(self.samples(first + t)[:-1] for t in range(n_steps)),
+                               self.samples(first + n_steps - 1)[-1:]])
+
     def value(self, step: int) -> float:
         """w_g at the end of control step ``step`` − 1 (at the start of ``step``)."""
         return float(self.samples(step)[0]) if self else 0.0
@@ -61,7 +67,4 @@ def response_gust(config, speed: float, rng: np.random.Generator, n_steps: int) 
     control steps — the same numbers an env episode with this generator would use — or an
     empty array in calm air."""
     d = Disturbance(config, speed, rng)
-    if not d:
-        return np.empty(0)
-    return np.concatenate([*(d.samples(k)[:-1] for k in range(n_steps)),
-                           d.samples(n_steps - 1)[-1:]])
+    return d.ahead(0, n_steps) if d else np.empty(0)

@@ -1,0 +1,171 @@
+"""Model-predictive control of the NES with a perfect model: how good the device could be.
+
+At every control step :class:`MPCController` plans the device's commands over a receding
+horizon and applies the first one. Its predictions are the task's own compiled control step
+flown from copies of the env's rows (:func:`nes_env.tasks.planning.sequence_returns`): the
+same self-powered store, actuator lag, energy ledger and reward as the env — no second copy
+of the dynamics. It knows the whole state of wing, sink and device now (more than any sensor
+gives: a yardstick, not a deployable controller) but not the future disturbance: the gust
+velocity is held at its present value over the horizon, so it is causal.
+
+The optimiser samples (the batch kernel flows thousands of candidate sequences per call):
+
+- ``"mppi"`` (model-predictive path integral, Williams et al. 2017): candidates around the
+  last plan shifted by one step, averaged with weights ``exp(J / λ)``, λ a ``temperature``
+  times the spread of the candidates' objectives;
+- ``"cem"`` (the cross-entropy method): ``iterations`` rounds, each refitting the mean and
+  spread of the sampling distribution to the best ``elite`` fraction.
+
+Every plan also holds the shifted last plan itself and the nine held commands of the
+{−1, 0, 1}² grid, so it never does worse on its objective than holding any of them. Which
+optimiser and settings are the default is measured in ``benchmarks/bench_mpc.py`` (docs:
+docs/baselines.md, "Model-predictive control").
+
+It is a *model-based* policy: the evaluation protocol and the closed-loop diagram call
+``act(obs, batch)`` with the task's :class:`~nes_env.tasks.batch.TaskBatch` (see
+:func:`nes_env.envs.policy.act`); it is not a function of the observation alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+from nes_env.params import ParameterError, check_count, check_value
+from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.observation import observation_layout
+from nes_env.tasks.planning import sequence_returns
+from nes_env.tasks.step import INFO, WORKSPACE
+
+from .configs import named_config
+
+__all__ = ["METHODS", "MPCController", "held_grid", "mpc_placement"]
+
+METHODS = ("mppi", "cem")
+_COMMAND = WORKSPACE.slice("command")
+_GUST = INFO.slice("gust_velocity").start
+
+
+def mpc_placement() -> dict:
+    """The task keywords the MPC flies with by default: the NES of the best passive design
+    (optimized-passive: mass, location, and its settings as the device's start), as the
+    classical laws and the default training run."""
+    nes = named_config("optimized-passive")["nes"]
+    return {"nes_mass_ratio": nes.mass_ratio, "nes_location": nes.location,
+            "nes_stiffness": nes.k_n2, "nes_damping": nes.C_y2}
+
+
+def held_grid(k: int) -> np.ndarray:
+    """The 3^k held commands with every entry in {−1, 0, 1}."""
+    axes = np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * k, indexing="ij")
+    return np.stack([a.ravel() for a in axes], axis=1)
+
+
+class MPCController:
+    """Receding-horizon control of the semi-active task with a perfect model (module doc).
+
+    ``horizon`` [s]: the planning horizon (whole control steps); ``samples``: candidate
+    sequences per plan and row; ``method``: "mppi" or "cem"; ``iterations``: sampling rounds
+    per control step; ``noise``: the sampling spread (normalised command); ``temperature``:
+    MPPI's λ as a fraction of the objectives' spread; ``elite``: CEM's kept fraction;
+    ``seed``: the sampling generator's seed (the same seed, the same plans);
+    ``env_kwargs``/``env_id``: the task it acts in (default: the best passive placement in
+    ``AirfoilNES-v1``)."""
+
+    uses_model = True
+
+    def __init__(self, *, horizon: float = 0.3, samples: int = 128, method: str = "mppi",
+                 iterations: int = 1, noise: float = 0.5, temperature: float = 0.1,
+                 elite: float = 0.125, seed: int = 0, env_kwargs: dict | None = None,
+                 env_id: str = SEMI_ACTIVE_ID, name: str = "mpc"):
+        if method not in METHODS:
+            raise ParameterError("method", method, "one of " + ", ".join(METHODS))
+        self.env_id = env_id
+        self.env_kwargs = dict(mpc_placement() if env_kwargs is None else env_kwargs)
+        self.config = EnvConfig.from_kwargs(**semi_active_kwargs(env_id, **self.env_kwargs))
+        self.k = len(self.config.tunable)
+        if self.k == 0:
+            raise ParameterError("env_kwargs", self.env_kwargs, "a task with a tunable setting")
+        self.horizon_steps = round(check_value("horizon", horizon, low=self.config.control_dt,
+                                               high=5.0, unit="s") / self.config.control_dt)
+        self.fixed = held_grid(self.k)
+        self.samples = check_count("samples", samples, len(self.fixed) + 2, 4096)
+        self.method = method
+        self.iterations = check_count("iterations", iterations, 1, 20)
+        self.noise = check_value("noise", noise, low=1e-3, high=2.0)
+        self.temperature = check_value("temperature", temperature, low=1e-4, high=10.0)
+        self.elite = check_value("elite", elite, low=0.01, high=0.5)
+        self.seed = check_count("seed", seed, 0, 2**32 - 1)
+        self.n_obs = len(observation_layout(self.config))
+        self.__name__ = name
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plans (and restart the sampling generator): the next call starts anew."""
+        self.rng = np.random.default_rng(self.seed)
+        self._plan: np.ndarray | None = None
+        self._steps: np.ndarray | None = None
+
+    def __call__(self, obs):
+        raise TypeError(f"{self.__name__} plans with the task's model: it is flown by the "
+                        "evaluation protocol and the closed-loop diagram (act(obs, batch)), "
+                        "not called on observations alone")
+
+    def _warm_start(self, batch) -> np.ndarray:
+        """(n, H, k): the last plan shifted by a step; a new episode's row holds its
+        current command."""
+        n, H = batch.n, self.horizon_steps
+        held = np.repeat(batch.WS[:, None, _COMMAND][:, :, :self.k], H, axis=1)
+        if self._plan is None or self._plan.shape[0] != n:
+            return held
+        plan = np.concatenate([self._plan[:, 1:], self._plan[:, -1:]], axis=1)
+        fresh = batch.steps <= self._steps  # a row that began a new episode
+        plan[fresh] = held[fresh]
+        return plan
+
+    def _objectives(self, batch, candidates: np.ndarray, gust) -> np.ndarray:
+        returns, ended = sequence_returns(batch.WS, batch.steps, batch.const, candidates,
+                                          self.n_obs, gust)
+        # a failure costs at least a full horizon at the failure cost, whatever the step
+        # count (the task's terminal cost ends at its horizon; a closed-loop sweep goes on)
+        failed = ended < self.horizon_steps
+        return returns - failed * self.config.failure_step_cost * self.horizon_steps
+
+    def act(self, obs, batch) -> np.ndarray:
+        """The first command of each row's plan, (n, k) in [-1, 1], from the batch's rows
+        as they are now (not changed)."""
+        n, H, k, K = batch.n, self.horizon_steps, self.k, self.samples
+        gust = batch.info[:, _GUST].copy() if batch.gusts.shape[1] else None
+        mean = self._warm_start(batch)
+        spread = np.full_like(mean, self.noise)
+        fixed = np.broadcast_to(self.fixed[None, :, None, :], (n, len(self.fixed), H, k))
+        n_random = K - len(self.fixed) - 1
+        for _ in range(self.iterations):
+            eps = self.rng.standard_normal((n, n_random, H, k)) * spread[:, None]
+            candidates = np.concatenate([mean[:, None], fixed,
+                                         np.clip(mean[:, None] + eps, -1.0, 1.0)], axis=1)
+            J = self._objectives(batch, candidates, gust)
+            best = np.argmax(J, axis=1)
+            if self.method == "mppi":
+                span = np.maximum(J.max(axis=1) - np.median(J, axis=1), 1e-12)
+                w = np.exp((J - J.max(axis=1, keepdims=True))
+                           / (self.temperature * span[:, None]))
+                w /= w.sum(axis=1, keepdims=True)
+                mean = np.einsum("nK,nKhk->nhk", w, candidates)
+            else:
+                top = np.argsort(-J, axis=1)[:, :max(2, round(self.elite * K))]
+                elites = np.take_along_axis(candidates, top[:, :, None, None], axis=1)
+                mean = elites.mean(axis=1)
+                spread = np.maximum(elites.std(axis=1), 0.02)
+        # the applied plan: the weighted mean, unless a candidate that was flown scored
+        # better (the mean itself was not flown)
+        flown_best = candidates[np.arange(n), best]
+        self._plan = self._choose(batch, mean, flown_best, J[np.arange(n), best], gust)
+        self._steps = batch.steps.copy()
+        return self._plan[:, 0].astype(np.float32)
+
+    def _choose(self, batch, mean, flown_best, best_J, gust) -> np.ndarray:
+        """Of the averaged plan and the best flown candidate, the one that scores better."""
+        J_mean = self._objectives(batch, mean[:, None], gust)[:, 0]
+        keep_mean = J_mean >= best_J
+        return np.where(keep_mean[:, None, None], mean, flown_best)

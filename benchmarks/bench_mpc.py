@@ -1,0 +1,77 @@
+"""Model-predictive control: which sampling optimiser, at what cost (run by hand).
+
+``python benchmarks/bench_mpc.py`` flies the MPC (:mod:`baselines.mpc`) with each optimiser
+setting below on the five scenarios of the test suite that the first MPC probe was judged
+on (two below the bare wing's flutter speed, three above it, where the best passive NES
+diverges), at equal prediction budgets (candidate sequences × rounds per control step), and
+prints RMS θ over the final quarter, the return and the wall time. The reference measured in
+the same run is the passive evaluation of the same scenarios (the batched kernel), so the
+time column is a ratio any machine reproduces. ``--suite test`` flies all 24 scenarios of
+the test suite with the default settings: the issue's budget is ≤ 10 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from baselines import resolve_policy
+from baselines.mpc import MPCController
+from nes_env.evaluation.metrics import episode_metrics
+from nes_env.evaluation.rollouts import passive_rollouts, policy_rollouts
+from nes_env.evaluation.suites import load_suite
+
+PROBE = ("test-05", "test-11", "test-19", "test-22", "test-23")
+SETTINGS = {  # name: MPCController keywords; samples × iterations = 64 except where said
+    "mppi 64×1": dict(method="mppi", samples=64),
+    "cem 32×2": dict(method="cem", samples=32, iterations=2),
+    "cem 16×4": dict(method="cem", samples=16, iterations=4),
+    "mppi 64×1, 0.6 s": dict(method="mppi", samples=64, horizon=0.6),
+    "mppi 128×1 (2×)": dict(method="mppi", samples=128),
+}
+
+
+def fly(mpc: MPCController, scenarios) -> tuple[list, float]:
+    t0 = time.perf_counter()
+    rollouts = policy_rollouts(mpc, scenarios, mpc.env_kwargs, mpc.env_id)
+    return rollouts, time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", default=None, help="fly every scenario of this suite with "
+                        "the default settings instead of the comparison")
+    parser.add_argument("--only", default=None, help="comma-separated names of SETTINGS")
+    args = parser.parse_args()
+    scenarios, _ = load_suite(args.suite or "test")
+    if not args.suite:
+        scenarios = [s for s in scenarios if s.name in PROBE]
+    nes = resolve_policy("optimized-passive").policy
+    passive_rollouts(nes, scenarios)  # compile / load caches
+    fly(MPCController(samples=16, horizon=0.05), scenarios[:1])
+    t0 = time.perf_counter()
+    passive = passive_rollouts(nes, scenarios)
+    t_ref = time.perf_counter() - t0
+    print(f"{len(scenarios)} scenarios; reference: the passive evaluation, "
+          f"{t_ref * 1e3:.1f} ms")
+    rows = [("optimized-passive", passive, t_ref)]
+    chosen = {"default": {}} if args.suite else {
+        k: v for k, v in SETTINGS.items() if not args.only or k in args.only.split(",")}
+    for name, kw in chosen.items():
+        rollouts, seconds = fly(MPCController(**kw), scenarios)
+        rows.append((name, rollouts, seconds))
+    names = [s.name for s in scenarios]
+    print(f"{'setting':20s} {'time':>8s} {'× passive':>10s} {'mean return':>12s} "
+          f"{'IQM RMS θ':>10s} " + " ".join(f"{n:>9s}" for n in names[:8]))
+    for name, rollouts, seconds in rows:
+        rms = np.array([episode_metrics(r).metrics["rms_theta"] for r in rollouts])
+        ret = np.mean([r.total_reward for r in rollouts])
+        q = np.sort(rms)[len(rms) // 4: len(rms) - len(rms) // 4]
+        print(f"{name:20s} {seconds:7.1f}s {seconds / t_ref:10.0f} {ret:12.3f} "
+              f"{q.mean():10.4f} " + " ".join(f"{x:9.4f}" for x in rms[:8]))
+
+
+if __name__ == "__main__":
+    main()

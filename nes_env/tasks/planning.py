@@ -1,0 +1,147 @@
+"""Predictions for a planner: many candidate command sequences flown from the task's own rows.
+
+A model-predictive controller asks, at every control step, "what would the next H steps
+earn if the device were commanded this way?" for many candidate sequences. The answer must
+come from the task's own dynamics — the self-powered store, the actuator lag, the energy
+ledger, the reward and its terminal cost — or the controller would be judged on a model the
+env does not fly. :func:`sequence_returns` therefore copies each row's packed workspace
+(:data:`~nes_env.tasks.step.WORKSPACE`, exactly what the env holds) and runs the same
+compiled :func:`~nes_env.tasks.step.step_one` every env runs, all candidates of all rows in
+one parallel call.
+
+What a causal planner does not know is the future disturbance: it passes the gust velocity
+w_g now, held over the horizon (persistence; zero in calm air, where the prediction is
+exact). A clairvoyant one (the per-episode optimum) passes the disturbance's own half-step
+samples, and its prediction is then the env's episode bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..threads import threads_for
+from .config import CONST
+from .step import WORKSPACE, step_one
+
+__all__ = ["fly_sequences", "sequence_returns"]
+
+_SUB = CONST.at.substeps
+
+
+@njit(cache=True, parallel=True)
+def _returns(WS, steps, const, gusts, n_obs, actions, returns, ended):
+    """gusts (n, G): G = 0 calm air, G = 1 the value held, else the half-step samples."""
+    n, K, H = actions.shape[0], actions.shape[1], actions.shape[2]
+    per_step = 2 * int(const[_SUB])
+    G = gusts.shape[1]
+    for idx in prange(n * K):
+        i, k = idx // K, idx % K
+        ws = WS[i].copy()
+        obs = np.empty(n_obs)
+        gust = np.full(per_step + 1, gusts[i, 0]) if G == 1 else gusts[i, :0]
+        total = 0.0
+        stop = H
+        for t in range(H):
+            if G > 1:
+                gust = gusts[i, t * per_step:(t + 1) * per_step + 1]
+            r, status = step_one(ws, actions[i, k, t], steps[i] + t + 1, const, gust, obs)
+            total += r
+            if status != 0:
+                stop = t + 1
+                break
+        returns[i, k] = total
+        ended[i, k] = stop
+
+
+def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
+                     actions: np.ndarray, n_obs: int, gust_now: np.ndarray | None = None,
+                     gusts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The return of each candidate command sequence from each row, flown by the task's step.
+
+    ``WS`` (n, WORKSPACE.size): the rows as they are now (not changed); ``steps`` (n,):
+    control steps each row has taken (the terminal cost counts from there); ``const``: the
+    task's constants; ``actions`` (n, K, H, k): K candidate sequences of H normalised
+    actions in [-1, 1] per row; ``gust_now`` (n,) [m/s]: w_g now, held over the horizon
+    (None: calm air) — or ``gusts`` (n, 2 n_sub H + 1): the disturbance's own half-step
+    samples from now on (clairvoyant); ``n_obs``: the task's observation size. Returns
+    (returns (n, K): the summed rewards, a failure's terminal cost included; ended (n, K):
+    the step at which a candidate ended, H if it did not).
+    """
+    WS = np.ascontiguousarray(WS, dtype=np.float64)
+    if WS.ndim != 2 or WS.shape[1] != WORKSPACE.size:
+        raise ValueError(f"WS is invalid: its shape {WS.shape}: valid (n, {WORKSPACE.size})")
+    actions = np.ascontiguousarray(actions, dtype=np.float64)
+    if actions.ndim != 4 or actions.shape[0] != WS.shape[0]:
+        raise ValueError(f"actions is invalid: its shape {actions.shape}: valid "
+                         f"({WS.shape[0]}, K, H, k)")
+    if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
+        raise ValueError("actions is invalid: valid finite values in [-1, 1]")
+    n, K, H = actions.shape[:3]
+    if gusts is not None:
+        w = np.ascontiguousarray(gusts, dtype=np.float64)
+        need = 2 * int(const[_SUB]) * H + 1
+        if w.shape != (n, need):
+            raise ValueError(f"gusts is invalid: its shape {w.shape}: valid ({n}, {need})")
+    elif gust_now is not None:
+        w = np.ascontiguousarray(gust_now, dtype=np.float64).reshape(n, 1)
+    else:
+        w = np.zeros((n, 0))
+    returns = np.zeros((n, K))
+    ended = np.zeros((n, K), dtype=np.int64)
+    threads_for(n * K, H * int(const[_SUB]))
+    _returns(WS, np.asarray(steps, dtype=np.int64), const, w, n_obs, actions, returns, ended)
+    return returns, ended
+
+
+@njit(cache=True, parallel=True)
+def _fly(WS, steps, const, gusts, n_obs, actions, out, rewards, status, taken):
+    n, N = actions.shape[0], actions.shape[1]
+    per_step = 2 * int(const[_SUB])
+    G = gusts.shape[1]
+    for i in prange(n):
+        ws = WS[i].copy()
+        obs = np.empty(n_obs)
+        out[i, 0] = ws
+        taken[i] = N
+        status[i] = 0
+        for t in range(N):
+            gust = gusts[i, t * per_step:(t + 1) * per_step + 1] if G > 1 else gusts[i, :0]
+            rewards[i, t], st = step_one(ws, actions[i, t], steps[i] + t + 1, const, gust,
+                                         obs)
+            out[i, t + 1] = ws
+            if st != 0:
+                status[i] = st
+                taken[i] = t + 1
+                for r in range(t + 2, N + 1):
+                    out[i, r] = ws
+                break
+
+
+def fly_sequences(WS: np.ndarray, steps: np.ndarray, const: np.ndarray, actions: np.ndarray,
+                  n_obs: int, gusts: np.ndarray | None = None):
+    """Each row flown through its own command sequence, keeping every workspace.
+
+    ``actions`` (n, N, k) in [-1, 1]; ``gusts`` (n, 2 n_sub N + 1) half-step samples or None
+    (calm air). Returns (workspaces (n, N + 1, WORKSPACE.size): row 0 the start, rows after
+    an end repeat it; rewards (n, N), zero after an end; status (n,); steps taken (n,))."""
+    WS = np.ascontiguousarray(WS, dtype=np.float64)
+    actions = np.ascontiguousarray(actions, dtype=np.float64)
+    if actions.ndim != 3 or actions.shape[0] != WS.shape[0]:
+        raise ValueError(f"actions is invalid: its shape {actions.shape}: valid "
+                         f"({WS.shape[0]}, N, k)")
+    if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
+        raise ValueError("actions is invalid: valid finite values in [-1, 1]")
+    n, N = actions.shape[:2]
+    w = np.zeros((n, 0)) if gusts is None else np.ascontiguousarray(gusts, dtype=np.float64)
+    if gusts is not None and w.shape != (n, 2 * int(const[_SUB]) * N + 1):
+        raise ValueError(f"gusts is invalid: its shape {w.shape}: valid "
+                         f"({n}, {2 * int(const[_SUB]) * N + 1})")
+    out = np.zeros((n, N + 1, WS.shape[1]))
+    rewards = np.zeros((n, N))
+    status = np.zeros(n, dtype=np.int64)
+    taken = np.zeros(n, dtype=np.int64)
+    threads_for(n, N * int(const[_SUB]))
+    _fly(WS, np.asarray(steps, dtype=np.int64), const, w, n_obs, actions, out, rewards,
+         status, taken)
+    return out, rewards, status, taken

@@ -1,0 +1,187 @@
+"""The planner's predictions and the model-predictive controller built on them."""
+
+from dataclasses import replace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nes_env  # noqa: F401  (registers the ids)
+from baselines import resolve_policy
+from baselines.mpc import MPCController, mpc_placement
+from nes_env.envs.vector import AirfoilNESVectorEnv
+from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollouts
+from nes_env.evaluation.metrics import episode_metrics
+from nes_env.evaluation.suites import load_suite
+from nes_env.params import ParameterError
+from nes_env.tasks.observation import observation_layout
+from nes_env.tasks.planning import sequence_returns
+
+
+def _scenario(name: str, duration: float):
+    scenarios, _ = load_suite("test")
+    return replace(next(s for s in scenarios if s.name == name), duration=duration)
+
+
+def test_a_prediction_is_the_env_flying_that_sequence_bit_for_bit():
+    """sequence_returns from a vector env's rows = the env stepped with those actions, and
+    the rows it predicted from are left as they were."""
+    kwargs = {**mpc_placement(), "turbulence": "dryden"}
+    venv = AirfoilNESVectorEnv(num_envs=3, **kwargs)
+    venv.reset(seed=[1, 2, 3])
+    for _ in range(5):
+        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
+    batch = venv.task_batch
+    rng = np.random.default_rng(0)
+    seqs = rng.uniform(-1, 1, size=(3, 4, 7, 2)).astype(np.float32).astype(np.float64)
+    before = batch.WS.copy()
+    n_obs = len(observation_layout(venv.config))
+    # the env's own gust is not the persistence forecast: predict in calm air and fly a
+    # copy of the rows with the gust switched off
+    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, seqs, n_obs)
+    np.testing.assert_array_equal(batch.WS, before)
+    assert (ended == 7).all()
+    for k in range(4):
+        calm = AirfoilNESVectorEnv(num_envs=3, **mpc_placement())
+        calm.reset(seed=[1, 2, 3])
+        calm.task_batch.WS[:] = before
+        calm.task_batch.steps[:] = batch.steps
+        total = np.zeros(3)
+        for t in range(7):
+            _, r, *_ = calm.step(seqs[:, k, t].astype(np.float32))
+            total += r
+        np.testing.assert_array_equal(ret[:, k], total)
+
+
+def test_a_prediction_ends_at_a_failure_and_charges_it():
+    venv = AirfoilNESVectorEnv(num_envs=1, **mpc_placement())
+    venv.reset(seed=0)
+    batch = venv.task_batch
+    batch.states[0, 1] = 0.99 * venv.config.pitch_limit
+    batch.states[0, 4] = 50.0  # pitching out of its limit within a step
+    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, np.zeros((1, 1, 5, 2)),
+                                  len(observation_layout(venv.config)))
+    assert ended[0, 0] == 1
+    assert ret[0, 0] < -venv.config.failure_step_cost * 900
+
+
+@pytest.mark.parametrize("bad", [np.full((1, 2, 3, 2), 1.5), np.full((1, 2, 3, 2), np.nan)])
+def test_a_prediction_refuses_actions_outside_the_box(bad):
+    venv = AirfoilNESVectorEnv(num_envs=1, **mpc_placement())
+    venv.reset(seed=0)
+    b = venv.task_batch
+    with pytest.raises(ValueError, match="actions"):
+        sequence_returns(b.WS, b.steps, b.const, bad, 16)
+
+
+@pytest.mark.parametrize(("key", "value"), [("horizon", 0.0), ("samples", 3), ("samples", 2.5),
+                                            ("method", "ilqr"), ("noise", -1.0),
+                                            ("iterations", 0), ("seed", -1)])
+def test_bad_mpc_settings_name_the_parameter(key, value):
+    with pytest.raises(ParameterError, match=key):
+        MPCController(**{key: value})
+
+
+def test_the_mpc_is_not_a_function_of_the_observation_alone():
+    with pytest.raises(TypeError, match="model"):
+        MPCController()(np.zeros((1, 16)))
+
+
+def test_the_mpc_suppresses_an_lco_the_best_passive_nes_lets_grow():
+    """test-19 (18.8 m/s, past the bare wing's flutter speed): the best passive NES diverges
+    there; the perfect-model controller holds the wing, with the task's own self-powered
+    device (no work from outside the store: the ledger says so), deterministically."""
+    sc = _scenario("test-19", 3.0)
+    mpc = MPCController(samples=24, horizon=0.2)
+    first = policy_rollouts(mpc, [sc], mpc.env_kwargs, mpc.env_id)[0]
+    again = policy_rollouts(mpc, [sc], mpc.env_kwargs, mpc.env_id)[0]
+    np.testing.assert_array_equal(first.actions, again.actions)  # same seed, same plans
+    passive = passive_rollouts(resolve_policy("optimized-passive").policy, [sc])[0]
+    m_mpc, m_passive = episode_metrics(first), episode_metrics(passive)
+    assert m_mpc.outcome != "structural_limit"
+    assert m_mpc.metrics["rms_theta"] < 0.5 * m_passive.metrics["rms_theta"]
+    assert first.total_reward > passive.total_reward
+    assert first.info("actuator_work_injected").sum() <= first.info("actuator_work_absorbed"
+                                                                     ).sum() + 1e-12
+
+
+def test_replaying_the_mpc_commands_in_the_single_env_reproduces_its_return():
+    sc = _scenario("test-05", 1.0)
+    mpc = MPCController(samples=16, horizon=0.1)
+    r = policy_rollouts(mpc, [sc], mpc.env_kwargs, mpc.env_id)[0]
+    env = gym.make(mpc.env_id, max_episode_steps=len(r.actions),
+                   horizon_steps=len(r.actions), **mpc.env_kwargs)
+    env.reset(seed=sc.seed, options=sc.options())
+    total = 0.0
+    for a in r.actions:
+        total += env.step(a.astype(np.float32))[1]
+    assert total == pytest.approx(r.total_reward, abs=1e-9)
+
+
+def test_the_mpc_is_resolved_by_name_and_flies_the_protocol(tmp_path):
+    resolved = resolve_policy("mpc")
+    assert resolved.kind == "semi-active" and resolved.env_kwargs == mpc_placement()
+    suite = tmp_path / "one.json"
+    sc = _scenario("test-05", 0.3)
+    import json
+
+    suite.write_text(json.dumps({"version": 3, "suites": {"tiny": [sc.as_dict()]}}))
+    ev = evaluate(resolve_policy("mpc"), "tiny", suite_path=suite)
+    assert ev.episodes[0].outcome != "structural_limit"
+
+
+def test_captured_share_closed_forms():
+    from baselines.oracle import captured
+
+    assert captured(-5.0, -10.0, -2.0) == pytest.approx(5 / 8)
+    assert captured(-10.0, -10.0, -2.0) == 0.0 and captured(-2.0, -10.0, -2.0) == 1.0
+    assert captured(-1.0, -10.0, -10.0) is None  # nothing to capture
+
+
+@pytest.mark.parametrize("turbulent", [False, True])
+def test_the_episode_optimum_beats_its_starts_and_replays_in_the_single_env(turbulent):
+    """Never worse than any start (a causal policy's commands among them); its commands,
+    replayed through gym.make, give its return to 1e-9 — also when it foresaw turbulence."""
+    from baselines.oracle import episode_optimum
+
+    kwargs = {**mpc_placement(), **({"turbulence": "dryden"} if turbulent else {})}
+    scenarios = [_scenario("test-19", 0.6), _scenario("test-05", 0.6)]
+    mpc = MPCController(samples=16, horizon=0.1, env_kwargs=kwargs)
+    flown = policy_rollouts(mpc, scenarios, kwargs)
+    optima = episode_optimum(scenarios, {"mpc": [r.actions for r in flown]},
+                             env_kwargs=kwargs, sweeps=1, window=0.1, samples=8)
+    for o, r in zip(optima, flown, strict=True):
+        assert o.total_reward >= max(o.start_returns.values()) - 1e-12
+        assert o.total_reward >= r.total_reward - 1e-12
+        assert o.start_returns["mpc"] == pytest.approx(r.total_reward, abs=1e-12)
+        env = gym.make(mpc.env_id, max_episode_steps=len(o.actions),
+                       horizon_steps=len(o.actions), **kwargs)
+        env.reset(seed=o.scenario.seed, options=o.scenario.options())
+        total = 0.0
+        for a in o.actions:
+            _, reward, terminated, _, _ = env.step(a)
+            total += reward
+            if terminated:
+                break
+        assert total == pytest.approx(o.total_reward, abs=1e-9)
+
+
+def test_the_mpc_flies_the_closed_loop_diagram_and_is_recorded(tmp_path):
+    from nes_env.evaluation.closed_loop import closed_loop_sweep
+    from nes_env.recording.reader import load_episode
+
+    mpc = MPCController(samples=12, horizon=0.05)
+    diagram = closed_loop_sweep(mpc, [18.0, 19.0], amplitudes=(0.05,), directions=("up",),
+                                settle=0.3, window=0.2)
+    assert len(diagram.points) == 4 and diagram.policy == "mpc"
+    assert all(p.kind != "diverged" for p in diagram.points)
+    suite = tmp_path / "one.json"
+    import json
+
+    suite.write_text(json.dumps({"version": 3, "suites": {
+        "tiny": [_scenario("test-19", 0.2).as_dict()]}}))
+    ev = evaluate(mpc, "tiny", suite_path=suite, keep_rollouts=True)
+    path = ev.record(tmp_path / "mpc.rrd")
+    episode = load_episode(path)
+    assert "mpc" in episode["name"]
+    assert any(k.startswith("action") for k in episode["series"])  # its commands recorded
