@@ -38,6 +38,7 @@ nav:
       - Every keyword: envs/keywords.md
   - The device: device.md
   - Evaluation and baselines: evaluation.md
+  - Device limits: yardsticks.md
   - Training: training.md
   - Results: results.md
   - Nonlinear analysis: analysis.md

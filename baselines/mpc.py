@@ -73,6 +73,7 @@ class MPCController:
     ``AirfoilNES-v1``)."""
 
     uses_model = True
+    stateful = True  # its plans: reset() before a batch of episodes
 
     def __init__(self, *, horizon: float = 0.3, samples: int = 128, method: str = "mppi",
                  iterations: int = 1, noise: float = 0.5, temperature: float = 0.1,

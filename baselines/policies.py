@@ -5,6 +5,8 @@
 - a classical semi-active law (a name, a law ``.json``): :mod:`baselines.semi_active`;
 - ``"mpc"``: model-predictive control with a perfect model, at its default settings
   (:mod:`baselines.mpc`; a yardstick: it knows the whole state);
+- ``"clipped-optimal"`` (full state) and ``"clipped-optimal-sensors"`` (a Kalman filter on
+  the accelerometers and the NES transducer): :mod:`baselines.clipped_optimal`;
 - a training run folder (``train.py``'s, with ``config.json``): its best model, its
   observation normalisation, its env id and keywords, so it scores what ``results.md``
   says; or an rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``), read the same way;
@@ -32,7 +34,7 @@ from nes_env.sb3.models import (
 
 from .configs import env_keywords, load_config, named_config
 
-__all__ = ["DesignPolicy", "ResolvedPolicy", "resolve_policy"]
+__all__ = ["CONTROLLERS", "DesignPolicy", "ResolvedPolicy", "resolve_policy"]
 
 
 def _run_folder(run_dir: Path, model_path: Path | None = None,
@@ -99,6 +101,27 @@ def _zoo_folder(folder: Path, model_path: Path | None = None,
     return policy_from_model(model, norm, f"zoo-{algo}", env_id, env_kwargs)
 
 
+def _mpc():
+    from .mpc import MPCController
+
+    return MPCController()
+
+
+def _clipped_optimal(observation: str):
+    def make():
+        from .clipped_optimal import ClippedOptimal
+        from .mpc import mpc_placement
+
+        extra = {"observation": "sensors"} if observation == "sensors" else {}
+        return ClippedOptimal({**mpc_placement(), **extra})
+    return make
+
+
+# Controllers resolved by name (built on demand: their gains are designed at construction)
+CONTROLLERS = {"mpc": _mpc, "clipped-optimal": _clipped_optimal("state"),
+               "clipped-optimal-sensors": _clipped_optimal("sensors")}
+
+
 def _no_normalisation(normalisation) -> None:
     if normalisation is not None:
         raise ParameterError("normalization", str(normalisation), "given only with a model "
@@ -113,11 +136,9 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
             callable(policy) and not isinstance(policy, str | Path)):
         _no_normalisation(normalisation)
         return as_policy(policy)
-    if str(policy) == "mpc":
-        from .mpc import MPCController
-
+    if str(policy) in CONTROLLERS:
         _no_normalisation(normalisation)
-        return as_policy(MPCController())
+        return as_policy(CONTROLLERS[str(policy)]())
     path = Path(str(policy))
     norm_path = None
     if normalisation is not None:

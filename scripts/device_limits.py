@@ -7,10 +7,12 @@ Run::
         [--experiments runs/ppo-semi-active-seeds0-4]
 
 For each suite it flies the best passive NES, the classical laws (switched stiffness,
-groundhook), model-predictive control with a perfect model (``baselines.mpc``, causal) and
-each seed of the given ``train.py --seeds`` experiments, then the clairvoyant per-episode
-optimum (``baselines.oracle``) started from every one of their command sequences — so no
-policy flown here can beat it, and the script exits 1 if one does on any scenario. Per
+groundhook, clipped-optimal control from the full state, from the sensors, and from the
+sensors with noise 0.01 and a step of delay), model-predictive control with a perfect
+model (``baselines.mpc``, causal) and each seed of the given ``train.py --seeds``
+experiments, then the clairvoyant per-episode optimum (``baselines.oracle``) started from
+every one of their command sequences — so no policy flown here can beat it, and the
+script exits 1 if one does on any scenario. Per
 policy: IQM RMS θ and return with stratified bootstrap intervals, the failure rate
 (Clopper–Pearson), P(better than the best passive NES) and the share of the achievable
 improvement it captures, (J_policy − J_passive) / (J_oracle − J_passive), on the suite's
@@ -30,7 +32,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from baselines import resolve_policy
-from baselines.mpc import MPCController
+from baselines.clipped_optimal import ClippedOptimal
+from baselines.mpc import MPCController, mpc_placement
 from baselines.oracle import captured, episode_optimum
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate, evaluation_of
@@ -43,11 +46,18 @@ from training.aggregate import run_metadata, score_matrices
 from training.seeds import load_experiment, seed_dir
 
 BEST_PASSIVE = "optimized-passive"
-LAWS = ("switched-stiffness", "groundhook")
+LAWS = ("switched-stiffness", "groundhook", "clipped-optimal", "clipped-optimal-sensors")
+# the sensor law again with noisy, late measurements: sensor noise σ 0.01, one step of delay
+NOISY = {"sensor_noise": 0.01, "observation_delay": 1}
+NOISY_LABEL = "clipped-optimal-sensors, noise 0.01, delay 1 step"
 KNOWS = {
     BEST_PASSIVE: "nothing: one design for every flight",
     "switched-stiffness": "the NES transducer (y2, ẏ2) now",
     "groundhook": "the wing's and the NES's velocities now",
+    "clipped-optimal": "the whole state now (a linear model: LQR, clipped)",
+    "clipped-optimal-sensors": "the edge accelerometers and the NES transducer now (a Kalman "
+                               "filter of a linear model)",
+    NOISY_LABEL: "the same sensors with noise σ 0.01, a step late",
     "mpc": "the whole state now, a perfect model; not the future disturbance",
     "oracle": "the whole episode before it starts, its disturbance included (an oracle)",
 }
@@ -94,6 +104,11 @@ def suite_limits(suite: str, experiments: list[str]) -> dict:
     flown[BEST_PASSIVE] = [evaluate(resolve_policy(BEST_PASSIVE), suite, keep_rollouts=True)]
     for law in LAWS:
         flown[law] = [evaluate(resolve_policy(law), suite, keep_rollouts=True)]
+    # the law knows its sensors' noise and delay (its filter's gains, its prediction over
+    # the delay); the evaluation applies them (noise is a condition of the flight)
+    noisy = ClippedOptimal({**mpc_placement(), "observation": "sensors", **NOISY},
+                           name=NOISY_LABEL)
+    flown[NOISY_LABEL] = [evaluate(noisy, suite, env_kwargs=NOISY, keep_rollouts=True)]
     t_mpc = time.perf_counter()
     mpc = MPCController()
     flown["mpc"] = [evaluate(mpc, suite, keep_rollouts=True)]

@@ -185,3 +185,101 @@ def test_the_mpc_flies_the_closed_loop_diagram_and_is_recorded(tmp_path):
     episode = load_episode(path)
     assert "mpc" in episode["name"]
     assert any(k.startswith("action") for k in episode["series"])  # its commands recorded
+
+
+def test_a_report_scores_every_policy_on_the_yardstick_of_its_suite(tmp_path):
+    """achievable_shares: (J − J_passive) / (J_oracle − J_passive) on mean returns, from the
+    device-limits file; None when the file's suite is another version or other scenarios."""
+    import json
+
+    from nes_env.evaluation.evaluate import Evaluation
+    from nes_env.evaluation.metrics import EpisodeResult
+    from training.report import achievable_shares
+
+    def ev(name, returns, version=3, names=("a", "b")):
+        eps = [EpisodeResult(n, 0, 18.0, 1.0, 1000, "decayed", {"return": r})
+               for n, r in zip(names, returns, strict=True)]
+        return Evaluation(name, "test", version, eps)
+
+    path = tmp_path / "limits.json"
+    path.write_text(json.dumps({"suites": {"test": {"suite_version": 3, "scenarios": [
+        {"scenario": "a", "oracle_return": -1.0, "passive_return": -11.0},
+        {"scenario": "b", "oracle_return": -3.0, "passive_return": -13.0}]}}}))
+    shares = achievable_shares([ev("rl", [-6.0, -8.0]), ev("law", [-11.0, -13.0])], "test",
+                               path)
+    assert shares == {"rl": pytest.approx(0.5), "law": 0.0}
+    assert achievable_shares([ev("rl", [-6.0, -8.0], version=2)], "test", path) is None
+    assert achievable_shares([ev("rl", [-6.0, -8.0], names=("a", "c"))], "test", path) is None
+    assert achievable_shares([ev("rl", [-6.0, -8.0])], "stress", path) is None
+    assert achievable_shares([ev("rl", [-6.0, -8.0])], "test", tmp_path / "none") is None
+
+
+def test_the_clipped_optimal_model_is_the_linearised_kernel():
+    """linear_model's A, B, G and sensor_model's C, D are the Jacobians of the compiled
+    accelerations and observation at rest (NES spring and damper out, the force as input)."""
+    from dataclasses import replace as dc_replace
+
+    from baselines.clipped_optimal import linear_model, sensor_model
+    from nes_env.dynamics import accelerations, station_accelerations
+    from nes_env.tasks.config import EnvConfig
+
+    cfg = EnvConfig.from_kwargs(**mpc_placement(), observation="sensors")
+    U = 18.5
+    A, B, G = linear_model(cfg, U)
+    sys_ = cfg.system()
+    bare = dc_replace(sys_, nes=dc_replace(sys_.nes, k_n2=0.0, C_y2=0.0, k_n0=0.0))
+    p = bare.pack(U)
+
+    def f(x, w=0.0):
+        return np.array([*x[3:], *accelerations(*x, p, w)])
+
+    eps = 1e-7
+    J = np.column_stack([(f(eps * e) - f(-eps * e)) / (2 * eps) for e in np.eye(6)])
+    np.testing.assert_allclose(A, J, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(G[:, 0], (f(np.zeros(6), eps) - f(np.zeros(6), -eps))
+                               / (2 * eps), rtol=1e-5, atol=1e-8)
+    # the force: a damper of 1 N s/m on a sink moving at ẏ2 = 1 makes u = −1
+    p_c = dc_replace(bare, nes=dc_replace(bare.nes, C_y2=1.0)).pack(U)
+    x = np.array([0, 0, 0, 0, 0, 1e-6])
+    du = (np.array(accelerations(*x, p_c, 0.0)) - np.array(accelerations(*x, p, 0.0))) / -1e-6
+    np.testing.assert_allclose(B[3:, 0], du, rtol=1e-5)
+    C, D = sensor_model(cfg, A, B)
+    from nes_env.tasks.config import CONST
+
+    const = cfg.const_array()
+    x = 1e-6 * np.array([1.0, -2.0, 3.0, 0.5, -1.0, 2.0])
+    front, back = station_accelerations(const[CONST.at.station_front],
+                                        const[CONST.at.station_back], x, p, 0.0)
+    a_ref = const[CONST.at.acceleration_reference]
+    np.testing.assert_allclose((C @ x)[:2], np.array([front, back]) / a_ref, rtol=1e-4)
+    assert D[0, 0] != 0.0 and D[1, 0] != 0.0
+
+
+@pytest.mark.parametrize("observation", ["state", "sensors"])
+def test_clipped_optimal_control_holds_the_wing_the_best_passive_nes_loses(observation):
+    """test-19, past the bare wing's flutter speed: the best passive NES diverges; the law
+    (full state, or its Kalman filter on the accelerometers and the NES transducer) holds
+    the wing through the same self-powered device, and is reset between batches."""
+    sc = _scenario("test-19", 4.0)
+    law = resolve_policy(f"clipped-optimal{'-sensors' if observation == 'sensors' else ''}")
+    assert law.env_kwargs.get("observation", "state") == observation
+    first = policy_rollouts(law.policy, [sc], law.env_kwargs)[0]
+    again = policy_rollouts(law.policy, [sc], law.env_kwargs)[0]
+    np.testing.assert_array_equal(first.actions, again.actions)
+    passive = passive_rollouts(resolve_policy("optimized-passive").policy, [sc])[0]
+    assert episode_metrics(passive).outcome == "diverged"
+    assert episode_metrics(first).outcome != "diverged"
+    assert first.total_reward > passive.total_reward
+
+
+@pytest.mark.parametrize(("key", "value"), [("force_weight", 0.0), ("gust_sigma", -1.0),
+                                            ("speeds", []), ("env_kwargs",
+                                                             {"tunable": ["damping"]})])
+def test_bad_clipped_optimal_settings_name_the_parameter(key, value):
+    from baselines.clipped_optimal import ClippedOptimal
+
+    kwargs = {key: value}
+    if key == "env_kwargs":
+        kwargs = {"env_kwargs": {**mpc_placement(), **value}}
+    with pytest.raises(ParameterError, match=key.split("_")[0]):
+        ClippedOptimal(**kwargs)

@@ -9,6 +9,7 @@ the test and the stress suites, and writes ``results.md``, ``results.json``,
 from __future__ import annotations
 
 import csv
+import json
 import time
 from collections.abc import Sequence
 from functools import lru_cache
@@ -23,8 +24,35 @@ from nes_env.evaluation.report import markdown_table
 from nes_env.files import write_text
 from nes_env.plotting import save_figure, subplots
 
-__all__ = ["REPORT_SUITES", "baseline_evaluation", "learning_curve", "report",
-           "results_markdown", "timeseries_plot"]
+__all__ = ["REPORT_SUITES", "YARDSTICK", "achievable_shares", "baseline_evaluation",
+           "learning_curve", "report", "results_markdown", "timeseries_plot"]
+
+# The device's limits on the report suites (scripts/device_limits.py): each scenario's
+# per-episode optimum and best passive return, the scale of achievable_shares.
+YARDSTICK = Path(__file__).resolve().parents[1] / "results" / "device-limits.json"
+
+
+def achievable_shares(evals: Sequence[Evaluation], suite: str, path: Path = YARDSTICK
+                      ) -> dict[str, float | None] | None:
+    """Each evaluation's share of the achievable improvement on ``suite``: (J − J_passive) /
+    (J_oracle − J_passive) on the mean return, J_passive that of the best passive NES and
+    J_oracle that of the per-episode optimum in ``path``; None if the file is absent or
+    holds another version of the suite or other scenarios."""
+    from baselines.oracle import captured
+
+    try:
+        limits = json.loads(Path(path).read_text())["suites"][suite]
+    except (OSError, KeyError, ValueError):
+        return None
+    rows = limits["scenarios"]
+    names = [r["scenario"] for r in rows]
+    if any(e.suite_version != limits["suite_version"] or [x.scenario for x in e.episodes]
+           != names for e in evals):
+        return None
+    passive = float(np.mean([r["passive_return"] for r in rows]))
+    oracle = float(np.mean([r["oracle_return"] for r in rows]))
+    return {e.policy: captured(float(np.mean([x.metrics["return"] for x in e.episodes])),
+                               passive, oracle) for e in evals}
 
 
 def _paired_line(d: dict, label: str, suite: str = "test") -> str:
@@ -37,11 +65,18 @@ def _paired_line(d: dict, label: str, suite: str = "test") -> str:
 
 
 def results_markdown(rl: Evaluation, baselines: Sequence[Evaluation],
-                     comparisons: Sequence[tuple[str, dict]], header: str) -> str:
+                     comparisons: Sequence[tuple[str, dict]], header: str,
+                     shares: dict | None = None) -> str:
     lines = [header, "", markdown_table([rl, *baselines])]
     if rl.note:
         lines.append(f"Note: {rl.note}.")
     lines += [_paired_line(d, label, rl.suite) for label, d in comparisons]
+    if shares:
+        text = ", ".join(f"{name} {'–' if v is None else f'{v:.2f}'}"
+                         for name, v in shares.items() if name != "no-nes")
+        lines.append(f"- Share of the achievable improvement (mean return; 0: the best "
+                     f"passive NES, 1: the per-episode optimum of `{YARDSTICK.name}`, "
+                     f"scripts/device_limits.py): {text}.")
     return "\n".join(lines) + "\n"
 
 
@@ -183,8 +218,11 @@ def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress:
     sections, summaries = [header], {}
     for suite, (rl_s, evals_s) in suites.items():
         comparisons = _comparisons(rl_s, evals_s, best_passive.policy)
-        summaries[suite] = _summary(rl_s, evals_s, comparisons)
-        sections.append(results_markdown(rl_s, evals_s, comparisons, f"## The {suite} suite"))
+        shares = achievable_shares([rl_s, *evals_s], suite)
+        summaries[suite] = {**_summary(rl_s, evals_s, comparisons),
+                            "achievable_share": shares}
+        sections.append(results_markdown(rl_s, evals_s, comparisons, f"## The {suite} suite",
+                                         shares))
         write_json(run_dir / f"evaluations_{suite}.json", [rl_s, *evals_s], overwrite=True)
     write_text(run_dir / "results.md", "\n".join(sections), overwrite=True)
     learning_curve(run_dir, run_dir / "learning_curve.png")

@@ -8,7 +8,9 @@ A policy is one of three kinds:
   semi-active env id with its keyword arguments; or a *model-based* one (attribute
   ``uses_model = True``, e.g. the model-predictive controller), which plans with the task's
   own rows and is called ``policy.act(obs, batch)`` with the
-  :class:`~nes_env.tasks.batch.TaskBatch` it acts in (:func:`act` dispatches).
+  :class:`~nes_env.tasks.batch.TaskBatch` it acts in (:func:`act` dispatches). A policy
+  with ``stateful = True`` keeps state between calls (a plan, a filter's estimate) and is
+  ``reset()`` before each batch of episodes.
 
 :class:`ResolvedPolicy` carries the kind, the env it acts in and what was assumed to get
 there. :func:`as_policy` turns policy *objects* into one; names and files (a passive

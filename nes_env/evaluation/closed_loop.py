@@ -118,6 +118,8 @@ class _Loop:
 
     def __init__(self, config: EnvConfig, act, nes, n: int, speed0: float):
         self.config, self.act, self.n = config, act, n
+        if getattr(act, "stateful", False):  # a planner, a filter: these rows start afresh
+            act.reset()
         self.k = len(config.tunable)
         self.batch = TaskBatch(config, n)
         self.rng = seeding.np_random(0)[0]  # the sensors' noise, if the task has any

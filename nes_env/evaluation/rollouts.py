@@ -152,12 +152,13 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
     receives a batch of observations (N, n_obs) and returns actions broadcastable to (N, k).
     Each episode ends at its first termination or after its duration; sub-env i reproduces
     the single env. A model-based policy (``uses_model``) plans with the vector env's rows
-    (:func:`nes_env.envs.policy.act`), reset before each group.
+    (:func:`nes_env.envs.policy.act`); a ``stateful`` one (a planner, a filter) is reset
+    before each group.
     """
     out: list[Rollout | None] = [None] * len(scenarios)
     for idx, venv, cfg, n_ctrl, (obs, info) in scenario_batches(scenarios, env_kwargs,
                                                                 env_id):
-        if getattr(policy, "uses_model", False):  # a planner starts afresh
+        if getattr(policy, "stateful", False):  # a planner, a filter: start afresh
             policy.reset()
         n = len(idx)
         starts = [venv.episode_start(j) for j in range(n)]
