@@ -34,7 +34,8 @@ from nes_env.sb3.models import (
 
 from .configs import env_keywords, load_config, named_config
 
-__all__ = ["CONTROLLERS", "DesignPolicy", "ResolvedPolicy", "resolve_policy"]
+__all__ = ["CONTROLLERS", "REPORTED_CONTROLLERS", "DesignPolicy", "ResolvedPolicy",
+           "baseline_names", "resolve_policy"]
 
 
 def _run_folder(run_dir: Path, model_path: Path | None = None,
@@ -120,6 +121,19 @@ def _clipped_optimal(observation: str):
 # Controllers resolved by name (built on demand: their gains are designed at construction)
 CONTROLLERS = {"mpc": _mpc, "clipped-optimal": _clipped_optimal("state"),
                "clipped-optimal-sensors": _clipped_optimal("sensors")}
+
+
+# The controllers every report and comparison flies beside the named configurations (the
+# MPC, a yardstick of minutes per suite, is flown by scripts/device_limits.py)
+REPORTED_CONTROLLERS = ("clipped-optimal", "clipped-optimal-sensors")
+
+
+def baseline_names() -> list[str]:
+    """Every baseline a report compares with: the named configurations (passive NES, the
+    laws) and the reported controllers."""
+    from .configs import all_config_names
+
+    return [*all_config_names(), *REPORTED_CONTROLLERS]
 
 
 def _no_normalisation(normalisation) -> None:

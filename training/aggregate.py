@@ -4,7 +4,8 @@ with the statistics an RL reviewer asks for.
 :func:`aggregate_runs` evaluates every finished run folder's best model (as ``python -m
 baselines evaluate --policy RUN_DIR`` does) and the baselines it is compared with — the
 runs' best passive NES (chosen on the test suite by the runs' own reports), the
-switched-stiffness and groundhook laws and no NES — on ``test-large`` and ``stress``, and
+switched-stiffness and groundhook laws, clipped-optimal control from the full state and
+from the sensors, and no NES — on ``test-large`` and ``stress``, and
 writes ``aggregate.json``, ``aggregate.md`` and ``performance_profile.png`` (each
 atomically). Per suite:
 
@@ -14,8 +15,8 @@ atomically). Per suite:
   learned policy: the mean over seeds with the bootstrap interval, since its seeds fly the
   same scenarios), and the probability that the learned policy improves on it;
 - a row per seed: its means, failures (Clopper–Pearson), and paired tests against the best
-  passive NES and the switched-stiffness law (t interval and sign test on RMS θ and
-  return, McNemar's exact test on failures);
+  passive NES, the switched-stiffness law and full-state clipped-optimal control (t
+  interval and sign test on RMS θ and return, McNemar's exact test on failures);
 - the performance profile of RMS θ (fraction of runs × scenarios below each threshold).
 
 :func:`headline_table` renders the per-policy rows as the README shows them.
@@ -64,8 +65,12 @@ __all__ = [
 ]
 
 AGGREGATE_SUITES = ("test-large", "stress")
-COMPARED_LAWS = ("switched-stiffness", "groundhook", "no-nes")
+COMPARED_LAWS = ("switched-stiffness", "groundhook", "clipped-optimal",
+                 "clipped-optimal-sensors", "no-nes")
 RL = "rl"  # the learned policy's key in the tables
+# the paired per-seed comparisons, by their key in a seed's row
+SEED_COMPARISONS = {"vs_best_passive": "best passive", "vs_switched_stiffness":
+                    "switched stiffness", "vs_clipped_optimal": "clipped-optimal"}
 PROFILE_THRESHOLDS = np.geomspace(1e-4, 1.0, 41)  # RMS θ [rad]
 
 
@@ -194,7 +199,8 @@ def aggregate_runs(run_dirs: Sequence[Path], out_dir: Path, *,
         policies = {name: _policy_row(sc, None if name == RL else scores[RL])
                     for name, sc in scores.items()}
         against = {"vs_best_passive": base[best_passive],
-                   "vs_switched_stiffness": base["switched-stiffness"]}
+                   "vs_switched_stiffness": base["switched-stiffness"],
+                   "vs_clipped_optimal": base["clipped-optimal"]}
         profile = performance_profile({n: sc["rms_theta"] for n, sc in scores.items()},
                                       PROFILE_THRESHOLDS)
         out["suites"][suite] = {
@@ -250,14 +256,15 @@ def headline_table(agg: dict, suite: str) -> str:
 def seed_table(agg: dict, suite: str) -> str:
     """The per-seed rows of one suite as a Markdown table."""
     s = agg["suites"][suite]
-    lines = ["| seed | mean return | mean RMS θ [rad] | failures | vs best passive: Δ RMS θ "
-             "(sign p) | failures only RL / only it (McNemar p) | vs switched stiffness: "
-             "Δ RMS θ (sign p) | failures only RL / only it (McNemar p) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    keys = [k for k in SEED_COMPARISONS if k in s["per_seed"][0]]  # older files: fewer
+    head = "".join(f" vs {SEED_COMPARISONS[k]}: Δ RMS θ (sign p) | failures only RL / only "
+                   f"it (McNemar p) |" for k in keys)
+    lines = ["| seed | mean return | mean RMS θ [rad] | failures |" + head,
+             "| --- | --- | --- | --- |" + " --- | --- |" * len(keys)]
     for r in s["per_seed"]:
         cells = [str(r["seed"]), f"{r['return_mean']:.2f} ± {r['return_ci95']:.2f}",
                  f"{r['rms_theta_mean']:.4f}", rate_text(r["failure_rate"])]
-        for key in ("vs_best_passive", "vs_switched_stiffness"):
+        for key in keys:
             d, f = r[key]["rms_theta"], r[key]["failures"]
             cells += [f"{d['mean_difference']:+.4f} ± {d['ci95']:.4f} ({d['sign_test_p']:.2g})",
                       f"{f['only_a_failed']} / {f['only_b_failed']} ({f['mcnemar_p']:.2g})"]

@@ -142,15 +142,14 @@ REPORT_SUITES = ("test", "stress")
 
 def _suite_evaluations(run_dir: Path, cfg, suite: str, bar) -> tuple[Evaluation, list]:
     """The run's best model and every named baseline on one suite."""
-    from baselines import resolve_policy
-    from baselines.configs import all_config_names
+    from baselines import baseline_names, resolve_policy
     from nes_env.evaluation.evaluate import evaluate
 
     # named rl-<algo>[-<variant>] from the run's config.json
     rl = evaluate(resolve_policy(run_dir), suite, keep_rollouts=suite == "test")
     bar.update()
     evals = []
-    for name in all_config_names():
+    for name in baseline_names():
         evals.append(baseline_evaluation(name, suite))
         bar.update()
     return rl, evals
@@ -200,12 +199,12 @@ def report(cfg, run_dir: Path, start_steps: int, train_seconds: float, progress:
     on both (choosing it on the stress suite would pick with hindsight)."""
     from tqdm.auto import tqdm
 
-    from baselines.configs import all_config_names
+    from baselines import baseline_names
     from nes_env.evaluation.evaluate import record_evaluations
     from nes_env.evaluation.report import comparison_chart, write_json
 
     t0 = time.perf_counter()
-    bar = tqdm(total=len(REPORT_SUITES) * (len(all_config_names()) + 1),
+    bar = tqdm(total=len(REPORT_SUITES) * (len(baseline_names()) + 1),
                desc="evaluating on the test and stress suites", disable=not progress)
     suites = {suite: _suite_evaluations(run_dir, cfg, suite, bar) for suite in REPORT_SUITES}
     bar.close()

@@ -9,8 +9,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from baselines import resolve_policy
+from baselines import baseline_names, resolve_policy
 from baselines.configs import all_config_names, env_keywords, save_config
+from baselines.policies import CONTROLLERS
 
 from ..envs import SEMI_ACTIVE_ID
 from ..evaluation.evaluate import evaluate
@@ -73,7 +74,7 @@ def _cmd_compare(args) -> int:
             raise OutputError("out", out_dir, "a folder path (this is a file)")
         for name in ("results.md", "results.json", "comparison.png"):
             output_path("out", str(out_dir / name), args.overwrite)
-    names = all_config_names() if args.policies is None else args.policies
+    names = baseline_names() if args.policies is None else args.policies
     if not names or len(set(names)) != len(names):
         raise ParameterError("policies", " ".join(names), "one or more distinct policy names "
                              "or files (leave --policies out for every named baseline)")
@@ -172,7 +173,8 @@ def build_parser(prog: str = "nes-env") -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="evaluate one policy on a suite")
     p.add_argument("--policy", required=True,
-                   help="a baseline name (" + ", ".join(all_config_names()) + "), a config "
+                   help="a baseline name (" + ", ".join([*all_config_names(), *CONTROLLERS])
+                        + "), a config "
                         ".json, a train.py run folder, an rl_zoo3 experiment folder "
                         "(logs/<algo>/<env>_<n>), or an SB3 model .zip")
     p.add_argument("--normalization", default=None, metavar="PKL",
