@@ -54,6 +54,20 @@ def _returns(WS, steps, const, gusts, n_obs, actions, returns, ended):
         ended[i, k] = stop
 
 
+def _checked(WS, actions, dims: str) -> tuple[np.ndarray, np.ndarray]:
+    """WS (n, WORKSPACE.size) and actions (n, *dims) in [-1, 1] as float64, or one line."""
+    WS = np.ascontiguousarray(WS, dtype=np.float64)
+    if WS.ndim != 2 or WS.shape[1] != WORKSPACE.size:
+        raise ValueError(f"WS is invalid: its shape {WS.shape}: valid (n, {WORKSPACE.size})")
+    actions = np.ascontiguousarray(actions, dtype=np.float64)
+    if actions.ndim != 2 + dims.count(",") or actions.shape[0] != WS.shape[0]:
+        raise ValueError(f"actions is invalid: its shape {actions.shape}: valid "
+                         f"({WS.shape[0]}, {dims})")
+    if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
+        raise ValueError("actions is invalid: valid finite values in [-1, 1]")
+    return WS, actions
+
+
 def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
                      actions: np.ndarray, n_obs: int, gust_now: np.ndarray | None = None,
                      gusts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -68,15 +82,7 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
     (returns (n, K): the summed rewards, a failure's terminal cost included; ended (n, K):
     the step at which a candidate ended, H if it did not).
     """
-    WS = np.ascontiguousarray(WS, dtype=np.float64)
-    if WS.ndim != 2 or WS.shape[1] != WORKSPACE.size:
-        raise ValueError(f"WS is invalid: its shape {WS.shape}: valid (n, {WORKSPACE.size})")
-    actions = np.ascontiguousarray(actions, dtype=np.float64)
-    if actions.ndim != 4 or actions.shape[0] != WS.shape[0]:
-        raise ValueError(f"actions is invalid: its shape {actions.shape}: valid "
-                         f"({WS.shape[0]}, K, H, k)")
-    if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
-        raise ValueError("actions is invalid: valid finite values in [-1, 1]")
+    WS, actions = _checked(WS, actions, "K, H, k")
     n, K, H = actions.shape[:3]
     if gusts is not None:
         w = np.ascontiguousarray(gusts, dtype=np.float64)
@@ -125,13 +131,7 @@ def fly_sequences(WS: np.ndarray, steps: np.ndarray, const: np.ndarray, actions:
     ``actions`` (n, N, k) in [-1, 1]; ``gusts`` (n, 2 n_sub N + 1) half-step samples or None
     (calm air). Returns (workspaces (n, N + 1, WORKSPACE.size): row 0 the start, rows after
     an end repeat it; rewards (n, N), zero after an end; status (n,); steps taken (n,))."""
-    WS = np.ascontiguousarray(WS, dtype=np.float64)
-    actions = np.ascontiguousarray(actions, dtype=np.float64)
-    if actions.ndim != 3 or actions.shape[0] != WS.shape[0]:
-        raise ValueError(f"actions is invalid: its shape {actions.shape}: valid "
-                         f"({WS.shape[0]}, N, k)")
-    if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
-        raise ValueError("actions is invalid: valid finite values in [-1, 1]")
+    WS, actions = _checked(WS, actions, "N, k")
     n, N = actions.shape[:2]
     w = np.zeros((n, 0)) if gusts is None else np.ascontiguousarray(gusts, dtype=np.float64)
     if gusts is not None and w.shape != (n, 2 * int(const[_SUB]) * N + 1):
