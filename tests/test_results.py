@@ -99,14 +99,15 @@ def test_a_comparison_puts_each_learned_policy_beside_the_shared_best_passive(tm
         tables.compare_table(["a", "c"], "stress", tmp_path)
 
 
+@pytest.mark.parametrize("script", ["oracle_schedule.py", "device_limits.py"])
 @pytest.mark.parametrize(("argv", "name"), [
     (["--suites", "nope"], "nope"), (["--experiments", "no-such-folder"], "experiments")])
-def test_the_oracle_script_refuses_bad_input_in_one_line(tmp_path, argv, name):
+def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
     import subprocess
     import sys
 
     out = tmp_path / "oracle.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "oracle_schedule.py"),
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
