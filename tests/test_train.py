@@ -244,7 +244,10 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
     assert rl["runs"] == 2 and rl["rms_theta"]["low"] <= rl["rms_theta"]["iqm"] \
         <= rl["rms_theta"]["high"]
     assert set(test["policies"]) == {"rl", lone["best_passive"], "switched-stiffness",
-                                     "groundhook", "no-nes"}
+                                     "groundhook", "clipped-optimal",
+                                     "clipped-optimal-sensors", "no-nes"}
+    assert {"vs_best_passive", "vs_switched_stiffness", "vs_clipped_optimal"} <= set(
+        test["per_seed"][0])
     # a per-seed row is that seed's own evaluation on the suite
     assert test["per_seed"][0]["return_mean"] == pytest.approx(lone["rl"]["return"]["mean"],
                                                                abs=0, rel=0)
