@@ -98,6 +98,8 @@ class MPCController:
         self.elite = check_value("elite", elite, low=0.01, high=0.5)
         self.seed = check_count("seed", seed, 0, 2**32 - 1)
         self.n_obs = len(observation_layout(self.config))
+        # the command's entries the action writes (the workspace holds both settings)
+        self._tuned = [("stiffness", "damping").index(t) for t in self.config.tunable]
         self.__name__ = name
         self.reset()
 
@@ -116,7 +118,7 @@ class MPCController:
         """(n, H, k): the last plan shifted by a step; a new episode's row holds its
         current command."""
         n, H = batch.n, self.horizon_steps
-        held = np.repeat(batch.WS[:, None, _COMMAND][:, :, :self.k], H, axis=1)
+        held = np.repeat(batch.WS[:, None, _COMMAND][:, :, self._tuned], H, axis=1)
         if self._plan is None or self._plan.shape[0] != n:
             return held
         plan = np.concatenate([self._plan[:, 1:], self._plan[:, -1:]], axis=1)

@@ -16,6 +16,7 @@ from nes_env.evaluation.suites import load_suite
 from nes_env.params import ParameterError
 from nes_env.tasks.observation import observation_layout
 from nes_env.tasks.planning import sequence_returns
+from nes_env.tasks.step import WORKSPACE
 
 
 def _scenario(name: str, duration: float):
@@ -80,6 +81,20 @@ def test_a_prediction_refuses_actions_outside_the_box(bad):
 def test_bad_mpc_settings_name_the_parameter(key, value):
     with pytest.raises(ParameterError, match=key):
         MPCController(**{key: value})
+
+
+def test_the_mpc_plans_a_damping_only_device():
+    kwargs = {**mpc_placement(), "tunable": ("damping",)}
+    mpc = MPCController(samples=8, horizon=0.05, env_kwargs=kwargs)
+    r = policy_rollouts(mpc, [_scenario("test-05", 0.1)], kwargs)[0]
+    assert r.actions.shape == (10, 1)
+    # it starts from the device's own damping command, not its stiffness one
+    venv = AirfoilNESVectorEnv(num_envs=1, **kwargs)
+    venv.reset(seed=0)
+    mpc.reset()
+    start = mpc._warm_start(venv.task_batch)
+    command = venv.task_batch.WS[0, WORKSPACE.slice("command")]
+    np.testing.assert_array_equal(start[0, 0], command[1:])
 
 
 def test_the_mpc_is_not_a_function_of_the_observation_alone():
