@@ -113,6 +113,19 @@ def _discrete(A, B, G, dt):
     return Ad, BG[:, :B.shape[1]], BG[:, B.shape[1]:]
 
 
+class _LazyGains:
+    """The gains of each scheduled speed, designed the first time that speed is flown (a
+    suite meets a few of the grid's speeds; the design of all of them would dominate)."""
+
+    def __init__(self, design, speeds):
+        self._design, self._speeds, self._done = design, speeds, {}
+
+    def __getitem__(self, j: int) -> dict:
+        if j not in self._done:
+            self._done[j] = self._design(float(self._speeds[j]))
+        return self._done[j]
+
+
 class ClippedOptimal:
     """Clipped-optimal control (module doc) as a batch policy ``obs (N, n_obs) → actions
     (N, 2)`` of the semi-active task with ``env_kwargs`` (default: the best passive
@@ -146,7 +159,7 @@ class ClippedOptimal:
         self.k_range, self.c_range = c.stiffness_range, c.damping_range
         self.f_ref = self.k_range[1] * c.nes_stroke ** 3 + self.c_range[1] * c.nes_stroke \
             * c.rate_reference
-        self._gains = [self._design(u) for u in self.speeds]
+        self._gains = _LazyGains(self._design, self.speeds)  # each designed when first used
         self.__name__ = name or ("clipped-optimal-sensors" if self.sensors
                                  else "clipped-optimal")
         self.reset()

@@ -210,6 +210,7 @@ def _without_times(results: dict) -> dict:
             if k not in ("train_seconds", "report_seconds", "wall_seconds")}
 
 
+@pytest.mark.timeout(1200)  # three trainings and four reports: ~7 min on 2 busy cores
 def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed(
         quick_run, tmp_path, capsys):
     """Three --quick seeds as tasks on a LocalCluster of two single-threaded workers (their
