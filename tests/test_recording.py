@@ -165,7 +165,11 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
         env.close()
     finally:
         server.send_signal(signal.SIGINT)
-        server.wait(timeout=30)
+        try:  # it writes out what it saved first: slow on a busy machine (>30 s seen)
+            server.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            server.kill()  # leave no server behind
+            raise
     path, _, _ = recorded
     live, filed = load_episode(saved, "episode-0000-seed-3"), load_episode(path, 0)
     states = np.array(data[0]["state"])
