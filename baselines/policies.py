@@ -8,11 +8,13 @@
 - ``"clipped-optimal"`` (full state) and ``"clipped-optimal-sensors"`` (a Kalman filter on
   the accelerometers and the NES transducer): :mod:`baselines.clipped_optimal`;
 - a training run folder (``train.py``'s, with ``config.json``): its best model, its
-  observation normalisation, its env id and keywords, so it scores what ``results.md``
-  says; or an rl_zoo3 experiment folder (``logs/<algo>/<env>_<n>``), read the same way;
-- a bare stable-baselines3 ``.zip`` (PPO, A2C, SAC, TD3, TQC, TRPO, CrossQ: named from the
-  zip's own metadata), assumed to act in the current semi-active task with its default
-  keywords and without normalisation (said in :attr:`ResolvedPolicy.note`);
+  observation normalisation, its env id and keywords, its memory (a frame stack, an LSTM),
+  so it scores what ``results.md`` says; or an rl_zoo3 experiment folder
+  (``logs/<algo>/<env>_<n>``), read the same way;
+- a bare stable-baselines3 ``.zip`` (PPO, A2C, SAC, TD3, TQC, TRPO, CrossQ, RecurrentPPO:
+  named from the zip's own metadata), assumed to act in the current semi-active task with
+  its default keywords and without normalisation, fed a stack of observations if its input
+  is one (said in :attr:`ResolvedPolicy.note`);
 - a Python callable ``obs -> action`` (semi-active) or a :class:`DesignPolicy`.
 """
 
@@ -46,6 +48,7 @@ def _run_folder(run_dir: Path, model_path: Path | None = None,
         algo, env_id = str(cfg["algo"]), str(cfg["env_id"])
         env_kwargs = env_keywords(cfg.get("env_kwargs") or {})
         name = run_policy_name(algo, cfg.get("variant"))
+        frame_stack = int(cfg.get("frame_stack") or 1)
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise ValueError(f"{run_dir}/config.json: not a run configuration "
                          f"({type(err).__name__}: {err})") from None
@@ -56,7 +59,25 @@ def _run_folder(run_dir: Path, model_path: Path | None = None,
     if not model_path.exists():
         raise ParameterError("policy", str(run_dir), "a run folder with best_model.zip")
     model = load_model(model_path, algo)
-    return policy_from_model(model, load_normaliser(stats), name, env_id, env_kwargs, "")
+    return policy_from_model(model, load_normaliser(stats), name, env_id, env_kwargs, "",
+                             frame_stack)
+
+
+def _stack_depth(model, path: Path) -> int:
+    """How many of the default task's observations a bare model takes as its input (1, or
+    the depth of the frame stack it was trained with)."""
+    from nes_env.envs import semi_active_kwargs
+    from nes_env.tasks.config import EnvConfig
+    from nes_env.tasks.observation import observation_layout
+
+    n_task = len(observation_layout(EnvConfig.from_kwargs(**semi_active_kwargs(
+        SEMI_ACTIVE_ID))))
+    n_model = int(model.observation_space.shape[0]) if model.observation_space.shape else 0
+    if n_model < n_task or n_model % n_task:
+        raise ParameterError("policy", str(path), f"a model of {SEMI_ACTIVE_ID}'s "
+                             f"{n_task}-entry observation (or a stack of them); it takes "
+                             f"{n_model} entries: give its run or rl_zoo3 folder")
+    return n_model // n_task
 
 
 def _zoo_yaml(path: Path) -> dict:
@@ -88,6 +109,7 @@ def _zoo_folder(folder: Path, model_path: Path | None = None,
         args = _zoo_yaml(sub / "args.yml")
         config = _zoo_yaml(sub / "config.yml") if (sub / "config.yml").exists() else {}
         algo, env_id = str(args["algo"]), str(args["env"])
+        frame_stack = int(config.get("frame_stack") or 1)
     except (StopIteration, OSError, KeyError, ValueError) as err:
         raise ValueError(f"{folder}: not an rl_zoo3 experiment folder "
                          f"({type(err).__name__}: {err})") from None
@@ -99,7 +121,8 @@ def _zoo_folder(folder: Path, model_path: Path | None = None,
             model_path = folder / f"{sub.name}.zip"
     model = load_model(model_path, algo if algo in ALGORITHMS else None)
     norm = load_normaliser(normalisation or sub / "vecnormalize.pkl")
-    return policy_from_model(model, norm, f"zoo-{algo}", env_id, env_kwargs)
+    return policy_from_model(model, norm, f"zoo-{algo}", env_id, env_kwargs,
+                             frame_stack=frame_stack)
 
 
 def _mpc():
@@ -181,7 +204,13 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
         note = (f"{path.name}: no run or rl_zoo3 folder around it, so it is assumed to act in "
                 f"{SEMI_ACTIVE_ID} with its default keywords and {said}")
         norm = load_normaliser(norm_path) if norm_path else None
-        return policy_from_model(load_model(path), norm, path.stem, SEMI_ACTIVE_ID, {}, note)
+        model = load_model(path)
+        frame_stack = _stack_depth(model, path)
+        if frame_stack > 1:
+            note += (f"; its input is {frame_stack} of the task's observations, so it is fed "
+                     f"the last {frame_stack} (a frame stack, as VecFrameStack)")
+        return policy_from_model(model, norm, path.stem, SEMI_ACTIVE_ID, {}, note,
+                                 frame_stack)
     _no_normalisation(normalisation)
     cfg = load_config(path) if path.suffix == ".json" else named_config(str(policy))
     if cfg["kind"] == "law":

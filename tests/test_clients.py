@@ -33,6 +33,8 @@ def _zoo(*args, cwd):
 @pytest.mark.parametrize("algo,params", [
     ("ppo", ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1"]),
     ("tqc", ["n_envs:1", "learning_starts:64", "batch_size:32"]),
+    ("ppo_lstm", ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1"]),
+    ("ppo", ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1", "frame_stack:4"]),
 ])
 def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params):
     """The hyperparameter files load in rl_zoo3 as they are; the zoo's run is then
@@ -49,7 +51,11 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     folder = logs / algo / "nes_env-AirfoilNES-v1_1"
     model = folder / "nes_env-AirfoilNES-v1.zip"
     assert algorithm_of(model) == algo
-    ev = evaluate(resolve_policy(folder), "test")
+    resolved = resolve_policy(folder)  # its memory too: a stack or an LSTM, from the folder
+    stack = next((p.split(":")[1] for p in params if p.startswith("frame_stack")), None)
+    assert getattr(resolved.policy, "n_stack", None) == (int(stack) if stack else None)
+    assert getattr(resolved.policy, "stateful", False) == (algo == "ppo_lstm" or bool(stack))
+    ev = evaluate(resolved, "test")
     assert ev.kind == "semi-active" and ev.aggregate["n"] == 24 and ev.note == ""
     # the zoo's own zip inside its experiment folder is read with that folder's task
     inside = evaluate(resolve_policy(model), "test")
@@ -61,8 +67,13 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     alone = tmp_path / "alone"
     alone.mkdir()
     shutil.copy(model, alone / "m.zip")  # a bare zip: says what it assumes
+    if ev.env_kwargs.get("observation") == "sensors":  # not the default task's input
+        with pytest.raises(ValueError, match="give its run or rl_zoo3 folder"):
+            resolve_policy(alone / "m.zip")
+        return
     bare = evaluate(resolve_policy(alone / "m.zip"), "test")
     assert "assumed" in bare.note and "no observation normalisation" in bare.note
+    assert ("a frame stack" in bare.note) == bool(stack)
 
 
 @pytest.mark.slow

@@ -22,11 +22,11 @@ from typing import Any
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError, check_count
 
-__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_N_ENVS", "MAX_TORCH_THREADS", "TRAIN_SECTION",
-           "RunConfig",
+__all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_FRAME_STACK", "MAX_N_ENVS",
+           "MAX_TORCH_THREADS", "TRAIN_SECTION", "RunConfig",
            "build_config", "load_hyperparams", "resolve_env_kwargs"]
 
-ALGOS = ("ppo", "sac", "td3", "tqc")
+ALGOS = ("ppo", "ppo_lstm", "sac", "td3", "tqc")  # ppo_lstm: RecurrentPPO (the zoo's name)
 ENV_IDS = {"semi-active": SEMI_ACTIVE_ID, "design": DESIGN_ID}
 DEFAULT_ALGO = {"semi-active": "ppo", "design": "sac"}
 HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the package
@@ -36,7 +36,8 @@ MAX_N_ENVS = 4096
 MAX_TORCH_THREADS = 256
 TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
-             "noise_std", "env_wrapper")
+             "noise_std", "env_wrapper", "frame_stack")
+MAX_FRAME_STACK = 256
 _TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants")
 
 
@@ -60,6 +61,8 @@ class RunConfig:
     hyperparams_file: str = ""
     variant: str | None = None
     env_wrapper: str | None = None  # "module.Class" applied to each env (the zoo's key)
+    # the agent's memory: its last frame_stack observations (VecFrameStack, the zoo's key)
+    frame_stack: int = 1
     # torch's intra-op threads while training: fixed, so a run's numbers do not depend on the
     # machine's load or on OMP_NUM_THREADS (torch's float32 reductions depend on the count)
     torch_threads: int = 1
@@ -149,7 +152,8 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         checkpoint_freq=int(float(quick_train.get("checkpoint_freq",
                                                   options.get("checkpoint_freq", 50_000)))),
         algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
-        variant=variant, env_wrapper=zoo.get("env_wrapper"), torch_threads=int(torch_threads))
+        variant=variant, env_wrapper=zoo.get("env_wrapper"), torch_threads=int(torch_threads),
+        frame_stack=check_count("frame_stack", zoo.get("frame_stack") or 1, 1, MAX_FRAME_STACK))
 
 
 def _normalize(value) -> dict | None:

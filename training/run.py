@@ -27,7 +27,8 @@ from nes_env.sb3.models import algorithm_class, policy_from_model
 from .config import RunConfig, resolve_env_kwargs
 from .rundir import latest_checkpoint
 
-__all__ = ["Interrupted", "make_vec_env", "pin_torch_threads", "train", "train_run"]
+__all__ = ["Interrupted", "make_vec_env", "normaliser_of", "pin_torch_threads", "train",
+           "train_run", "with_memory"]
 
 
 class Interrupted(Exception):
@@ -84,7 +85,27 @@ def make_vec_env(cfg: RunConfig, run_dir: Path, resume: bool = False):
     if cfg.normalize is not None:
         venv = VecNormalize(venv, gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
                             **cfg.normalize)
-    return venv
+    return with_memory(cfg, venv)
+
+
+def with_memory(cfg: RunConfig, venv):
+    """``venv`` stacked ``frame_stack`` observations deep, above the normalisation (the
+    zoo's order: VecNormalize, then VecFrameStack); ``venv`` itself if 1."""
+    if cfg.frame_stack == 1:
+        return venv
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    if cfg.env != "semi-active":
+        raise ParameterError("frame_stack", cfg.frame_stack, "1 for the design env (its "
+                             "episodes are one step long: there is nothing to remember)")
+    return VecFrameStack(venv, cfg.frame_stack)
+
+
+def normaliser_of(venv):
+    """The VecNormalize of a training VecEnv (below its frame stack), or None."""
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    return unwrap_vec_normalize(venv)
 
 
 def _wrapper_class(name: str | None):
@@ -101,13 +122,12 @@ def _wrapper_class(name: str | None):
 
 
 def _evaluate(cfg: RunConfig, model, venv, suite: str, name: str, keep: bool = False):
-    from stable_baselines3.common.vec_env import VecNormalize
-
     from nes_env.evaluation.evaluate import evaluate
 
-    norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
+    norm = normaliser_of(venv)
+    norm = norm if norm is not None and norm.norm_obs else None
     policy = policy_from_model(model, norm, name, cfg.env_id,
-                               resolve_env_kwargs(cfg.env_kwargs))
+                               resolve_env_kwargs(cfg.env_kwargs), frame_stack=cfg.frame_stack)
     return evaluate(policy, suite, keep_rollouts=keep)
 
 
@@ -119,7 +139,7 @@ def _new_model(cfg: RunConfig, venv):
         k = venv.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(k),
                                                    float(cfg.action_noise["sigma"]) * np.ones(k))
-    if cfg.algo == "ppo" and "n_steps" in kwargs:
+    if cfg.algo in ("ppo", "ppo_lstm") and "n_steps" in kwargs:
         kwargs["n_steps"] = int(kwargs["n_steps"])
     return algorithm_class(cfg.algo)(cfg.policy, venv, seed=cfg.seed, device=cfg.device, verbose=0,
                                  **kwargs)
@@ -136,8 +156,9 @@ def _load_checkpoint(cfg: RunConfig, run_dir: Path, venv):
     ck = run_dir / "checkpoints"
     try:
         stats = ck / f"model_vecnormalize_{steps}_steps.pkl"
-        if isinstance(venv, VecNormalize) and stats.exists():
-            venv = VecNormalize.load(str(stats), venv.venv)
+        norm = normaliser_of(venv)
+        if norm is not None and stats.exists():
+            venv = with_memory(cfg, VecNormalize.load(str(stats), norm.venv))
         model = algorithm_class(cfg.algo).load(ckpt, env=venv, device=cfg.device)
         buffer = ck / f"model_replay_buffer_{steps}_steps.pkl"
         if buffer.exists() and hasattr(model, "load_replay_buffer"):
@@ -152,7 +173,6 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
     """Train (or resume), then evaluate and write every output. Returns results.json's dict."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import Logger
-    from stable_baselines3.common.vec_env import VecNormalize
 
     from .callbacks import (
         AppendingCSVOutputFormat,
@@ -177,9 +197,10 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         str(run_dir / "progress.csv"))]))
 
     def save_stats(path: Path) -> None:
-        if isinstance(venv, VecNormalize):
+        norm = normaliser_of(venv)
+        if norm is not None:
             with atomic_output(path, overwrite=True) as tmp:
-                venv.save(str(tmp))
+                norm.save(str(tmp))
 
     evaluator = SuiteEvalCallback(
         lambda m: _evaluate(cfg, m, venv, "train", "rl"), run_dir, cfg.eval_freq, save_stats)

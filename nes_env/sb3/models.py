@@ -19,6 +19,7 @@ from ..envs import DESIGN_VERSIONS
 from ..envs.policy import DesignPolicy, ResolvedPolicy
 from ..params import ParameterError
 from .acting import deterministic_actor
+from .memory import FrameStackActor, RecurrentActor, is_recurrent
 
 __all__ = ["ALGORITHMS", "algorithm_class", "algorithm_of", "load_model", "load_normaliser",
            "policy_from_model", "run_policy_name"]
@@ -27,7 +28,8 @@ __all__ = ["ALGORITHMS", "algorithm_class", "algorithm_of", "load_model", "load_
 ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", "A2C"),
               "sac": ("stable_baselines3", "SAC"), "td3": ("stable_baselines3", "TD3"),
               "tqc": ("sb3_contrib", "TQC"), "trpo": ("sb3_contrib", "TRPO"),
-              "crossq": ("sb3_contrib", "CrossQ")}
+              "crossq": ("sb3_contrib", "CrossQ"),
+              "ppo_lstm": ("sb3_contrib", "RecurrentPPO")}  # the zoo's name for it
 
 
 def run_policy_name(algo: str, variant: str | None = None) -> str:
@@ -53,7 +55,8 @@ def algorithm_of(path: str | Path) -> str:
     except (OSError, KeyError, ValueError, AttributeError, zipfile.BadZipFile) as err:
         raise ValueError(f"policy = {str(path)!r} is invalid: not a stable-baselines3 model "
                          f"file ({type(err).__name__}: {err})") from None
-    for key, algo in (("tqc", "tqc"), ("crossq", "crossq"), (".sac.", "sac"), (".td3.", "td3")):
+    for key, algo in (("recurrent", "ppo_lstm"), ("tqc", "tqc"), ("crossq", "crossq"),
+                      (".sac.", "sac"), (".td3.", "td3")):
         if key in module:
             return algo
     if module.endswith("common.policies"):
@@ -93,23 +96,40 @@ def load_normaliser(path: Path):
     return norm if getattr(norm, "norm_obs", False) else None
 
 
-def _acting(model, norm, name: str):
+def _acting(model, norm, name: str, frame_stack: int = 1):
+    """The deterministic batch policy of a model: memoryless, on stacked observations
+    (``frame_stack`` > 1, as VecFrameStack fed it in training) or recurrent (an LSTM)."""
+    normalise = norm.normalize_obs if norm is not None else None
+    if is_recurrent(model):
+        if frame_stack != 1:
+            raise ParameterError("frame_stack", frame_stack, "1 for a recurrent policy (its "
+                                 "LSTM is its memory)")
+        return RecurrentActor(model, normalise, name)
     forward = deterministic_actor(model)  # = model.predict(..., deterministic=True)[0]
 
     def act(obs):
         obs = np.asarray(obs, dtype=np.float32)
-        return forward(norm.normalize_obs(obs) if norm is not None else obs)
+        return forward(normalise(obs) if normalise is not None else obs)
 
     act.__name__ = name
-    return act
+    if frame_stack == 1:
+        return act
+    n_stacked = int(np.prod(model.observation_space.shape))
+    if n_stacked % frame_stack:
+        raise ParameterError("frame_stack", frame_stack, f"a divisor of the model's "
+                             f"observation size {n_stacked}")
+    # each observation normalised before it is stacked (VecNormalize sits below VecFrameStack)
+    return FrameStackActor(forward, frame_stack, n_stacked // frame_stack, name, normalise)
 
 
 def policy_from_model(model, norm, name: str, env_id: str, env_kwargs: dict,
-                      note: str = "") -> ResolvedPolicy:
+                      note: str = "", frame_stack: int = 1) -> ResolvedPolicy:
     """A loaded SB3 ``model`` acting deterministically in ``env_id`` with ``env_kwargs``,
-    its observations normalised by ``norm`` (a VecNormalize, or None): what a run folder
-    resolves to, and what training evaluates its current model as."""
-    act = _acting(model, norm, name)
+    its observations normalised by ``norm`` (a VecNormalize, or None) and stacked
+    ``frame_stack`` deep if it was trained so: what a run folder resolves to, and what
+    training evaluates its current model as. A recurrent model (an LSTM) or a stacked one is
+    a stateful policy (:mod:`nes_env.sb3.memory`)."""
+    act = _acting(model, norm, name, frame_stack)
     if env_id in DESIGN_VERSIONS:
         return ResolvedPolicy(name, "design", DesignPolicy(act, name), env_id, env_kwargs, note)
     return ResolvedPolicy(name, "semi-active", act, env_id, env_kwargs, note)

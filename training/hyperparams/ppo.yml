@@ -74,6 +74,19 @@ train.py:
                      wing_uncertainty: 0.1}
       sensors:         # the sensors alone (edge accelerometers, the device's transducer)
         env_kwargs: {observation: sensors}
+      sensors-memory:  # the sensors, the agent told its last 8 observations (80 ms), 2M steps
+        frame_stack: 8
+        n_timesteps: !!float 2e6
+        env_kwargs: {observation: sensors}
+      noisy-memory:    # the same with sensor noise 0.01 and one step of delay
+        frame_stack: 8
+        n_timesteps: !!float 2e6
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
+      robust-memory:   # robust (sensors, noise, delay, spread wings) with that memory
+        frame_stack: 8
+        n_timesteps: !!float 2e6
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
+                     wing_uncertainty: 0.1}
       randomized:      # the full state on wings spread by ±10 % (domain randomisation)
         env_kwargs: {wing_uncertainty: 0.1}
   nes_env/AirfoilNESDesign-v2:
