@@ -16,6 +16,13 @@ the per-episode optimum, the share of the achievable improvement each policy cap
     ...
     <!-- /results -->
 
+where a flight envelope is shown (``scripts/flight_envelope.py``: each policy's envelope
+speed, the gusts it suppresses at each speed, the linear-spring designs)::
+
+    <!-- results-envelope NAME all -->
+    ...
+    <!-- /results -->
+
 and where several experiments are compared on one suite — each one's learned policy beside
 the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
 with what it knows when it acts::
@@ -62,7 +69,8 @@ from training.aggregate import (  # noqa: E402
 
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
-BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)? "
+BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
+                   r"(?P<envelope>-envelope)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
@@ -152,8 +160,67 @@ def limits_table(name: str, suite: str, folder: Path = RESULTS) -> str:
             f"{s['episodes']} episodes) by `python scripts/results_tables.py write`._\n")
 
 
+ENVELOPE_SPEEDS = (18.0, 19.0, 20.0, 21.0, 22.0, 23.0)  # the columns of the envelope table
+
+
+def _at(row: dict, speed: float) -> str:
+    p = next((p for p in row["per_speed"] if p["speed"] == speed), None)
+    return "–" if p is None else f"{p['suppressed']}/{p['n']}"
+
+
+def envelope_table(name: str, folder: Path = RESULTS) -> str:
+    """A flight-envelope file (scripts/flight_envelope.py): each policy's envelope speed and
+    the gusts it suppresses at each speed; then the linear-spring designs."""
+    result = load_result(name, folder)
+    lines = ["| policy | knows when it acts | envelope speed [m/s] | "
+             + " | ".join(f"{u:g} m/s" for u in ENVELOPE_SPEEDS) + " |",
+             "| --- | --- | --- | " + " | ".join("---" for _ in ENVELOPE_SPEEDS) + " |"]
+    for row in result["rows"]:
+        speed = row["envelope_speed"]
+        speed = f"below {result['speeds'][0]:g}" if speed is None else f"{speed:g}"
+        lines.append(f"| {row['label']} | {row['knows']} | {speed} | "
+                     + " | ".join(_at(row, u) for u in ENVELOPE_SPEEDS) + " |")
+    lines += ["", "| linear spring k_n0 [N/m] | k_n0 / (m2 ω_f²) | linear flutter speed [m/s] | "
+              "envelope speed [m/s] |", "| --- | --- | --- | --- |"]
+    for d in result["linear_designs"]:
+        u_f = "none below 100" if d["flutter_speed"] is None else f"{d['flutter_speed']:.2f}"
+        env = "–" if d["envelope_speed"] is None else f"{d['envelope_speed']:g}"
+        lines.append(f"| {d['k_n0']:.1f} | {d['tuning_ratio'] ** 2:.2f} | {u_f} | {env} |")
+    meta, sec = result["metadata"], result["seconds"]
+    took = ", ".join(f"{k} {v:g} s" for k, v in sec.items())
+    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
+            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
+            f"CPUs; {len(result['gusts'])} gusts of the {result['suite']} suite, "
+            f"{result['duration']:g} s episodes; {took}) by `python scripts/results_tables.py "
+            f"write`._\n")
+
+
+def envelope_plot(result: dict, path: Path) -> Path:
+    """The share of the gusts each policy suppresses at each speed."""
+    from nes_env.plotting import save_figure, subplots
+
+    fig, ax = subplots(figsize=(7.5, 4.2), constrained_layout=True)
+    for row in result["rows"]:
+        u = [p["speed"] for p in row["per_speed"]]
+        share = [p["suppressed"] / p["n"] for p in row["per_speed"]]
+        seed = "seed" in row
+        ax.plot(u, share, marker="" if seed else "o", ms=3, lw=0.8 if seed else 1.6,
+                alpha=0.6 if seed else 1.0,
+                label=None if seed and row["seed"] else
+                (f"RL ({row['experiment']})" if seed else row["label"][:40]))
+    ax.set_xlabel("flight speed U [m/s]")
+    ax.set_ylabel("share of the reset gusts suppressed")
+    ax.set_title(f"flight envelope: {len(result['gusts'])} gusts of the {result['suite']} "
+                 f"suite, LCO below {result['lco_amplitude']:g} rad")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return save_figure(fig, path, overwrite=True)
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
     """The table a marker asks for, from its results file(s)."""
+    if match["envelope"]:
+        return envelope_table(match["name"], folder)
     if match["limits"]:
         return limits_table(match["name"], match["suite"], folder)
     if match["compare"]:
@@ -185,6 +252,7 @@ def stale_blocks(pages=PAGES, folder: Path = RESULTS) -> list[str]:
                 out.append(f"{page.relative_to(ROOT)}: {m['name']} {m['suite']}"
                            + (" (compare)" if m["compare"] else "")
                            + (" (limits)" if m["limits"] else "")
+                           + (" (envelope)" if m["envelope"] else "")
                            + (" per-seed" if m["seeds"] else ""))
     return out
 
@@ -225,8 +293,12 @@ def main(argv=None) -> int:
         return _add(args)
     if args.action == "write":
         for path in sorted(RESULTS.glob("*.json")):
-            if "aggregate" not in load_result(path.stem):
-                continue  # an oracle's or a device-limits file: no profile
+            result = load_result(path.stem)
+            if "linear_designs" in result:  # a flight envelope: its figure
+                figure = envelope_plot(result, ROOT / "docs" / "figures" / f"{path.stem}.png")
+                print(f"wrote {figure.relative_to(ROOT)}")
+            if "aggregate" not in result:
+                continue  # an oracle's, a device-limits or an envelope file: no profile
             figure = ROOT / "docs" / "figures" / f"{path.stem}-profile.png"
             profile_plot(load_result(path.stem)["aggregate"], figure)
             print(f"wrote {figure.relative_to(ROOT)}")

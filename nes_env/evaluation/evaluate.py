@@ -35,6 +35,7 @@ __all__ = [
     "design_choices",
     "evaluate",
     "evaluation_of",
+    "fly",
     "passive_rollouts",
     "policy_rollouts",
     "record_evaluations",
@@ -141,6 +142,21 @@ def _design_env_kwargs(env_kwargs: dict | None) -> dict:
     return {k: v for k, v in (env_kwargs or {}).items() if k not in DESIGN_ONLY_KEYWORDS}
 
 
+def fly(policy, scenarios: Sequence[Scenario], *, env_kwargs: dict | None = None,
+        env_id: str | None = None) -> list[Rollout]:
+    """The episodes of ``policy`` (a policy object) on ``scenarios`` (any list: a suite's,
+    or scenarios made for a sweep), flown as :func:`evaluate` flies a suite's."""
+    resolved = as_policy(policy)
+    kwargs = resolved.task_keywords(env_kwargs)
+    if resolved.kind == "passive":
+        return passive_rollouts(resolved.policy, scenarios, env_kwargs)
+    if resolved.kind == "design":
+        designs = design_choices(resolved.policy, scenarios, kwargs,
+                                 env_id or resolved.env_id)
+        return passive_rollouts(designs, scenarios, _design_env_kwargs(kwargs))
+    return policy_rollouts(resolved.policy, scenarios, kwargs, env_id or resolved.env_id)
+
+
 def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = None,
              env_kwargs: dict | None = None, env_id: str | None = None,
              name: str | None = None, keep_rollouts: bool = False) -> Evaluation:
@@ -153,15 +169,7 @@ def evaluate(policy, suite: str = "test", *, suite_path: str | Path | None = Non
     resolved = as_policy(policy)
     scenarios, version = load_suite(suite, suite_path)
     kwargs = resolved.task_keywords(env_kwargs)
-    if resolved.kind == "passive":
-        rollouts = passive_rollouts(resolved.policy, scenarios, env_kwargs)
-    elif resolved.kind == "design":
-        designs = design_choices(resolved.policy, scenarios, kwargs,
-                                 env_id or resolved.env_id)
-        rollouts = passive_rollouts(designs, scenarios, _design_env_kwargs(kwargs))
-    else:
-        rollouts = policy_rollouts(resolved.policy, scenarios, kwargs,
-                                   env_id or resolved.env_id)
+    rollouts = fly(resolved, scenarios, env_kwargs=env_kwargs, env_id=env_id)
     flown_in = {"passive": (SEMI_ACTIVE_ID, dict(env_kwargs or {})),
                 "design": (env_id or resolved.env_id, kwargs)}.get(
         resolved.kind, (env_id or resolved.env_id, kwargs))

@@ -1,0 +1,105 @@
+"""The flight envelope: how an episode's end is judged, the envelope speed, the gusts a
+sweep flies, and scripts/flight_envelope.py end to end on a small grid."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from nes_env.evaluation.envelope import at_speed, envelope_speed, strongest_gusts, suppression
+from nes_env.evaluation.suites import load_suite
+
+ROOT = Path(__file__).parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+def _episode(theta, status=0, dt=0.01):
+    n = len(theta) - 1
+    states = np.zeros((n + 1, 6))
+    states[:, 1] = theta
+    return SimpleNamespace(states=states, status=status, rewards=np.zeros(n), planned_steps=n,
+                           control_dt=dt)
+
+
+def test_an_episode_end_is_judged_by_its_last_windows():
+    t = np.arange(1001) * 0.01
+    wave = np.sin(2 * np.pi * 5 * t)
+    assert suppression(_episode(0.1 * np.exp(-t) * wave))[0] == "suppressed"  # decays
+    assert suppression(_episode(0.01 * wave))[0] == "suppressed"  # an LCO below 0.02 rad
+    kind, peak = suppression(_episode(0.05 * wave))
+    assert kind == "lco" and peak == pytest.approx(0.05, rel=1e-3)
+    assert suppression(_episode(0.001 * np.exp(0.3 * t) * wave))[0] == "growing"
+    assert suppression(_episode(0.01 * wave, status=1))[0] == "failed"
+    short = _episode(0.01 * wave)
+    short.rewards = short.rewards[:-5]  # ended early: a structural limit
+    assert suppression(short)[0] == "failed"
+    with pytest.raises(ValueError, match="window"):
+        suppression(_episode(0.01 * wave), window=6.0)
+
+
+def test_the_envelope_is_the_contiguous_range_from_the_lowest_speed():
+    speeds = [17.0, 17.5, 18.0, 18.5]
+    assert envelope_speed(speeds, [True, True, False, True]) == 17.5
+    assert envelope_speed(speeds, [True] * 4) == 18.5
+    assert envelope_speed(speeds, [False, True, True, True]) is None
+
+
+def test_a_sweep_flies_each_distinct_reset_gust_once_at_each_speed():
+    scenarios, _ = load_suite("test")
+    gusts = strongest_gusts(scenarios, 100)
+    # the test suite's reset gusts: U_ds of 1 to 4 m/s, gradients 1.5 and 2.5 m, calm air
+    assert len(gusts) == 8 and gusts[0].gust_amplitude == 4.0 and gusts[0].gust_length == 1.5
+    assert len({(g.gust_amplitude, g.gust_length) for g in gusts}) == 8
+    flown = at_speed(gusts[:2], 21.5, duration=5.0)
+    assert [s.speed for s in flown] == [21.5, 21.5] and flown[0].duration == 5.0
+    assert flown[0].seed == gusts[0].seed and flown[0].name == f"{gusts[0].name}@21.5"
+    stress, _ = load_suite("stress")  # turbulence: the seed draws it, so each one counts
+    assert len(strongest_gusts(stress, 100)) == len(stress)
+
+
+@pytest.mark.slow
+def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
+    from results_tables import envelope_plot, envelope_table
+
+    out = tmp_path / "flight-envelope.json"
+    cmd = [sys.executable, str(ROOT / "scripts" / "flight_envelope.py"), "--out", str(out),
+           "--speeds", "15,24", "--gusts", "1", "--duration", "4", "--window", "1"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(out.read_text())
+    by = {r["label"]: r for r in doc["rows"]}
+    # below the linear flutter speed the strongest gust dies out, at 24 m/s it breaks the wing
+    passive = by["optimized-passive"]["per_speed"]
+    assert [p["kinds"] for p in passive] == [["suppressed"], ["failed"]]
+    assert by["optimized-passive"]["envelope_speed"] == 15.0
+    linear = doc["linear_designs"]
+    assert linear[0]["k_n0"] == 0.0 and len(linear) > 5
+    # a linear spring tuned near the flutter frequency raises the linear flutter speed
+    assert max(d["flutter_speed"] for d in linear) > linear[0]["flutter_speed"] + 0.5
+    table = envelope_table(out.stem, tmp_path)
+    assert "| optimized-passive |" in table and "linear flutter speed" in table
+    assert envelope_plot(doc, tmp_path / "envelope.png").exists()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert again.returncode == 2 and "does not exist yet" in again.stderr  # not overwritten
+
+
+@pytest.mark.parametrize("argv,name", [
+    (["--speeds", "20:17:0.5"], "--speeds"),
+    (["--speeds", "17,abc"], "--speeds"),
+    (["--gusts", "0"], "--gusts"),
+    (["--window", "9", "--duration", "10"], "--window"),
+    (["--lco-amplitude", "-1"], "--lco-amplitude"),
+    (["--experiments", "no-such-folder"], "--experiments"),
+])
+def test_bad_input_to_the_envelope_script_is_one_line(tmp_path, argv, name):
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_envelope.py"),
+                           "--out", str(tmp_path / "e.json"), *argv],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0], proc.stderr
+    assert not (tmp_path / "e.json").exists()
