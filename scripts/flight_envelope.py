@@ -14,8 +14,10 @@ bare wing's flutter frequency; per speed the k_n0 that suppresses most, each des
 linear flutter speed beside it); the switched-stiffness law; clipped-optimal control (full
 state, sensors); each seed of the given ``train.py --seeds`` experiments; and with
 ``--yardsticks`` model-predictive control with a perfect model and the clairvoyant
-per-episode optimum, started from every other policy's commands (both flown upward from the
-lowest speed until the first speed they lose: minutes each). An episode suppresses flutter
+per-episode optimum, started from every other policy's commands, and the per-episode
+optimum of a device that also holds the linear-spring row's k_n0 (``nes_linear_stiffness``)
+at each speed (all three flown upward from the lowest speed until the first speed they
+lose: minutes each). An episode suppresses flutter
 if it ends without a structural failure, not growing, and with a pitch peak over its last
 3 s below ``--lco-amplitude`` (``nes_env.evaluation.envelope``); a policy's envelope speed
 is the highest speed up to which it suppresses every gust at every speed. ``python
@@ -59,6 +61,9 @@ from training.seeds import seed_dir
 LAWS = ("switched-stiffness", "clipped-optimal", "clipped-optimal-sensors")
 LINEAR = "optimized-passive + linear spring k_n0 (a design variable, best per speed)"
 LINEAR_KNOWS = "the speed, before the flight (k_n0 chosen per speed, then held)"
+ORACLE_LINEAR = "oracle + linear spring k_n0 (the passive row's k_n0 at each speed)"
+ORACLE_LINEAR_KNOWS = ("the whole episode before it starts (an oracle), on a device that "
+                       "also has the best held linear spring for the speed")
 # k_n0 = m2 (r ω_f)² for these r: the linear spring tuned below, at and above the bare wing's
 # flutter frequency ω_f (r = 0: the cubic NES as it is)
 TUNING_RATIOS = (0.0, 0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.6, 2.0)
@@ -143,6 +148,11 @@ def linear_designs(sweep: Sweep) -> tuple[dict, list[dict]]:
     return sweep.row(LINEAR, LINEAR_KNOWS, best), designs
 
 
+def best_linear_spring(row: dict) -> dict[float, float]:
+    """speed → the k_n0 [N/m] the linear-spring row holds at it."""
+    return {p["speed"]: p["k_n0"] for p in row["per_speed"]}
+
+
 def climb(sweep: Sweep, fly_at) -> list[dict]:
     """``fly_at(speed)`` → rollouts, upward from the lowest speed until the first speed not
     every gust is suppressed at (that one included)."""
@@ -199,6 +209,19 @@ def envelope(args) -> dict:
 
         rows.append(sweep.row("oracle", KNOWS["oracle"], climb(sweep, fly_oracle)))
         seconds["oracle"] = round(time.perf_counter() - t1, 1)
+        t1 = time.perf_counter()
+        springs = best_linear_spring(linear)
+
+        def fly_oracle_linear(u):  # the device with the held linear spring of the speed
+            optima = episode_optimum(at_speed(gusts, u, args.duration), env_kwargs={
+                **mpc.env_kwargs, "nes_linear_stiffness": springs[u]})
+            return [o.rollout for o in optima]
+
+        row = sweep.row(ORACLE_LINEAR, ORACLE_LINEAR_KNOWS, climb(sweep, fly_oracle_linear))
+        for p in row["per_speed"]:
+            p["k_n0"] = springs[p["speed"]]
+        rows.append(row)
+        seconds["oracle_linear"] = round(time.perf_counter() - t1, 1)
     seconds["all"] = round(time.perf_counter() - t0, 1)
     return {"suite": args.suite, "suite_version": version,
             "gusts": [{"scenario": g.name, "gust_amplitude": g.gust_amplitude,

@@ -67,10 +67,6 @@ def test_rl_zoo3_trains_and_enjoys_with_the_project_files(tmp_path, algo, params
     alone = tmp_path / "alone"
     alone.mkdir()
     shutil.copy(model, alone / "m.zip")  # a bare zip: says what it assumes
-    if ev.env_kwargs.get("observation") == "sensors":  # not the default task's input
-        with pytest.raises(ValueError, match="give its run or rl_zoo3 folder"):
-            resolve_policy(alone / "m.zip")
-        return
     bare = evaluate(resolve_policy(alone / "m.zip"), "test")
     assert "assumed" in bare.note and "no observation normalisation" in bare.note
     assert ("a frame stack" in bare.note) == bool(stack)

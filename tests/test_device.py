@@ -109,6 +109,7 @@ RESOLVED = {"stiffness_range": (1e3, 2e5)}  # the NES stays resolved by 1 ms RK4
     {"actuation": "self-powered"},
     {"actuation": "self-powered", "gust_schedule": [(0.5, 3.0, 1.5)]},
     {"actuation": "ideal", "wing": "supercritical", "speed_range": (18.5, 19.0), **RESOLVED},
+    {"actuation": "self-powered", "nes_linear_stiffness": 35.0},  # a held linear spring too
 ])
 def test_energy_balance_with_switching_converges_at_fourth_order(kwargs):
     """ΔE = aero (and gust) work − structural and NES damper dissipation + actuator work,
@@ -174,3 +175,27 @@ def test_v0_is_the_ideal_instantaneous_device_and_v1_the_self_powered_one():
     assert v1.storage_efficiency == 0.8
     assert gym.make("nes_env/AirfoilNES-v1").observation_space.shape == (10,)
     assert gym.make("nes_env/AirfoilNES-v0").observation_space.shape == (9,)
+
+
+def test_a_held_linear_spring_raises_the_linear_flutter_speed_the_agent_is_told():
+    """``nes_linear_stiffness`` adds k_n0 y2 to the NES spring (held: the device pays only for
+    changing k_n2): tuned near the bare wing's flutter frequency it raises the linear flutter
+    speed, which the observation's U / U_f reports; 0 keeps the purely cubic NES bit for bit."""
+    from nes_env.analysis.flutter import flutter_speed
+
+    cubic = EnvConfig.from_kwargs(nes_mass_ratio=0.05, nes_location=1.68)
+    linear = EnvConfig.from_kwargs(nes_mass_ratio=0.05, nes_location=1.68,
+                                   nes_linear_stiffness=35.0)
+    u_cubic, u_linear = flutter_speed(cubic.system()).speed, flutter_speed(linear.system()).speed
+    assert u_linear > u_cubic + 1.0
+    ratio = {}
+    for name, kw in (("cubic", {}), ("zero", {"nes_linear_stiffness": 0.0}),
+                     ("linear", {"nes_linear_stiffness": 35.0})):
+        env = gym.make("nes_env/AirfoilNES-v1", nes_mass_ratio=0.05, nes_location=1.68, **kw)
+        obs, _ = env.reset(seed=4, options={"speed": 18.0})
+        ratio[name] = obs
+    np.testing.assert_array_equal(ratio["cubic"], ratio["zero"])
+    names = [e.name for e in observation_layout(EnvConfig.from_kwargs())]
+    k = names.index("speed_ratio")
+    assert ratio["cubic"][k] == pytest.approx(18.0 / u_cubic, rel=1e-6)
+    assert ratio["linear"][k] == pytest.approx(18.0 / u_linear, rel=1e-6)

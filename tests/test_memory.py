@@ -76,7 +76,7 @@ def _recurrent_run(tmp_path):
     from training.config import build_config
 
     cfg = build_config(algo="ppo_lstm", env="semi-active", seed=0, device="cpu",
-                       timesteps=None, n_envs=None, quick=True)
+                       timesteps=None, n_envs=None, quick=True, variant="sensors")
     model = RecurrentPPO("MlpLstmPolicy", _venv(2, **cfg.env_kwargs), n_steps=16,
                          batch_size=16, seed=2, device="cpu",
                          policy_kwargs={"lstm_hidden_size": 8, "log_std_init": -1.0})
@@ -91,7 +91,7 @@ def test_the_protocol_and_the_closed_loop_diagram_fly_a_recurrent_run(tmp_path):
     run, model = _recurrent_run(tmp_path)
     assert algorithm_of(run / "best_model.zip") == "ppo_lstm"
     resolved = resolve_policy(run)
-    assert resolved.name == "rl-ppo_lstm" and isinstance(resolved.policy, RecurrentActor)
+    assert resolved.name == "rl-ppo_lstm-sensors" and isinstance(resolved.policy, RecurrentActor)
     ev = evaluate(resolved, "test", keep_rollouts=True)
     # the evaluation's episodes are those of the single env with predict's carried state
     for k in (0, 13):
@@ -111,6 +111,11 @@ def test_the_protocol_and_the_closed_loop_diagram_fly_a_recurrent_run(tmp_path):
     assert state.shape[1] == 4 and bool((state != 0).all())
     again = closed_loop_sweep(resolve_policy(run), [17.0, 18.0], settle=0.5, window=0.2)
     assert again.as_dict() == diagram.as_dict() and len(diagram.points) == 12
+    alone = tmp_path / "alone"  # out of its folder, a sensor model cannot act in the default
+    alone.mkdir()
+    (run / "best_model.zip").rename(alone / "m.zip")
+    with pytest.raises(ParameterError, match="give its run or rl_zoo3 folder"):
+        resolve_policy(alone / "m.zip")
 
 
 @pytest.mark.slow

@@ -138,6 +138,9 @@ class EnvConfig:
     nes_stiffness: float = keyword(1.5e5, "nes", "initial cubic stiffness k_n2", "N/m³",
                                    Range(0.0, 1e9))
     nes_damping: float = keyword(0.5, "nes", "initial damping C_y2", "N s/m", Range(0.0, 1e3))
+    nes_linear_stiffness: float = keyword(
+        0.0, "nes", "linear stiffness k_n0 of the NES spring, held (a design value the device "
+        "does not retune; 0: the purely cubic NES)", "N/m", Range(0.0, 1e6))
     model: str = keyword("exact", "wing", "exact trigonometry or the small-angle form")
     tunable: tuple[str, ...] = keyword(TUNABLE, "device", "the settings the action sets, of "
                                        "('stiffness', 'damping')")
@@ -278,7 +281,8 @@ class EnvConfig:
         return NESParams.from_keywords(
             nes_mass_ratio=self.nes_mass_ratio if mass_ratio is None else mass_ratio,
             nes_location=self.nes_location if location is None else location,
-            nes_stiffness=self.nes_stiffness, nes_damping=self.nes_damping)
+            nes_stiffness=self.nes_stiffness, nes_damping=self.nes_damping,
+            nes_linear_stiffness=self.nes_linear_stiffness)
 
     def system(self, mass_ratio: float | None = None, location: float | None = None) -> System:
         """The wing, the NES (at another placement if given) and the model (cached)."""

@@ -3,8 +3,9 @@
 #       -conf training/hyperparams/ppo_lstm.yml
 # and train.py (--algo ppo_lstm) reads the same entry. An LSTM of 64 units in front of the
 # actor and one in front of the critic: memory for control from the sensors, where a
-# memoryless policy of accelerations cannot recover the phase of the motion. The entry
-# flies the sensors (edge accelerometers, the NES transducer) at the best passive placement;
+# memoryless policy of accelerations cannot recover the phase of the motion. The entry is
+# the default task (the same env_kwargs as ppo.yml's); the variant sensors flies the edge
+# accelerometers and the NES transducer instead of the state;
 # PPO's settings otherwise (training/hyperparams/ppo.yml), but 1M steps, 4 epochs of
 # two minibatches per update: an LSTM trains ~6x slower than the MLP per step on 2 cores,
 # and so it fits 15 minutes (benchmarks/bench_training.py).
@@ -31,7 +32,6 @@ nes_env/AirfoilNES-v1:
     speed_range: [17.0, 19.5]
     gust_amplitude_range: [0.5, 4.5]
     gust_length_range: [1.0, 2.5]
-    observation: sensors
 
 train.py:
   nes_env/AirfoilNES-v1:
@@ -46,9 +46,10 @@ train.py:
       eval_freq: 2048
       checkpoint_freq: 2048
     variants:
-      state:           # the full state, for the comparison with the memoryless agent
-        env_kwargs: {observation: state}
-      robust:          # out of the lab: sensors, their noise, a step of delay, spread wings
-        env_kwargs: {sensor_noise: 0.01, observation_delay: 1, wing_uncertainty: 0.1}
+      sensors:         # the sensors alone (edge accelerometers, the device's transducer)
+        env_kwargs: {observation: sensors}
       noisy:           # the sensors with noise 0.01 and one step of delay
-        env_kwargs: {sensor_noise: 0.01, observation_delay: 1}
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
+      robust:          # out of the lab: sensors, their noise, a step of delay, spread wings
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
+                     wing_uncertainty: 0.1}
