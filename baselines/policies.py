@@ -28,6 +28,7 @@ from nes_env.envs.policy import DesignPolicy, ResolvedPolicy, as_policy
 from nes_env.params import NESParams, ParameterError
 from nes_env.sb3.models import (
     ALGORITHMS,
+    actor_entries,
     load_model,
     load_normaliser,
     policy_from_model,
@@ -72,7 +73,7 @@ def _stack_depth(model, path: Path) -> int:
 
     n_task = len(observation_layout(EnvConfig.from_kwargs(**semi_active_kwargs(
         SEMI_ACTIVE_ID))))
-    n_model = int(model.observation_space.shape[0]) if model.observation_space.shape else 0
+    n_model = actor_entries(model) if model.observation_space.shape else 0
     if n_model < n_task or n_model % n_task:
         raise ParameterError("policy", str(path), f"a model of {SEMI_ACTIVE_ID}'s "
                              f"{n_task}-entry observation (or a stack of them); it takes "

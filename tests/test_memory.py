@@ -118,22 +118,60 @@ def test_the_protocol_and_the_closed_loop_diagram_fly_a_recurrent_run(tmp_path):
         resolve_policy(alone / "m.zip")
 
 
+def test_the_critic_is_told_the_exact_state_and_the_actor_never_reads_it():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from nes_env.sb3.asymmetric import N_PRIVILEGED, AsymmetricPolicy, PrivilegedState
+
+    inner = _venv(3, max_episode_steps=5)
+    venv = PrivilegedState(VecMonitor(inner))
+    assert venv.observation_space.shape == (8 + N_PRIVILEGED,)
+    venv.seed(2)
+    obs = venv.reset()
+    batch = inner.venv.task_batch
+    np.testing.assert_allclose(obs[:, 8:] * venv.scale, batch.states, rtol=1e-6, atol=1e-9)
+    for _ in range(5):  # to the time limit: the terminal observation has the last state
+        obs, _, dones, infos = venv.step(np.zeros((3, 2), dtype=np.float32))
+    assert dones.all() and all(i["terminal_observation"].shape == (14,) for i in infos)
+    np.testing.assert_allclose(infos[0]["terminal_observation"][8:] * venv.scale,
+                               infos[0]["state"], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(obs[:, 8:] * venv.scale, batch.states, rtol=1e-6, atol=1e-9)
+    model = PPO(AsymmetricPolicy, venv, n_steps=16, batch_size=16, seed=1, device="cpu",
+                policy_kwargs={"actor_inputs": 8})
+    told = obs.copy()
+    told[:, 8:] = np.random.default_rng(0).normal(size=(3, N_PRIVILEGED))
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
+                                  model.predict(told, deterministic=True)[0])
+    import torch as th
+
+    with th.no_grad():  # the critic does read them
+        v = [model.policy.predict_values(th.as_tensor(o)).numpy() for o in (obs, told)]
+    assert not np.allclose(v[0], v[1])
+    actor = policy_from_model(model, None, "asym", "nes_env/AirfoilNES-v1", SENSORS).policy
+    np.testing.assert_array_equal(actor(obs[:, :8]),  # flown on the sensors alone
+                                  model.predict(obs, deterministic=True)[0])
+
+
 @pytest.mark.slow
-def test_train_py_trains_and_reports_an_agent_with_a_frame_stack(tmp_path):
+def test_train_py_trains_and_reports_a_stacked_asymmetric_agent(tmp_path):
     run = tmp_path / "stack"
-    assert main(["--variant", "sensors-memory", "--quick", "--timesteps", "4096",
+    assert main(["--variant", "sensors-asymmetric", "--quick", "--timesteps", "4096",
                  "--no-progress", "--run-dir", str(run)]) == 0
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["frame_stack"] == 8 and cfg["env_kwargs"]["observation"] == "sensors"
+    assert cfg["privileged_critic"] is True
     results = json.loads((run / "results.json").read_text())
     resolved = resolve_policy(run)
     assert isinstance(resolved.policy, FrameStackActor) and resolved.policy.n_stack == 8
+    assert resolved.policy.n_obs == 8  # the sensors: the critic's entries are not flown
     ev = evaluate(resolved, "test")
     assert ev.aggregate["return"]["mean"] == results["rl"]["return"]["mean"]
     assert ev.aggregate["rms_theta"]["mean"] == results["rl"]["rms_theta"]["mean"]
 
 
-def test_memory_is_refused_where_it_means_nothing(tmp_path, capsys):
+def test_memory_and_a_privileged_critic_are_refused_where_they_mean_nothing(tmp_path,
+                                                                          capsys):
     from training.config import build_config
 
     assert build_config(algo="ppo", env="semi-active", seed=0, device="cpu", timesteps=None,
@@ -141,3 +179,15 @@ def test_memory_is_refused_where_it_means_nothing(tmp_path, capsys):
     assert main(["--env", "design", "--algo", "ppo_lstm", "--quick", "--run-dir",
                  str(tmp_path / "d")]) == 2
     assert "ppo_lstm.yml" in capsys.readouterr().err
+    import yaml
+
+    from training import config as training_config
+
+    folder = tmp_path / "hp"
+    folder.mkdir()
+    doc = yaml.safe_load((training_config.HYPERPARAMS_DIR / "sac.yml").read_text())
+    doc["nes_env/AirfoilNES-v1"]["privileged_critic"] = True
+    (folder / "sac.yml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ParameterError, match="privileged_critic"):
+        build_config(algo="sac", env="semi-active", seed=0, device="cpu", timesteps=None,
+                     n_envs=None, quick=True, hyperparams_dir=folder)

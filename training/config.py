@@ -38,7 +38,7 @@ TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
              "noise_std", "env_wrapper", "frame_stack")
 MAX_FRAME_STACK = 256
-_TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants")
+_TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants", "privileged_critic")
 
 
 @dataclass
@@ -63,6 +63,8 @@ class RunConfig:
     env_wrapper: str | None = None  # "module.Class" applied to each env (the zoo's key)
     # the agent's memory: its last frame_stack observations (VecFrameStack, the zoo's key)
     frame_stack: int = 1
+    # an asymmetric actor-critic: the critic also sees the exact state (train.py's key, PPO)
+    privileged_critic: bool = False
     # torch's intra-op threads while training: fixed, so a run's numbers do not depend on the
     # machine's load or on OMP_NUM_THREADS (torch's float32 reductions depend on the count)
     torch_threads: int = 1
@@ -137,6 +139,10 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     if n_envs is not None:
         hp["n_envs"] = check_count("n_envs", n_envs, 1, MAX_N_ENVS)
     quick_train = (options.get("quick") or {}) if quick else {}
+    privileged = hp.get("privileged_critic", False)
+    if privileged not in (True, False) or (privileged and (algo != "ppo" or env != "semi-active")):
+        raise ParameterError("privileged_critic", privileged, "false, or true for PPO on the "
+                             "semi-active env")
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     for key in _TRAIN_KEYS:
         hp.pop(key, None)
@@ -153,7 +159,8 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
                                                   options.get("checkpoint_freq", 50_000)))),
         algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
         variant=variant, env_wrapper=zoo.get("env_wrapper"), torch_threads=int(torch_threads),
-        frame_stack=check_count("frame_stack", zoo.get("frame_stack") or 1, 1, MAX_FRAME_STACK))
+        frame_stack=check_count("frame_stack", zoo.get("frame_stack") or 1, 1, MAX_FRAME_STACK),
+        privileged_critic=bool(privileged))
 
 
 def _normalize(value) -> dict | None:

@@ -27,8 +27,8 @@ from nes_env.sb3.models import algorithm_class, policy_from_model
 from .config import RunConfig, resolve_env_kwargs
 from .rundir import latest_checkpoint
 
-__all__ = ["Interrupted", "make_vec_env", "normaliser_of", "pin_torch_threads", "train",
-           "train_run", "with_memory"]
+__all__ = ["Interrupted", "agent_view", "make_vec_env", "normaliser_of", "pin_torch_threads",
+           "train", "train_run"]
 
 
 class Interrupted(Exception):
@@ -85,20 +85,25 @@ def make_vec_env(cfg: RunConfig, run_dir: Path, resume: bool = False):
     if cfg.normalize is not None:
         venv = VecNormalize(venv, gamma=float(cfg.algo_kwargs.get("gamma", 0.99)),
                             **cfg.normalize)
-    return with_memory(cfg, venv)
+    return agent_view(cfg, venv)
 
 
-def with_memory(cfg: RunConfig, venv):
-    """``venv`` stacked ``frame_stack`` observations deep, above the normalisation (the
-    zoo's order: VecNormalize, then VecFrameStack); ``venv`` itself if 1."""
-    if cfg.frame_stack == 1:
-        return venv
-    from stable_baselines3.common.vec_env import VecFrameStack
+def agent_view(cfg: RunConfig, venv):
+    """What the model is fed, above the normalisation (the zoo's order): the last
+    ``frame_stack`` observations (VecFrameStack), then, for an asymmetric actor-critic, the
+    exact state appended for its critic (PrivilegedState)."""
+    if cfg.frame_stack > 1:
+        from stable_baselines3.common.vec_env import VecFrameStack
 
-    if cfg.env != "semi-active":
-        raise ParameterError("frame_stack", cfg.frame_stack, "1 for the design env (its "
-                             "episodes are one step long: there is nothing to remember)")
-    return VecFrameStack(venv, cfg.frame_stack)
+        if cfg.env != "semi-active":
+            raise ParameterError("frame_stack", cfg.frame_stack, "1 for the design env (its "
+                                 "episodes are one step long: there is nothing to remember)")
+        venv = VecFrameStack(venv, cfg.frame_stack)
+    if cfg.privileged_critic:
+        from nes_env.sb3.asymmetric import PrivilegedState
+
+        venv = PrivilegedState(venv)
+    return venv
 
 
 def normaliser_of(venv):
@@ -141,8 +146,15 @@ def _new_model(cfg: RunConfig, venv):
                                                    float(cfg.action_noise["sigma"]) * np.ones(k))
     if cfg.algo in ("ppo", "ppo_lstm") and "n_steps" in kwargs:
         kwargs["n_steps"] = int(kwargs["n_steps"])
-    return algorithm_class(cfg.algo)(cfg.policy, venv, seed=cfg.seed, device=cfg.device, verbose=0,
-                                 **kwargs)
+    policy = cfg.policy
+    if cfg.privileged_critic:  # the actor reads what the env observes, the critic all
+        from nes_env.sb3.asymmetric import N_PRIVILEGED, AsymmetricPolicy
+
+        policy = AsymmetricPolicy
+        kwargs["policy_kwargs"] = {**(kwargs.get("policy_kwargs") or {}), "actor_inputs":
+                                   venv.observation_space.shape[0] - N_PRIVILEGED}
+    return algorithm_class(cfg.algo)(policy, venv, seed=cfg.seed, device=cfg.device,
+                                     verbose=0, **kwargs)
 
 
 def _load_checkpoint(cfg: RunConfig, run_dir: Path, venv):
@@ -158,7 +170,7 @@ def _load_checkpoint(cfg: RunConfig, run_dir: Path, venv):
         stats = ck / f"model_vecnormalize_{steps}_steps.pkl"
         norm = normaliser_of(venv)
         if norm is not None and stats.exists():
-            venv = with_memory(cfg, VecNormalize.load(str(stats), norm.venv))
+            venv = agent_view(cfg, VecNormalize.load(str(stats), norm.venv))
         model = algorithm_class(cfg.algo).load(ckpt, env=venv, device=cfg.device)
         buffer = ck / f"model_replay_buffer_{steps}_steps.pkl"
         if buffer.exists() and hasattr(model, "load_replay_buffer"):

@@ -21,8 +21,8 @@ from ..params import ParameterError
 from .acting import deterministic_actor
 from .memory import FrameStackActor, RecurrentActor, is_recurrent
 
-__all__ = ["ALGORITHMS", "algorithm_class", "algorithm_of", "load_model", "load_normaliser",
-           "policy_from_model", "run_policy_name"]
+__all__ = ["ALGORITHMS", "actor_entries", "algorithm_class", "algorithm_of", "load_model",
+           "load_normaliser", "policy_from_model", "run_policy_name"]
 
 # name → (module, class): the algorithms rl_zoo3 trains that act on a Box action space.
 ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", "A2C"),
@@ -96,6 +96,13 @@ def load_normaliser(path: Path):
     return norm if getattr(norm, "norm_obs", False) else None
 
 
+def actor_entries(model) -> int:
+    """How many entries of its input a model's actor reads: all of them, or the first
+    ``actor_inputs`` of an asymmetric actor-critic (the rest are the critic's)."""
+    n = int(np.prod(model.observation_space.shape))
+    return int(getattr(model.policy, "actor_inputs", None) or n)
+
+
 def _acting(model, norm, name: str, frame_stack: int = 1):
     """The deterministic batch policy of a model: memoryless, on stacked observations
     (``frame_stack`` > 1, as VecFrameStack fed it in training) or recurrent (an LSTM)."""
@@ -106,6 +113,15 @@ def _acting(model, norm, name: str, frame_stack: int = 1):
                                  "LSTM is its memory)")
         return RecurrentActor(model, normalise, name)
     forward = deterministic_actor(model)  # = model.predict(..., deterministic=True)[0]
+    n_input = actor_entries(model)
+    privileged = int(np.prod(model.observation_space.shape)) - n_input
+    if privileged:  # an asymmetric actor-critic: the actor never reads the critic's entries
+        actor_forward = forward
+
+        def forward(obs):
+            obs = np.asarray(obs, dtype=np.float32)
+            pad = np.zeros((*obs.shape[:-1], privileged), dtype=np.float32)
+            return actor_forward(np.concatenate([obs, pad], axis=-1))
 
     def act(obs):
         obs = np.asarray(obs, dtype=np.float32)
@@ -114,7 +130,7 @@ def _acting(model, norm, name: str, frame_stack: int = 1):
     act.__name__ = name
     if frame_stack == 1:
         return act
-    n_stacked = int(np.prod(model.observation_space.shape))
+    n_stacked = n_input
     if n_stacked % frame_stack:
         raise ParameterError("frame_stack", frame_stack, f"a divisor of the model's "
                              f"observation size {n_stacked}")

@@ -82,6 +82,11 @@ train.py:
         frame_stack: 8
         n_timesteps: !!float 2e6
         env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
+      sensors-asymmetric:  # sensors-memory, its critic told the exact state in training
+        frame_stack: 8
+        privileged_critic: true
+        n_timesteps: !!float 2e6
+        env_kwargs: {observation: sensors}
       robust-memory:   # robust (sensors, noise, delay, spread wings) with that memory
         frame_stack: 8
         n_timesteps: !!float 2e6
