@@ -162,6 +162,7 @@ def main() -> int:
     for folder in args.experiments:
         experiment_seeds(folder)
     t0 = time.perf_counter()
+    metadata = run_metadata()  # the commit whose code runs
     doc = {"name": Path(out).stem,
            "command": "python scripts/device_limits.py " + " ".join(sys.argv[1:]),
            "suites": {}}
@@ -174,7 +175,7 @@ def main() -> int:
                   f"{row['captured_return']}", flush=True)
         print(f"{suite}: MPC {s['mpc_seconds']} s, oracle {s['oracle_seconds']} s; beaten "
               f"by: {s['beaten_by']}", flush=True)
-    doc["metadata"] = run_metadata(time.perf_counter() - t0)
+    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
     write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
     print(f"wrote {out}")
     return 0 if not any(v for s in doc["suites"].values() for v in s["beaten_by"].values()) \

@@ -259,6 +259,7 @@ def main(argv=None) -> int:
     for folder in args.experiments:
         experiment_seeds(folder)
     t0 = time.perf_counter()
+    metadata = run_metadata()  # the commit whose code runs
     doc = {"name": Path(out).stem,
            "command": "python scripts/flight_envelope.py " + " ".join(
                a for a in (argv if argv is not None else sys.argv[1:]) if a != "--overwrite"),
@@ -269,7 +270,7 @@ def main(argv=None) -> int:
         print(f"{row['label'][:60]:>60s}: envelope {row['envelope_speed']} m/s, first lost "
               f"{lost}", flush=True)
     print(f"seconds: {doc['seconds']}")
-    doc["metadata"] = run_metadata(time.perf_counter() - t0)
+    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
     write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
     print(f"wrote {out}")
     return 0

@@ -123,6 +123,7 @@ def main() -> int:
     for folder in args.experiments:
         checked_experiment(folder)
     t0 = time.perf_counter()
+    metadata = run_metadata()  # the commit whose code runs
     doc = {"name": Path(out).stem, "label": LABEL, "knows": KNOWS,
            "command": "python scripts/oracle_schedule.py " + " ".join(sys.argv[1:]),
            "placement": BEST_PASSIVE, "suites": {}}
@@ -134,7 +135,7 @@ def main() -> int:
               f"{s['oracle']['failure_rate']['failures']}/{s['episodes']}, beaten by a "
               f"learned schedule: {s['beaten_by_learned']} ({s['search_seconds']} s)",
               flush=True)
-    doc["metadata"] = run_metadata(time.perf_counter() - t0)
+    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
     write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
     print(f"wrote {out}")
     return 0 if not any(v for s in doc["suites"].values()

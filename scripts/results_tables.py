@@ -160,7 +160,7 @@ def limits_table(name: str, suite: str, folder: Path = RESULTS) -> str:
             f"{s['episodes']} episodes) by `python scripts/results_tables.py write`._\n")
 
 
-ENVELOPE_SPEEDS = (18.0, 19.0, 20.0, 21.0, 22.0, 23.0)  # the columns of the envelope table
+ENVELOPE_SPEEDS = (18.0, 18.5, 19.0, 19.5, 20.0, 21.0)  # the columns of the envelope table
 
 
 def _at(row: dict, speed: float) -> str:
@@ -184,7 +184,8 @@ def envelope_table(name: str, folder: Path = RESULTS) -> str:
               "envelope speed [m/s] |", "| --- | --- | --- | --- |"]
     for d in result["linear_designs"]:
         u_f = "none below 100" if d["flutter_speed"] is None else f"{d['flutter_speed']:.2f}"
-        env = "–" if d["envelope_speed"] is None else f"{d['envelope_speed']:g}"
+        env = (f"below {result['speeds'][0]:g}" if d["envelope_speed"] is None
+               else f"{d['envelope_speed']:g}")
         lines.append(f"| {d['k_n0']:.1f} | {d['tuning_ratio'] ** 2:.2f} | {u_f} | {env} |")
     meta, sec = result["metadata"], result["seconds"]
     took = ", ".join(f"{k} {v:g} s" for k, v in sec.items())

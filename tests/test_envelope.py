@@ -103,3 +103,35 @@ def test_bad_input_to_the_envelope_script_is_one_line(tmp_path, argv, name):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and name in lines[0], proc.stderr
     assert not (tmp_path / "e.json").exists()
+
+
+def test_the_device_hardly_moves_the_linear_flutter_speed_and_a_linear_spring_does():
+    """The figures docs/yardsticks.md quotes: at the best passive placement the bare wing
+    flutters at 18.16 m/s; with the 5 % NES the linear flutter speed is 18.17–18.81 m/s over
+    the damper's whole range (the cubic spring has no stiffness at y2 = 0, so k_n2 does not
+    enter), and a held linear spring tuned to the flutter frequency raises it to 20.25 m/s."""
+    from dataclasses import replace
+
+    from baselines import resolve_policy
+    from baselines.mpc import mpc_placement
+    from nes_env.analysis.flutter import flutter_speed
+    from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
+    from nes_env.params import System
+    from nes_env.tasks.config import EnvConfig
+
+    nes = resolve_policy("optimized-passive").policy
+    cfg = EnvConfig.from_kwargs(**semi_active_kwargs(SEMI_ACTIVE_ID, **mpc_placement()))
+    wing, model = cfg.wing_params(), cfg.model
+
+    def u_f(**change):
+        return flutter_speed(System(wing, replace(nes, **change), model)).speed
+
+    bare = flutter_speed(System(wing, replace(nes, mass_ratio=0.0), model))
+    assert bare.speed == pytest.approx(18.16, abs=0.01)
+    lo, hi = cfg.damping_range
+    speeds = [u_f(C_y2=c) for c in np.linspace(lo, hi, 21)]
+    assert min(speeds) == pytest.approx(18.17, abs=0.01)
+    assert max(speeds) == pytest.approx(18.81, abs=0.01)
+    assert u_f(k_n2=1e3) == u_f(k_n2=1e6)  # the cubic coefficient is not in the linearisation
+    tuned = System(wing, nes, model).m2 * bare.frequency ** 2  # k_n0 = m2 ω_f²
+    assert u_f(k_n0=tuned) == pytest.approx(20.25, abs=0.01)

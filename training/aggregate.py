@@ -125,7 +125,9 @@ def _seed_row(seed: int, ev: Evaluation, against: dict[str, Evaluation]) -> dict
 
 
 def run_metadata(wall_seconds: float | None = None) -> dict[str, Any]:
-    """What produced a result: the commit, the machine's CPUs, the package versions."""
+    """What produced a result: the commit, the machine's CPUs, the package versions. Take
+    it when the computation starts (its code is the commit checked out then) and set
+    ``wall_seconds`` at its end."""
     from importlib import metadata
 
     import nes_env
