@@ -164,7 +164,8 @@ def main() -> int:
     t0 = time.perf_counter()
     metadata = run_metadata()  # the commit whose code runs
     doc = {"name": Path(out).stem,
-           "command": "python scripts/device_limits.py " + " ".join(sys.argv[1:]),
+           "command": "python scripts/device_limits.py " + " ".join(
+               a for a in sys.argv[1:] if a != "--overwrite"),
            "suites": {}}
     for suite in suites:
         s = doc["suites"][suite] = suite_limits(suite, args.experiments)
