@@ -63,6 +63,15 @@ KNOWS = {
 }
 
 
+def begin_results(script: str, out, argv=None) -> tuple[dict, float, dict]:
+    """A results file's head (its name; the command that writes it, without --overwrite),
+    the start time, and the metadata of the code that runs (taken now, at the start)."""
+    given = sys.argv[1:] if argv is None else argv
+    head = {"name": Path(out).stem, "command": f"python scripts/{script} "
+            + " ".join(a for a in given if a != "--overwrite")}
+    return head, time.perf_counter(), run_metadata()
+
+
 def experiment_seeds(folder) -> list[int]:
     loaded = load_experiment(Path(folder))
     if loaded is None:
@@ -161,12 +170,8 @@ def main() -> int:
         load_suite(suite)
     for folder in args.experiments:
         experiment_seeds(folder)
-    t0 = time.perf_counter()
-    metadata = run_metadata()  # the commit whose code runs
-    doc = {"name": Path(out).stem,
-           "command": "python scripts/device_limits.py " + " ".join(
-               a for a in sys.argv[1:] if a != "--overwrite"),
-           "suites": {}}
+    head, t0, metadata = begin_results("device_limits.py", out)
+    doc = {**head, "suites": {}}
     for suite in suites:
         s = doc["suites"][suite] = suite_limits(suite, args.experiments)
         for row in s["rows"]:

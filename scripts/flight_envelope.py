@@ -36,7 +36,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from device_limits import BEST_PASSIVE, KNOWS, experiment_seeds
+from device_limits import BEST_PASSIVE, KNOWS, begin_results, experiment_seeds
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController, mpc_placement
@@ -55,7 +55,6 @@ from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output, write_text
 from nes_env.params import ParameterError, System, check_count, check_value
 from nes_env.tasks.config import EnvConfig
-from training.aggregate import run_metadata
 from training.seeds import seed_dir
 
 LAWS = ("switched-stiffness", "clipped-optimal", "clipped-optimal-sensors")
@@ -258,12 +257,8 @@ def main(argv=None) -> int:
     check_value("lco_amplitude", args.lco_amplitude, low=1e-4, high=1.0, unit="rad")
     for folder in args.experiments:
         experiment_seeds(folder)
-    t0 = time.perf_counter()
-    metadata = run_metadata()  # the commit whose code runs
-    doc = {"name": Path(out).stem,
-           "command": "python scripts/flight_envelope.py " + " ".join(
-               a for a in (argv if argv is not None else sys.argv[1:]) if a != "--overwrite"),
-           **envelope(args)}
+    head, t0, metadata = begin_results("flight_envelope.py", out, argv)
+    doc = {**head, **envelope(args)}
     for row in doc["rows"]:
         lost = next((f"{p['speed']:g} m/s ({p['suppressed']}/{p['n']})"
                      for p in row["per_speed"] if p["suppressed"] < p["n"]), "none")
