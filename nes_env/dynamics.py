@@ -27,9 +27,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from .params import P, System
+from .compiled import kernel
+from .params import N_PARAMS, P, System
 
 __all__ = [
     "accelerations",
@@ -37,6 +37,7 @@ __all__ = [
     "derivative",
     "energies",
     "energies_one",
+    "frozen",
     "linear_matrices",
     "nes_potential",
     "nes_power",
@@ -52,7 +53,20 @@ _CH, _CT, _RHO, _CS, _CLA, _U = P["C_h"], P["C_theta"], P["rho"], P["cs"], P["cl
 _M2, _D, _KN0, _KN2, _CY2, _EXACT = P["m2"], P["d"], P["k_n0"], P["k_n2"], P["C_y2"], P["exact"]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
+def frozen(p):
+    """The parameter vector as a tuple, read once: the kernels' loops then hold the values
+    in registers (an array could be written by any store in the loop, so LLVM would reload
+    it and redo every product of parameters at each right-hand side). Same numbers."""
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+            p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22])
+
+
+if N_PARAMS != 23:  # frozen lists every entry
+    raise ImportError(f"dynamics.frozen reads 23 parameters, System.pack has {N_PARAMS}")
+
+
+@kernel(inline=True)
 def _trig(theta, p):
     """(cos θ, sin θ), exact or small-angle (Eqs. 10–12: 1 − θ²/2, θ)."""
     if p[_EXACT] != 0.0:
@@ -60,7 +74,7 @@ def _trig(theta, p):
     return 1.0 - 0.5 * theta * theta, theta
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def aero_load(theta, h_dot, theta_dot, p, w_gust):
     """Quasi-steady lift L [N/m] and moment about the elastic axis M [N m/m] (Eq. 13)."""
     U = p[_U]
@@ -71,20 +85,20 @@ def aero_load(theta, h_dot, theta_dot, p, w_gust):
     return q, q * b * (0.5 + a)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def nes_spring_force(y2, y2_dot, p):
     """Force of the NES spring and damper on the NES mass, upward of y2 reversed [N]."""
     return p[_KN0] * y2 + p[_KN2] * y2 * y2 * y2 + p[_CY2] * y2_dot
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def nes_potential(y2, k_n0, k_n2):
     """Potential energy of the NES spring [J/m]: ½ k_n0 y2² + ¼ k_n2 y2⁴."""
     y2sq = y2 * y2
     return 0.5 * k_n0 * y2sq + 0.25 * k_n2 * y2sq * y2sq
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
     """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²], L [N/m], M [N m/m]) from Eqs. 1–3 (or 10–12
     with p[exact] = 0): the accelerations and the aerodynamic loads they come from."""
@@ -117,14 +131,14 @@ def accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
     return h_ddot, theta_ddot, y2_ddot, lift, moment
 
 
-@njit(cache=True)
+@kernel
 def accelerations(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust):
     """(ḧ [m/s²], θ̈ [rad/s²], ÿ2 [m/s²]) from Eqs. 1–3 (or 10–12 with p[exact] = 0)."""
     a = accelerations_and_loads(h, theta, y2, h_dot, theta_dot, y2_dot, p, w_gust)
     return a[0], a[1], a[2]
 
 
-@njit(cache=True)
+@kernel
 def station_accelerations(x_front, x_back, y, p, w_gust):
     """Vertical accelerations [m/s², positive down] of two chord points ``x_front``,
     ``x_back`` [m aft of the elastic axis]: what accelerometers there measure. A point at x
@@ -135,7 +149,7 @@ def station_accelerations(x_front, x_back, y, p, w_gust):
     return h_ddot + x_front * rotation, h_ddot + x_back * rotation
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def power_terms(h_dot, theta_dot, y2_dot, lift, moment, p):
     """(aerodynamic power on the wing [W/m], structural damping dissipation [W/m], NES
     damper dissipation [W/m]) at one state: −L ḣ + M θ̇ (h positive down, lift up;
@@ -146,7 +160,7 @@ def power_terms(h_dot, theta_dot, y2_dot, lift, moment, p):
             p[_CY2] * y2_dot * y2_dot)
 
 
-@njit(cache=True)
+@kernel
 def derivative(y, p, w_gust, out):
     """dY/dt into ``out`` (the first-order form used by scipy and the analyses)."""
     acc = accelerations(y[0], y[1], y[2], y[3], y[4], y[5], p, w_gust)
@@ -158,7 +172,7 @@ def derivative(y, p, w_gust, out):
     out[5] = acc[2]
 
 
-@njit(cache=True)
+@kernel
 def energies_one(y, p):
     """(E_wing, E_nes) [J/m] of one state; see :func:`energies`."""
     h, theta, y2, hd, td, yd = y[0], y[1], y[2], y[3], y[4], y[5]
@@ -176,13 +190,13 @@ def energies_one(y, p):
     return kinetic_wing + potential_wing, e_nes
 
 
-@njit(cache=True)
+@kernel
 def _energies_many(Y, Pm, out):
     for i in range(Y.shape[0]):
         out[i, 0], out[i, 1] = energies_one(Y[i], Pm[i])
 
 
-@njit(cache=True)
+@kernel
 def nes_power_one(y, p, w_gust):
     """Power from the wing into the NES [W/m] at one state; see :func:`nes_power`."""
     theta, y2, hd, td, yd = y[1], y[2], y[3], y[4], y[5]
@@ -197,7 +211,7 @@ def nes_power_one(y, p, w_gust):
             + m2 * d * d * td * s * (theta_ddot * s + td * td * c))
 
 
-@njit(cache=True)
+@kernel
 def _nes_power_many(Y, Pm, w_gust, out):
     for i in range(Y.shape[0]):
         out[i] = nes_power_one(Y[i], Pm[i], w_gust[i])

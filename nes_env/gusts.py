@@ -9,8 +9,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
+from .compiled import kernel
 from .params import check_value
 
 __all__ = ["TURBULENCE_MODELS", "DrydenTurbulence", "GustSchedule", "OneMinusCosineGust",
@@ -72,7 +72,7 @@ _VK_ZEROS = (0.378626, 6.77062, 51.7116, 396.17, 3135.57)
 _VK_POLES = (0.468988, 1.2351, 9.49574, 72.596, 556.55, 4540.52)
 
 
-@njit(cache=True)
+@kernel
 def _filter_run(x, Phi, Lq, C, noise, out):
     """Advance the discrete shaping filter: x ← Φ x + Lq ξ_k, out_k = C x (k = 0 … n−1)."""
     n_state = x.shape[0]

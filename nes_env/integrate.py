@@ -16,10 +16,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from scipy.integrate import solve_ivp
 
-from .dynamics import accelerations_and_loads, derivative, power_terms
+from .compiled import kernel
+from .dynamics import accelerations_and_loads, derivative, frozen, power_terms
 from .params import N_PARAMS, DivergenceBounds, ParameterError, System, check_value
 from .threads import threads_for
 
@@ -45,13 +46,14 @@ __all__ = [
 # Values this small are flushed to zero: a decayed response otherwise reaches subnormal
 # floats, where arithmetic is ~20x slower (docs/model.md, Numerics).
 _TINY = 1e-200
+_HUGE = float(np.finfo(np.float64).max)
 
 # Why a trajectory stopped (kernel status codes).
 OUT_OF_BOUNDS = 1
 NON_FINITE = 2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def _rk4_core(y, p, dt, w0, wm, w1, with_ledger):
     """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt) and, if
     ``with_ledger`` (a constant at each call site, so the other branch compiles away), the
@@ -93,7 +95,7 @@ LEDGER_AERO_WORK, LEDGER_STRUCTURAL_DISSIPATION, LEDGER_NES_DISSIPATION = 0, 1, 
 LEDGER_SIZE = 3
 
 
-@njit(cache=True)
+@kernel
 def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     """Advance state ``y`` (6,) in place by up to ``n_steps`` RK4 steps: the compiled kernel
     every integrator, env and analysis calls.
@@ -106,6 +108,10 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     stopped before the step that would have been so.
     """
     state = (y[0], y[1], y[2], y[3], y[4], y[5])
+    q = frozen(p)
+    # (an infinite bound as the largest float: |inf| <= it is false, as it must be)
+    bnd = (min(bounds[0], _HUGE), min(bounds[1], _HUGE), min(bounds[2], _HUGE),
+           min(bounds[3], _HUGE), min(bounds[4], _HUGE), min(bounds[5], _HUGE))
     n_rec = record.shape[0]
     if n_rec > 0:
         for j in range(6):
@@ -122,17 +128,16 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
             wm = gust[2 * step + 1]
             w1 = gust[2 * step + 2]
         if has_ledger:
-            new, work = _rk4_core(state, p, dt, w0, wm, w1, True)
+            new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
         else:
-            new, _ = _rk4_core(state, p, dt, w0, wm, w1, False)
-        for j in range(6):
-            v = new[j]
-            if not math.isfinite(v):
-                status = NON_FINITE
-                break
-            if abs(v) > bounds[j]:
-                status = OUT_OF_BOUNDS
-        if status != 0:
+            new, _ = _rk4_core(state, q, dt, w0, wm, w1, False)
+        if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
+                and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
+                and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was
+            status = OUT_OF_BOUNDS
+            for j in range(6):
+                if not math.isfinite(new[j]):
+                    status = NON_FINITE
             break
         state = new
         if has_ledger:
@@ -157,7 +162,7 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     return done, status
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every, done,
                    status):
     """Advance every active row of ``Y`` in parallel; clears ``active`` where it diverges."""
@@ -189,8 +194,24 @@ def advance(y: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
     (``p`` from :meth:`System.pack`, ``gust`` as 2 n_steps + 1 half-step samples).
     Returns (steps taken, status): 0, OUT_OF_BOUNDS or NON_FINITE.
     """
-    return rk4_advance(y, p, dt, n_steps, _NO_GUST if gust is None else gust,
-                       _DEFAULT_BOUNDS if bounds is None else bounds, _NO_RECORD, 0, _NO_LEDGER)
+    if gust is None and bounds is None:
+        return _advance_calm(y, p, dt, n_steps)
+    return _advance(y, p, dt, n_steps, _NO_GUST if gust is None else gust,
+                    _DEFAULT_BOUNDS if bounds is None else bounds)
+
+
+@kernel
+def _advance_calm(y, p, dt, n_steps):
+    """:func:`_advance` in calm air within the default bounds (a constant of the kernel)."""
+    return rk4_advance(y, p, dt, n_steps, np.empty(0), _DEFAULT_BOUNDS, np.empty((0, 6)), 0,
+                       np.empty(0))
+
+
+@kernel
+def _advance(y, p, dt, n_steps, gust, bounds):
+    """:func:`rk4_advance` without record or ledger: fewer arguments to pass from Python
+    (each array costs the call ~0.1 µs, as much as two right-hand sides)."""
+    return rk4_advance(y, p, dt, n_steps, gust, bounds, np.empty((0, 6)), 0, np.empty(0))
 
 
 def initial_state(h0: float = 0.0, theta0: float = 0.0, y20: float = 0.0, h_dot0: float = 0.0,

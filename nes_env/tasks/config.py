@@ -271,10 +271,9 @@ class EnvConfig:
 
     # -- derived -------------------------------------------------------------------------
     def wing_params(self) -> WingParams:
-        """The preset with c_s and any polynomial stiffness overridden (None keeps the preset)."""
-        overrides = {n: getattr(self, n) for n in ("k_h1", "k_h2", "k_theta1", "k_theta2")
-                     if getattr(self, n) is not None}
-        return wing_preset(self.wing, cs=self.cs, **overrides)
+        """The preset with c_s and any polynomial stiffness overridden (None keeps the preset;
+        cached: both are frozen)."""
+        return _wing_params(self)
 
     def nes_params(self, mass_ratio: float | None = None,
                    location: float | None = None) -> NESParams:
@@ -328,7 +327,10 @@ class EnvConfig:
 
     def const_array(self, episode_limit: int | None = None) -> np.ndarray:
         """The float64 vector the step kernels read (layout :data:`CONST`), for episodes
-        limited to ``episode_limit`` steps (None: unknown)."""
+        limited to ``episode_limit`` steps (None: unknown); a new copy of a cached one."""
+        return _const_array(self, episode_limit).copy()
+
+    def _pack_const(self, episode_limit: int | None) -> np.ndarray:
         lk_lo, lk_hi = np.log10(self.stiffness_range)
         tau = self.actuator_time_constant
         wing = self.wing_params()
@@ -406,6 +408,20 @@ def keyword_table(names=None) -> str:
         lines.append(f"| `{r['name']}` | `{r['type']}` | `{r['default']!r}` | "
                      f"{doc.replace('|', '/')} |")
     return "\n".join(lines) + "\n"
+
+
+@lru_cache(maxsize=512)
+def _wing_params(config: EnvConfig) -> WingParams:
+    overrides = {n: getattr(config, n) for n in ("k_h1", "k_h2", "k_theta1", "k_theta2")
+                 if getattr(config, n) is not None}
+    return wing_preset(config.wing, cs=config.cs, **overrides)
+
+
+@lru_cache(maxsize=512)
+def _const_array(config: EnvConfig, episode_limit: int | None) -> np.ndarray:
+    out = config._pack_const(episode_limit)
+    out.flags.writeable = False
+    return out
 
 
 @lru_cache(maxsize=512)

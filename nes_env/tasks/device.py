@@ -25,8 +25,8 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
+from ..compiled import kernel
 from ..layout import Field, Layout
 from ..params import P, ParameterError, check_value
 from .config import CONST, EnvConfig
@@ -49,21 +49,21 @@ _C = CONST.at
 _KN2, _CY2 = P["k_n2"], P["C_y2"]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def stiffness_of(setting, const):
     """k_n2 [N/m³] of a normalised stiffness setting (log scale over the range)."""
     lo, hi = const[_C.log_stiffness_low], const[_C.log_stiffness_high]
     return 10.0 ** (lo + 0.5 * (setting + 1.0) * (hi - lo))
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def damping_of(setting, const):
     """C_y2 [N s/m] of a normalised damping setting (linear over the range)."""
     lo, hi = const[_C.damping_low], const[_C.damping_high]
     return lo + 0.5 * (setting + 1.0) * (hi - lo)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def setting_of_stiffness(k, const):
     """The normalised setting of k_n2 [N/m³], clipped to [-1, 1] (inverse of stiffness_of)."""
     lo, hi = const[_C.log_stiffness_low], const[_C.log_stiffness_high]
@@ -72,7 +72,7 @@ def setting_of_stiffness(k, const):
     return min(1.0, max(-1.0, 2.0 * (math.log10(k) - lo) / (hi - lo) - 1.0))
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def setting_of_damping(c, const):
     """The normalised setting of C_y2 [N s/m], clipped to [-1, 1] (inverse of damping_of)."""
     lo, hi = const[_C.damping_low], const[_C.damping_high]
@@ -81,7 +81,7 @@ def setting_of_damping(c, const):
     return min(1.0, max(-1.0, 2.0 * (c - lo) / (hi - lo) - 1.0))
 
 
-@njit(cache=True)
+@kernel
 def command(cmd, action, const):
     """Write the action into the commanded settings ``cmd`` (normalised, tunable ones in
     order); returns Σ (Δsetting/2)² of the command, the change the reward charges."""
@@ -97,7 +97,7 @@ def command(cmd, action, const):
     return change
 
 
-@njit(cache=True)
+@kernel
 def targets(p, cmd, const):
     """The physical (k_n2, C_y2) the device is commanded to; a setting that is not tunable
     keeps its value."""
@@ -106,7 +106,7 @@ def targets(p, cmd, const):
     return k, c
 
 
-@njit(cache=True)
+@kernel
 def move(p, store, k_new, c_new, y2, const, info):
     """Set the NES to (k_new, c_new) at deflection y2 [m], paying for the work; returns
     whether the stiffness reached ``k_new`` (False: the store could not pay for it all).
@@ -139,7 +139,7 @@ def move(p, store, k_new, c_new, y2, const, info):
     return reached
 
 
-@njit(cache=True)
+@kernel
 def settle(p, settings, cmd, at_command, const):
     """The normalised settings the device is at after a step: the command itself where it
     was reached exactly (``at_command``), else those of its physical values."""
@@ -149,7 +149,7 @@ def settle(p, settings, cmd, at_command, const):
         settings[1] = cmd[1] if at_command else setting_of_damping(p[_CY2], const)
 
 
-@njit(cache=True)
+@kernel
 def report(p, store, info):
     """The device's settings and store at the end of a step into its info block."""
     info[_D.nes_stiffness] = p[_KN2]

@@ -19,7 +19,7 @@ from ..analysis.flutter import flutter_speed
 from ..gusts import OneMinusCosineGust
 from ..integrate import advance, gust_samples
 from ..params import NO_NES, NESParams, P, ParameterError, System, WingParams, check_value
-from .config import RANGES, EnvConfig
+from .config import CONST, RANGES, EnvConfig
 from .device import initial_physical_settings, initial_settings
 from .step import WORKSPACE
 
@@ -136,6 +136,12 @@ def draw_condition(config: EnvConfig, rng: np.random.Generator,
         wing_factors=tuple(float(f) for f in factors))
 
 
+@lru_cache(maxsize=1024)
+def _system_with(config: EnvConfig, nes: NESParams) -> System:
+    """The configured wing and model with a given NES (cached: the search asks often)."""
+    return System(config.wing_params(), nes, config.model)
+
+
 def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams | None = None,
                   flutter: float | None = None) -> EpisodeStart:
     """Fly the wing through the condition's gust and return the state the episode starts in.
@@ -150,7 +156,7 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
     if nes is None:
         system = config.system(condition.nes_mass_ratio, condition.nes_location)
     else:
-        system = System(config.wing_params(), nes, config.model)
+        system = _system_with(config, nes)
     p = system.pack(condition.speed)
     wing = None
     if condition.wing_factors:
@@ -172,7 +178,7 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
         duration = gust.duration
         n = max(1, math.ceil(duration / config.dt - 1e-9))
         _, status = advance(state, p, config.dt, n, gust_samples(gust, n, config.dt),
-                            config.bounds())
+                            config.const_array()[CONST.slice("bounds")])
         diverged = status != 0
     else:
         state[0] = config.initial_plunge_range * condition.unit_start[0]

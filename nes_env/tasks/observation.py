@@ -20,8 +20,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from ..compiled import kernel
 from ..dynamics import station_accelerations
 from ..params import P
 from .config import CONST, EnvConfig
@@ -81,12 +81,12 @@ def observation_bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
             np.array([e.high for e in entries], dtype=np.float32))
 
 
-@njit(cache=True)
+@kernel
 def _clip_rate(x):
     return min(RATE_CLIP, max(-RATE_CLIP, x))
 
 
-@njit(cache=True)
+@kernel
 def observe(y, p, settings, store, speed_ratio, w_gust, const, obs):
     """The scaled float32 observation into ``obs`` (order of :func:`observation_layout`)
     of state ``y`` with parameters ``p`` in the gust ``w_gust`` [m/s]; ``store`` [J/m]."""

@@ -18,8 +18,9 @@ samples, and its prediction is then the env's episode bit for bit.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..compiled import kernel
 from ..threads import threads_for
 from .config import CONST
 from .step import WORKSPACE, step_one
@@ -29,7 +30,7 @@ __all__ = ["fly_sequences", "sequence_returns"]
 _SUB = CONST.at.substeps
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _returns(WS, steps, const, gusts, n_obs, actions, returns, ended):
     """gusts (n, G): G = 0 calm air, G = 1 the value held, else the half-step samples."""
     n, K, H = actions.shape[0], actions.shape[1], actions.shape[2]
@@ -100,7 +101,7 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
     return returns, ended
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _fly(WS, steps, const, gusts, n_obs, actions, out, rewards, status, taken):
     n, N = actions.shape[0], actions.shape[1]
     per_step = 2 * int(const[_SUB])

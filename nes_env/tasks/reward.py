@@ -8,8 +8,7 @@ up from the layout.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..compiled import kernel
 from ..layout import Field, Layout
 from .config import CONST
 
@@ -29,7 +28,7 @@ _R = REWARD_INFO.at
 _C = CONST.at
 
 
-@njit(cache=True)
+@kernel
 def reward_terms(y, change, work_injected, terminated, steps_done, const, out):
     """The reward of a control step: the sum of its terms, each written into ``out`` (the
     REWARD_INFO block), all ≤ 0.

@@ -19,8 +19,8 @@ same scenarios. One :class:`SensorModel` serves the single env (one row) and the
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ..compiled import kernel
 from .config import EnvConfig
 from .observation import observation_bounds, observation_layout
 
@@ -37,7 +37,7 @@ def noise_generator(rng: np.random.Generator) -> np.random.Generator:
         return np.random.default_rng(int(rng.integers(2**63)))
 
 
-@njit(cache=True)
+@kernel
 def _measure_row(i, x, sigma, noise, used, measured, low, high):
     """Row ``i``'s exact observation ``x`` → its measurement, in place: the next draws of
     its noise block on the measured entries, clipped to the bounds."""
@@ -52,7 +52,7 @@ def _measure_row(i, x, sigma, noise, used, measured, low, high):
     used[i] = u + 1
 
 
-@njit(cache=True)
+@kernel
 def _sense_rows(rows, obs, sigma, noise, used, measured, low, high, buffer, head):
     """Measure ``obs[i]`` for each i in ``rows`` and replace it by the measurement of
     ``buffer.shape[1] − 1`` steps ago (ring buffer; ``head[i]``: the newest)."""

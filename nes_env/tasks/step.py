@@ -22,8 +22,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..compiled import kernel
 from ..dynamics import energies_one, nes_power_one
 from ..integrate import NON_FINITE, OUT_OF_BOUNDS, rk4_advance
 from ..layout import Field, Layout
@@ -86,7 +87,7 @@ def status_code(reason: str) -> int:
     return {v: k for k, v in STATUS.items()}[reason]
 
 
-@njit(cache=True)
+@kernel
 def valid_action(action):
     for a in action:
         if not (math.isfinite(a) and -1.0 <= a <= 1.0):
@@ -94,7 +95,7 @@ def valid_action(action):
     return True
 
 
-@njit(cache=True)
+@kernel
 def energy_terms(y, p, w_gust, info):
     """Energies [J/m], power into the NES [W/m] and w_g [m/s] at the end of a step."""
     info[_I.energy_wing], info[_I.energy_nes] = energies_one(y, p)
@@ -102,7 +103,7 @@ def energy_terms(y, p, w_gust, info):
     info[_I.gust_velocity] = w_gust
 
 
-@njit(cache=True)
+@kernel
 def step_one(ws, action, steps_done, const, gust, obs):
     """One control step of one env on its workspace, in place (``steps_done`` counts this
     step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
@@ -122,6 +123,12 @@ def step_one(ws, action, steps_done, const, gust, obs):
     decay = const[_C.actuator_decay]
     if decay == 0.0:  # the device is at its command at once
         at_command = device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
+        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
+    elif k_cmd == p[_KN2] and c_cmd == p[_CY2]:
+        # already at its command (a passive NES, a settled device): each RK4 step's move
+        # would change nothing and cost nothing, so the interval is one kernel call (the
+        # same numbers as the loop below; the settings are read back as there)
+        at_command = False
         done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
     else:  # first-order response: the device moves, and is paid, at every RK4 step
         at_command = False
@@ -144,7 +151,7 @@ def step_one(ws, action, steps_done, const, gust, obs):
     return reward, status
 
 
-@njit(cache=True)
+@kernel
 def env_start(ws, w_gust, const, obs):
     """Observation and info of an episode's first state (reward terms and flows zero)."""
     y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
@@ -156,7 +163,7 @@ def env_start(ws, w_gust, const, obs):
     energy_terms(y, p, w_gust, info)
 
 
-@njit(cache=True)
+@kernel
 def env_step(ws, action, steps_done, const, gust, obs):
     """:func:`step_one`; status INVALID_ACTION (nothing changed) if the action is
     non-finite or outside [-1, 1]."""
@@ -165,7 +172,7 @@ def env_step(ws, action, steps_done, const, gust, obs):
     return step_one(ws, action, steps_done, const, gust, obs)
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, stepping):
     """:func:`env_step` over every row with ``stepping[i]`` in parallel; nothing moves if
     any of their actions is invalid (returns False)."""
@@ -179,7 +186,7 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
     return True
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rewards,
              returns, status, steps):
     """Whole episodes with every setting held (no action), row by row in parallel.
