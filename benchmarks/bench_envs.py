@@ -5,7 +5,8 @@ Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``
 
 - steps/s of ``gym.make`` single envs (v1: self-powered device with its first-order
   response; v0: the instantaneous ideal device) against ``CartPole-v1``;
-- env-steps/s of the native vector env at 8, 64 and 1024 envs;
+- env-steps/s of the native vector env at 8, 64 and 1024 envs, and at 1024 against its
+  compiled batch step alone (what the Python around the kernel costs);
 - the same out of the lab (accelerometers, sensor noise, a two-step delay), single and
   1024 envs, against the state observation;
 - the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
@@ -31,6 +32,7 @@ import gymnasium as gym
 import numpy as np
 
 import nes_env  # noqa: F401
+from nes_env import get_num_threads
 
 V1, V0 = "nes_env/AirfoilNES-v1", "nes_env/AirfoilNES-v0"
 
@@ -68,6 +70,23 @@ def vector_env_rate(num_envs: int, n_steps: int, **kwargs) -> float:
     return num_envs * n_steps / (time.perf_counter() - t0)
 
 
+def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
+    """env-steps/s of the vector env's compiled step alone (TaskBatch.step: the same rows,
+    no Python around them): the reference the vector env is measured against."""
+    venv = gym.make_vec(V1, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    batch = venv.unwrapped.task_batch if hasattr(venv, "unwrapped") else venv.task_batch
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float64)
+    stepping = np.ones(num_envs, dtype=bool)
+    for k in range(5):
+        batch.step(actions[k % 8], stepping)
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        batch.step(actions[k % 8], stepping)
+    return num_envs * n_steps / (time.perf_counter() - t0)
+
+
 def reset_cost(n: int, **kwargs) -> float:
     """Seconds per reset (the reset gust flown, the turbulence filter discretised)."""
     env = gym.make(V1, **kwargs)
@@ -102,6 +121,7 @@ def measure(quick: bool) -> dict[str, float]:
         steps = max(20, (20_000 if quick else 200_000) // num_envs)
         out[f"vector env, {num_envs} envs"] = vector_env_rate(num_envs, steps)
     out["vector env, 1024 out of lab"] = vector_env_rate(1024, steps, **OUT_OF_LAB)
+    out["step kernel alone, 1024 rows"] = batch_kernel_rate(1024, steps)
     k = 50 if quick else 300
     out["reset, calm [us]"] = 1e6 * reset_cost(k)
     out["reset, Dryden [us]"] = 1e6 * reset_cost(k, turbulence="dryden")
@@ -114,7 +134,7 @@ import sys, time, warnings
 sys.path.insert(0, {tree!r})
 warnings.filterwarnings("ignore")
 import gymnasium as gym, nes_env
-env = gym.make({env_id!r}); env.reset(seed=0); env.action_space.seed(0)
+env = gym.make({env_id!r}, **{kwargs!r}); env.reset(seed=0); env.action_space.seed(0)
 acts = [env.action_space.sample() for _ in range({n})]
 for a in acts[:200]:
     if any(env.step(a)[2:4]): env.reset()
@@ -126,13 +146,15 @@ print({n} / (time.perf_counter() - t0))
 """
 
 
-def against_tree(tree: str, env_id: str, n: int, rounds: int) -> tuple[float, float]:
+def against_tree(tree: str, env_id: str, n: int, rounds: int,
+                 kwargs: dict | None = None) -> tuple[float, float]:
     """Median steps/s of ``env_id`` here and in the checkout ``tree``, alternating rounds
     in fresh interpreters (so neither warms the other's caches)."""
     here, there = [], []
     for _ in range(rounds):
         for target, rates in ((os.getcwd(), here), (tree, there)):
-            code = _OTHER.format(tree=os.path.abspath(target), env_id=env_id, n=n)
+            code = _OTHER.format(tree=os.path.abspath(target), env_id=env_id, n=n,
+                                 kwargs=kwargs or {})
             out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                  check=True, cwd=os.path.abspath(target))
             rates.append(float(out.stdout.strip().splitlines()[-1]))
@@ -158,14 +180,19 @@ def main() -> None:
     print(f"out of the lab / state observation (quiet): single "
           f"{quiet[f'{V1} out of lab (single)'] / quiet[f'{V1} (single)']:.2f}, vector 1024 "
           f"{quiet['vector env, 1024 out of lab'] / quiet['vector env, 1024 envs']:.2f}")
+    print(f"vector env, 1024 envs / its step kernel alone: quiet "
+          f"{quiet['vector env, 1024 envs'] / quiet['step kernel alone, 1024 rows']:.2f}, busy "
+          f"{busy['vector env, 1024 envs'] / busy['step kernel alone, 1024 rows']:.2f} "
+          f"(on {get_num_threads()} threads)")
     print(f"reset in turbulence / calm (quiet): Dryden "
           f"{quiet['reset, Dryden [us]'] / quiet['reset, calm [us]']:.2f}, von Karman "
           f"{quiet['reset, von Karman [us]'] / quiet['reset, calm [us]']:.2f}")
     if args.baseline_tree:
-        for env_id in (V0,):
+        for label, env_id, kwargs in ((V1, V1, {}), (V0, V0, {}),
+                                      (f"{V1} out of lab", V1, OUT_OF_LAB)):
             here, there = against_tree(args.baseline_tree, env_id, 20_000, 3 if args.quick
-                                       else 5)
-            print(f"{env_id}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
+                                       else 5, kwargs)
+            print(f"{label}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
                   f"(median of alternating rounds): ratio {here / there:.3f}")
 
 

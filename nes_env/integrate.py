@@ -35,10 +35,12 @@ __all__ = [
     "Trajectory",
     "advance",
     "advance_batch",
+    "bounds_tuple",
     "final_window",
     "gust_samples",
     "initial_state",
     "rk4_advance",
+    "rk4_step",
     "simulate",
     "simulate_batch",
 ]
@@ -95,10 +97,48 @@ LEDGER_AERO_WORK, LEDGER_STRUCTURAL_DISSIPATION, LEDGER_NES_DISSIPATION = 0, 1, 
 LEDGER_SIZE = 3
 
 
+@kernel(inline=True)
+def bounds_tuple(bounds):
+    """The six state bounds as a tuple for :func:`rk4_step` (an infinite bound as the
+    largest float, so that a state of inf is never within it)."""
+    return (min(bounds[0], _HUGE), min(bounds[1], _HUGE), min(bounds[2], _HUGE),
+            min(bounds[3], _HUGE), min(bounds[4], _HUGE), min(bounds[5], _HUGE))
+
+
+@kernel(inline=True)
+def rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, with_ledger):
+    """One RK4 step of ``state`` (a 6-tuple) with the parameters ``q`` (:func:`~nes_env.
+    dynamics.frozen`) and w_g = w0, wm, w1 at t, t + dt/2, t + dt: (new state, status).
+
+    A step whose state would leave the bounds ``bnd`` (:func:`bounds_tuple`) or turn
+    non-finite is not taken: the state comes back unchanged with status OUT_OF_BOUNDS or
+    NON_FINITE. A step taken adds its work to ``ledger`` if ``with_ledger``; values below
+    1e-200 are flushed to zero (subnormal floats are ~20x slower)."""
+    if with_ledger:
+        new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
+    else:
+        new, work = _rk4_core(state, q, dt, w0, wm, w1, False)
+    if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
+            and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
+            and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was
+        status = OUT_OF_BOUNDS
+        for j in range(6):
+            if not math.isfinite(new[j]):
+                status = NON_FINITE
+        return state, status
+    if with_ledger:
+        for j in range(LEDGER_SIZE):
+            ledger[j] += work[j]
+    if abs(new[0]) < _TINY and abs(new[1]) < _TINY and abs(new[3]) < _TINY \
+            and abs(new[4]) < _TINY:
+        new = (0.0, 0.0, new[2], 0.0, 0.0, new[5])
+    return new, 0
+
+
 @kernel
 def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     """Advance state ``y`` (6,) in place by up to ``n_steps`` RK4 steps: the compiled kernel
-    every integrator, env and analysis calls.
+    every integrator, env and analysis calls (its step: :func:`rk4_step`).
 
     ``gust``: empty, or 2 n_steps + 1 half-step samples of w_g. ``record``: rows receive the
     state every ``record_every`` steps (row 0 = initial state; rows after a divergence hold
@@ -109,9 +149,7 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     """
     state = (y[0], y[1], y[2], y[3], y[4], y[5])
     q = frozen(p)
-    # (an infinite bound as the largest float: |inf| <= it is false, as it must be)
-    bnd = (min(bounds[0], _HUGE), min(bounds[1], _HUGE), min(bounds[2], _HUGE),
-           min(bounds[3], _HUGE), min(bounds[4], _HUGE), min(bounds[5], _HUGE))
+    bnd = bounds_tuple(bounds)
     n_rec = record.shape[0]
     if n_rec > 0:
         for j in range(6):
@@ -121,31 +159,14 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     w0 = wm = w1 = 0.0
     done = 0
     status = 0
-    work = (0.0, 0.0, 0.0)
     for step in range(n_steps):
         if has_gust:
             w0 = gust[2 * step]
             wm = gust[2 * step + 1]
             w1 = gust[2 * step + 2]
-        if has_ledger:
-            new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
-        else:
-            new, _ = _rk4_core(state, q, dt, w0, wm, w1, False)
-        if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
-                and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
-                and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was
-            status = OUT_OF_BOUNDS
-            for j in range(6):
-                if not math.isfinite(new[j]):
-                    status = NON_FINITE
+        state, status = rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, has_ledger)
+        if status != 0:
             break
-        state = new
-        if has_ledger:
-            for j in range(LEDGER_SIZE):
-                ledger[j] += work[j]
-        if abs(state[0]) < _TINY and abs(state[1]) < _TINY and abs(state[3]) < _TINY \
-                and abs(state[4]) < _TINY:
-            state = (0.0, 0.0, state[2], 0.0, 0.0, state[5])
         done = step + 1
         if n_rec > 0 and record_every > 0 and done % record_every == 0:
             row = done // record_every

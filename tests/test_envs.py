@@ -315,3 +315,14 @@ def test_fuzz_random_parameters_and_actions():
         obs, _ = design.reset(seed=seed)
         obs, r, term, _, info = design.step(design.action_space.sample())
         assert term and np.isfinite(r) and design.observation_space.contains(obs)
+
+
+def test_step_info_holds_every_value_once_in_its_order():
+    from nes_env.tasks.step import INFO
+
+    env = gym.make("nes_env/AirfoilNES-v1", observation="sensors", observation_delay=1)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert list(info) == [*INFO.names, "time", "speed", "flutter_speed", "terminated_by"]
+    assert info["time"] == pytest.approx(0.01) and info["terminated_by"] == ""
+    assert info["energy_wing"] == env.unwrapped._info[INFO.slice("energy_wing")][0]

@@ -18,7 +18,15 @@ from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode, start_workspace
 from ..tasks.observation import observation_bounds
 from ..tasks.sensing import SensorModel
-from ..tasks.step import INFO, INVALID_ACTION, STATUS, WORKSPACE, env_start, env_step
+from ..tasks.step import (
+    INFO,
+    INVALID_ACTION,
+    STATUS,
+    WORKSPACE,
+    env_start,
+    env_step,
+    env_step_sensed,
+)
 from .common import (
     EpisodePickle,
     check_render_mode,
@@ -31,8 +39,6 @@ from .common import (
 )
 
 __all__ = ["AirfoilNESEnv", "semi_active_spaces"]
-
-_ROW0 = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its sensor model
 
 
 def semi_active_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
@@ -207,6 +213,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._shape = self.action_space.shape
         self._obs_shape = self.observation_space.shape
         self._sensors = SensorModel(self.config)
+        self._sensing = bool(self._sensors)
         self._control_dt = self.config.control_dt
         self._started = False
         self._terminated = False
@@ -226,9 +233,12 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._started, self._terminated = True, False
         self._disturbance = Disturbance(self.config, self._start.speed, self.np_random)
         self._windy = bool(self._disturbance)
+        self._info_template = {**dict.fromkeys(INFO.names), "time": 0.0,
+                               "speed": self._start.speed,
+                               "flutter_speed": self._start.flutter_speed, "terminated_by": ""}
         obs = np.empty(self._obs_shape, dtype=np.float32)
         env_start(self._ws, self._disturbance.value(0), self._const, obs)
-        if self._sensors:
+        if self._sensing:
             self._sensors.start(0, obs, self.np_random)
         if self._window is not None:
             self.render()
@@ -244,24 +254,28 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         obs = np.empty(self._obs_shape, dtype=np.float32)
         gust = self._disturbance.samples(self._steps) if self._windy else self._no_gust
         self._steps += 1
-        reward, status = env_step(self._ws, action, self._steps, self._const, gust, obs)
+        if self._sensing:  # noise and delay in the same compiled call
+            self._sensors.ready(0)
+            reward, status = env_step_sensed(self._ws, action, self._steps, self._const, gust,
+                                             obs, *self._sensors.arrays)
+        else:
+            reward, status = env_step(self._ws, action, self._steps, self._const, gust, obs)
         if status == INVALID_ACTION:
             self._steps -= 1
             checked_action(action, self._shape)  # raises, naming the action
-        if self._sensors:
-            self._sensors.step(_ROW0, obs.reshape(1, -1))
         self._terminated = status != 0
         if self._window is not None:
             self.render()
         return obs, float(reward), self._terminated, False, self._step_info(status)
 
-    _INFO_KEYS = (*INFO.names, "time", "speed", "flutter_speed", "terminated_by")
-
     def _step_info(self, status: int) -> dict[str, Any]:
-        values = self._info.tolist()
-        values += (self._steps * self._control_dt, self._start.speed,
-                   self._start.flutter_speed, STATUS[status])
-        return dict(zip(self._INFO_KEYS, values, strict=True))
+        # a copy of the episode's template (every key in place: no resizing), the kernel's
+        # values in one C-level update
+        info = self._info_template.copy()
+        info.update(zip(INFO.names, self._info.tolist(), strict=False))  # both INFO's
+        info["time"] = self._steps * self._control_dt
+        info["terminated_by"] = STATUS[status]
+        return info
 
     def render(self):
         if self.render_mode is None:

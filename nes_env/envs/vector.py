@@ -41,11 +41,14 @@ from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode
-from ..tasks.step import INFO, termination_reason
+from ..tasks.step import INFO, STATUS
 from .airfoil_nes import semi_active_spaces
 from .common import check_render_mode, checked_action, task_parameters
 
 __all__ = ["AirfoilNESVectorEnv"]
+
+# terminated_by of each kernel status (0, OUT_OF_BOUNDS, NON_FINITE), indexed by it
+_REASONS = np.array([STATUS[k] for k in range(len(STATUS))], dtype=object)
 
 
 # Sub-envs one vector env may hold: each keeps its own generator, episode start and
@@ -90,6 +93,7 @@ class AirfoilNESVectorEnv(VectorEnv):
         self.episode_seeds: list[int | None] = [None] * n  # seed of each sub-env's stream
         self._started = False
         self._starts: list = [None] * n
+        self._speeds, self._flutter_speeds = np.zeros(n), np.zeros(n)  # of the starts
         self._disturbances: list[Disturbance | None] = [None] * n
         self._windy = self.config.turbulence is not None or bool(self.config.gust_schedule)
         # one packed workspace row per sub-env, stepped by the task's batch engine
@@ -103,18 +107,18 @@ class AirfoilNESVectorEnv(VectorEnv):
     def _reset_one(self, i: int, options: dict | None) -> None:
         start = sample_episode(self.config, self._rngs[i], options)
         self._starts[i] = start
+        self._speeds[i], self._flutter_speeds[i] = start.speed, start.flutter_speed
         self._disturbances[i] = Disturbance(self.config, start.speed, self._rngs[i])
         self._batch.start(i, start, self._disturbances[i].value(0), self._rngs[i])
 
     def _infos(self, index: np.ndarray, status: np.ndarray) -> dict[str, Any]:
-        """Gymnasium vector info: one array per key (rows ``index``) and its ``_key`` mask."""
-        starts = [self._starts[i] for i in index]
+        """Gymnasium vector info: one array per key (rows ``index``) and its ``_key`` mask
+        (array operations only: nothing done per row in Python)."""
         out: dict[str, Any] = INFO.unpack_rows(self._info, index)
         out["time"] = self._steps[index] * self.config.control_dt
-        out["speed"] = np.array([s.speed for s in starts])
-        out["flutter_speed"] = np.array([s.flutter_speed for s in starts])
-        out["terminated_by"] = np.array([termination_reason(int(s)) for s in status],
-                                        dtype=object)
+        out["speed"] = self._speeds[index]
+        out["flutter_speed"] = self._flutter_speeds[index]
+        out["terminated_by"] = _REASONS[status]
         out["state"] = self._states[index].copy()
         return out
 

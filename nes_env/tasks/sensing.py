@@ -24,9 +24,10 @@ from ..compiled import kernel
 from .config import EnvConfig
 from .observation import observation_bounds, observation_layout
 
-__all__ = ["NOISE_BLOCK", "SensorModel", "noise_generator"]
+__all__ = ["NOISE_BLOCK", "SensorModel", "measure_row", "noise_generator", "sense_row"]
 
-NOISE_BLOCK = 16  # control steps of noise drawn at once per env (few generator calls)
+NOISE_BLOCK = 64  # control steps of noise drawn at once per env (a generator call costs
+# as much as ~20 steps of noise: few calls; the same numbers whatever the block)
 
 
 def noise_generator(rng: np.random.Generator) -> np.random.Generator:
@@ -37,56 +38,87 @@ def noise_generator(rng: np.random.Generator) -> np.random.Generator:
         return np.random.default_rng(int(rng.integers(2**63)))
 
 
-@kernel
-def _measure_row(i, x, sigma, noise, used, measured, low, high):
+# The sensor chain's constants (one vector) and each row's state (one float64 row: the step
+# kernel then takes two arrays more, not six). Float32 noise and measurements are held as
+# float64 exactly, so the numbers are those of float32 arrays.
+_SIGMA, _N_OBS, _N_NOISE, _SIZE, _TABLE = 0, 1, 2, 3, 4  # const: σ, counts, then the table
+_USED, _HEAD, _NOISE = 0, 1, 2  # row: draws used, the buffer's newest slot, then the data
+
+
+@kernel(inline=True)
+def measure_row(i, x, chain, rows):
     """Row ``i``'s exact observation ``x`` → its measurement, in place: the next draws of
-    its noise block on the measured entries, clipped to the bounds."""
+    its noise block on the measured entries, clipped to the observation's bounds."""
+    sigma = chain[_SIGMA]
     if sigma == 0.0:
         return
-    u = used[i]
+    n_obs, n_noise = int(chain[_N_OBS]), int(chain[_N_NOISE])
+    u = int(rows[i, _USED])
+    base = _NOISE + u * n_noise
     k = 0
     for j in range(x.shape[0]):
-        if measured[j]:
-            x[j] = min(high[j], max(low[j], x[j] + sigma * noise[i, u, k]))
+        if chain[_TABLE + j] != 0.0:  # measured
+            x[j] = min(chain[_TABLE + 2 * n_obs + j],
+                       max(chain[_TABLE + n_obs + j], x[j] + sigma * rows[i, base + k]))
             k += 1
-    used[i] = u + 1
+    rows[i, _USED] = u + 1
+
+
+@kernel(inline=True)
+def sense_row(i, x, chain, rows):
+    """Measure row ``i``'s ``x`` and replace it by the measurement of ``delay`` steps ago
+    (a ring buffer of ``delay + 1`` measurements after the noise block)."""
+    measure_row(i, x, chain, rows)
+    size = int(chain[_SIZE])
+    if size > 1:
+        n_obs = int(chain[_N_OBS])
+        start = _NOISE + NOISE_BLOCK * int(chain[_N_NOISE])
+        h = (int(rows[i, _HEAD]) + 1) % size
+        for j in range(n_obs):
+            rows[i, start + h * n_obs + j] = x[j]
+        rows[i, _HEAD] = h
+        oldest = start + ((h + 1) % size) * n_obs
+        for j in range(n_obs):
+            x[j] = rows[i, oldest + j]
 
 
 @kernel
-def _sense_rows(rows, obs, sigma, noise, used, measured, low, high, buffer, head):
-    """Measure ``obs[i]`` for each i in ``rows`` and replace it by the measurement of
-    ``buffer.shape[1] − 1`` steps ago (ring buffer; ``head[i]``: the newest)."""
-    size = buffer.shape[1]
-    for r in range(rows.shape[0]):
-        i = rows[r]
-        x = obs[i]
-        _measure_row(i, x, sigma, noise, used, measured, low, high)
-        if size > 1:
-            h = (head[i] + 1) % size
-            buffer[i, h] = x
-            head[i] = h
-            x[:] = buffer[i, (h + 1) % size]  # the oldest kept
+def _sense_rows(index, obs, chain, rows):
+    for r in range(index.shape[0]):
+        sense_row(index[r], obs[index[r]], chain, rows)
+
+
+@kernel
+def _measure_one(i, x, chain, rows):
+    measure_row(i, x, chain, rows)
 
 
 class SensorModel:
     """Noise and delay of the observations of ``n_rows`` envs, applied to many rows at once
-    (the vector env) or to one (the single env) by one compiled kernel. Each row draws its
-    noise in blocks of ``NOISE_BLOCK`` steps from its own generator, so the rows never share
-    numbers and a row draws the same whichever env it is in."""
+    (the vector env) or to one (the single env, inside its step kernel: :attr:`arrays`) by
+    the same compiled code. Each row draws its noise in blocks of ``NOISE_BLOCK`` steps from
+    its own generator, so the rows never share numbers and a row draws the same whichever
+    env it is in."""
 
     def __init__(self, config: EnvConfig, n_rows: int = 1):
         entries = observation_layout(config)
+        n_obs = len(entries)
         self.measured = np.array([e.measured for e in entries])
         self.noise = float(config.sensor_noise)
         self.delay = int(config.observation_delay)
         self.low, self.high = observation_bounds(config)
-        # ring buffer of the last delay + 1 measurements of each row; _head: the newest
-        self._buffer = np.zeros((n_rows, self.delay + 1, len(entries)), dtype=np.float32)
-        self._head = np.zeros(n_rows, dtype=np.int64)
-        self._rngs: list[np.random.Generator | None] = [None] * n_rows
         n_noise = int(self.measured.sum()) if self.noise > 0.0 else 0
-        self._noise = np.zeros((n_rows, NOISE_BLOCK, n_noise), dtype=np.float32)
-        self._used = np.zeros(n_rows, dtype=np.int64)  # draws of the block already used
+        size = self.delay + 1
+        self._chain = np.concatenate([[self.noise, n_obs, n_noise, size], self.measured,
+                                      self.low, self.high]).astype(np.float64)
+        self._rows = np.zeros((n_rows, _NOISE + NOISE_BLOCK * n_noise + size * n_obs))
+        # views: each row's noise block and its ring buffer of the last delay + 1 measurements
+        end = _NOISE + NOISE_BLOCK * n_noise
+        self._noise = self._rows[:, _NOISE:end].reshape(n_rows, NOISE_BLOCK, n_noise)
+        self._buffer = self._rows[:, end:].reshape(n_rows, size, n_obs)
+        self._rngs: list[np.random.Generator | None] = [None] * n_rows
+        #: what the step kernel takes after the observation (sense_row's arguments)
+        self.arrays = (self._chain, self._rows)
 
     def __bool__(self) -> bool:
         """Whether it changes anything (noise or delay)."""
@@ -95,7 +127,12 @@ class SensorModel:
     def _draw(self, i: int) -> None:
         self._noise[i] = self._rngs[i].standard_normal(self._noise.shape[1:],
                                                        dtype=np.float32)
-        self._used[i] = 0
+        self._rows[i, _USED] = 0
+
+    def ready(self, i: int) -> None:
+        """Row ``i`` has noise for its next step (a new block when this one is used up)."""
+        if self.noise > 0.0 and self._rows[i, _USED] == NOISE_BLOCK:
+            self._draw(i)
 
     def start(self, i: int, obs: np.ndarray, rng: np.random.Generator) -> None:
         """Row ``i`` starts an episode with the exact observation ``obs`` (n_obs,), replaced
@@ -103,21 +140,15 @@ class SensorModel:
         if self.noise > 0.0:
             self._rngs[i] = noise_generator(rng)
             self._draw(i)
-        _measure_row(i, obs, self.noise, self._noise, self._used, self.measured, self.low,
-                     self.high)
+        _measure_one(i, obs, self._chain, self._rows)
         self._buffer[i] = obs
-        self._head[i] = 0
+        self._rows[i, _HEAD] = 0
 
     def step(self, rows: np.ndarray, obs: np.ndarray) -> None:
         """``rows`` (int64) measured their exact observations ``obs[rows]`` this step
         (``obs``: (n_rows, n_obs)); replaced in place by what the agents get: the
         measurements of ``delay`` steps ago."""
         if self.noise > 0.0:
-            if rows.shape[0] == 1:  # the single env: no array operations
-                if self._used[rows[0]] == NOISE_BLOCK:
-                    self._draw(int(rows[0]))
-            else:
-                for i in rows[self._used[rows] == NOISE_BLOCK]:
-                    self._draw(int(i))
-        _sense_rows(rows, obs, self.noise, self._noise, self._used, self.measured, self.low,
-                    self.high, self._buffer, self._head)
+            for i in rows[self._rows[rows, _USED] == NOISE_BLOCK]:
+                self._draw(int(i))
+        _sense_rows(rows, obs, self._chain, self._rows)

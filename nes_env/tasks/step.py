@@ -25,18 +25,19 @@ import numpy as np
 from numba import prange
 
 from ..compiled import kernel
-from ..dynamics import energies_one, nes_power_one
-from ..integrate import NON_FINITE, OUT_OF_BOUNDS, rk4_advance
+from ..dynamics import energies_one, frozen, nes_power_one
+from ..integrate import NON_FINITE, OUT_OF_BOUNDS, bounds_tuple, rk4_advance, rk4_step
 from ..layout import Field, Layout
 from ..params import N_PARAMS, P
 from . import device
 from .config import CONST
 from .observation import observe
 from .reward import REWARD_INFO, reward_terms
+from .sensing import sense_row
 
 __all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
-           "WORKSPACE", "env_start", "env_step", "env_step_batch", "run_held", "status_code",
-           "step_one", "termination_reason", "valid_action"]
+           "WORKSPACE", "env_start", "env_step", "env_step_batch", "env_step_sensed", "run_held",
+           "status_code", "step_one", "termination_reason", "valid_action"]
 
 ENERGY_INFO = Layout("energy_info", [
     Field("energy_wing", "J/m", "E_wing at the end of the step", label="wing"),
@@ -133,14 +134,21 @@ def step_one(ws, action, steps_done, const, gust, obs):
     else:  # first-order response: the device moves, and is paid, at every RK4 step
         at_command = False
         done, status = 0, 0
+        windy = gust.shape[0] > 0
+        w0 = wm = w1 = 0.0
+        bnd = bounds_tuple(bounds)
+        state = (y[0], y[1], y[2], y[3], y[4], y[5])
         for j in range(n_sub):
             device.move(p, store, k_cmd + (p[_KN2] - k_cmd) * decay,
-                        c_cmd + (p[_CY2] - c_cmd) * decay, y[2], const, dev)
-            g = gust[2 * j:2 * j + 3] if gust.shape[0] > 0 else gust
-            n, status = rk4_advance(y, p, dt, 1, g, bounds, no_record, 0, ledger)
-            done += n
+                        c_cmd + (p[_CY2] - c_cmd) * decay, state[2], const, dev)
+            if windy:
+                w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
+            state, status = rk4_step(state, frozen(p), dt, w0, wm, w1, bnd, ledger, True)
             if status != 0:
                 break
+            done += 1
+        for k in range(6):
+            y[k] = state[k]
     device.settle(p, settings, cmd, at_command, const)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
@@ -170,6 +178,17 @@ def env_step(ws, action, steps_done, const, gust, obs):
     if not valid_action(action):
         return 0.0, INVALID_ACTION
     return step_one(ws, action, steps_done, const, gust, obs)
+
+
+@kernel
+def env_step_sensed(ws, action, steps_done, const, gust, obs, chain, rows):
+    """:func:`env_step` of the single env, then its sensors' noise and delay on the
+    observation (:func:`~nes_env.tasks.sensing.sense_row`, row 0; ``chain, rows`` are
+    :attr:`SensorModel.arrays`): one compiled call a step."""
+    reward, status = env_step(ws, action, steps_done, const, gust, obs)
+    if status != INVALID_ACTION:
+        sense_row(0, obs, chain, rows)
+    return reward, status
 
 
 @kernel(parallel=True)
