@@ -23,13 +23,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import statistics
 import subprocess
 import sys
 import time
 
 import gymnasium as gym
 import numpy as np
+from alternating import alternating
 
 import nes_env  # noqa: F401
 from nes_env import get_num_threads
@@ -129,10 +129,8 @@ def measure(quick: bool) -> dict[str, float]:
     return out
 
 
-_OTHER = """
-import sys, time, warnings
-sys.path.insert(0, {tree!r})
-warnings.filterwarnings("ignore")
+_SINGLE_ENV = """
+import time
 import gymnasium as gym, nes_env
 env = gym.make({env_id!r}, **{kwargs!r}); env.reset(seed=0); env.action_space.seed(0)
 acts = [env.action_space.sample() for _ in range({n})]
@@ -144,21 +142,6 @@ for a in acts:
     if te or tr: env.reset()
 print({n} / (time.perf_counter() - t0))
 """
-
-
-def against_tree(tree: str, env_id: str, n: int, rounds: int,
-                 kwargs: dict | None = None) -> tuple[float, float]:
-    """Median steps/s of ``env_id`` here and in the checkout ``tree``, alternating rounds
-    in fresh interpreters (so neither warms the other's caches)."""
-    here, there = [], []
-    for _ in range(rounds):
-        for target, rates in ((os.getcwd(), here), (tree, there)):
-            code = _OTHER.format(tree=os.path.abspath(target), env_id=env_id, n=n,
-                                 kwargs=kwargs or {})
-            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                 check=True, cwd=os.path.abspath(target))
-            rates.append(float(out.stdout.strip().splitlines()[-1]))
-    return statistics.median(here), statistics.median(there)
 
 
 def main() -> None:
@@ -190,8 +173,8 @@ def main() -> None:
     if args.baseline_tree:
         for label, env_id, kwargs in ((V1, V1, {}), (V0, V0, {}),
                                       (f"{V1} out of lab", V1, OUT_OF_LAB)):
-            here, there = against_tree(args.baseline_tree, env_id, 20_000, 3 if args.quick
-                                       else 5, kwargs)
+            here, there = alternating(args.baseline_tree, _SINGLE_ENV.format(
+                env_id=env_id, kwargs=kwargs, n=20_000), 3 if args.quick else 5)
             print(f"{label}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
                   f"(median of alternating rounds): ratio {here / there:.3f}")
 

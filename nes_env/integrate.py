@@ -114,10 +114,9 @@ def rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, with_ledger):
     non-finite is not taken: the state comes back unchanged with status OUT_OF_BOUNDS or
     NON_FINITE. A step taken adds its work to ``ledger`` if ``with_ledger``; values below
     1e-200 are flushed to zero (subnormal floats are ~20x slower)."""
-    if with_ledger:
-        new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
-    else:
-        new, work = _rk4_core(state, q, dt, w0, wm, w1, False)
+    # one inlined copy of the stages (the work is computed either way: a few products of
+    # each stage, and half the compile time of a copy without it)
+    new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
     if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
             and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
             and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was
@@ -201,38 +200,39 @@ def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_eve
             status[i] = 0
 
 
-_NO_RECORD = np.empty((0, 6))
-_NO_GUST = np.empty(0)
 _NO_LEDGER = np.empty(0)
 _DEFAULT_BOUNDS = DivergenceBounds().as_array()
 
 
-def advance(y: np.ndarray, p: np.ndarray, dt: float, n_steps: int,
-            gust: np.ndarray | None = None, bounds: np.ndarray | None = None) -> tuple[int, int]:
+@kernel
+def advance(y, p, dt, n_steps, gust=None, bounds=None):
     """Advance one state ``y`` (6,) float64 in place by ``n_steps`` RK4 steps of ``dt`` [s].
 
-    The thin hot-path call for environments: no validation beyond what the kernel needs
-    (``p`` from :meth:`System.pack`, ``gust`` as 2 n_steps + 1 half-step samples).
-    Returns (steps taken, status): 0, OUT_OF_BOUNDS or NON_FINITE.
+    The thin hot-path call for environments, compiled itself (no Python layer; each
+    argument left out is compiled away): no validation beyond what the kernel needs (``p``
+    from :meth:`System.pack`, ``gust`` as 2 n_steps + 1 half-step samples of w_g [m/s] or
+    None for calm air, ``bounds`` (6,) or None for the defaults). Returns (steps taken,
+    status): 0, OUT_OF_BOUNDS or NON_FINITE.
     """
-    if gust is None and bounds is None:
-        return _advance_calm(y, p, dt, n_steps)
-    return _advance(y, p, dt, n_steps, _NO_GUST if gust is None else gust,
-                    _DEFAULT_BOUNDS if bounds is None else bounds)
+    none = np.empty(0)  # no gust samples, no ledger
+    if gust is None:
+        if bounds is None:
+            return rk4_advance(y, p, dt, n_steps, none, _default_bounds(), np.empty((0, 6)),
+                               0, none)
+        return rk4_advance(y, p, dt, n_steps, none, bounds, np.empty((0, 6)), 0, none)
+    if bounds is None:
+        return rk4_advance(y, p, dt, n_steps, gust, _default_bounds(), np.empty((0, 6)), 0,
+                           none)
+    return rk4_advance(y, p, dt, n_steps, gust, bounds, np.empty((0, 6)), 0, none)
 
 
-@kernel
-def _advance_calm(y, p, dt, n_steps):
-    """:func:`_advance` in calm air within the default bounds (a constant of the kernel)."""
-    return rk4_advance(y, p, dt, n_steps, np.empty(0), _DEFAULT_BOUNDS, np.empty((0, 6)), 0,
-                       np.empty(0))
-
-
-@kernel
-def _advance(y, p, dt, n_steps, gust, bounds):
-    """:func:`rk4_advance` without record or ledger: fewer arguments to pass from Python
-    (each array costs the call ~0.1 µs, as much as two right-hand sides)."""
-    return rk4_advance(y, p, dt, n_steps, gust, bounds, np.empty((0, 6)), 0, np.empty(0))
+@kernel(inline=True)
+def _default_bounds():
+    """A writable copy of the default bounds: the same array type as a caller's, so
+    rk4_advance compiles once (the global itself is a read-only constant to numba)."""
+    out = np.empty(6)
+    out[:] = _DEFAULT_BOUNDS
+    return out
 
 
 def initial_state(h0: float = 0.0, theta0: float = 0.0, y20: float = 0.0, h_dot0: float = 0.0,

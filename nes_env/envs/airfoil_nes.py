@@ -17,7 +17,7 @@ from ..tasks.device import check_tunable_start
 from ..tasks.disturbance import Disturbance
 from ..tasks.episode import sample_episode, start_workspace
 from ..tasks.observation import observation_bounds
-from ..tasks.sensing import SensorModel
+from ..tasks.sensing import NOISE_BLOCK, SensorModel
 from ..tasks.step import (
     INFO,
     INVALID_ACTION,
@@ -255,9 +255,10 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         gust = self._disturbance.samples(self._steps) if self._windy else self._no_gust
         self._steps += 1
         if self._sensing:  # noise and delay in the same compiled call
-            self._sensors.ready(0)
-            reward, status = env_step_sensed(self._ws, action, self._steps, self._const, gust,
-                                             obs, *self._sensors.arrays)
+            reward, status, used = env_step_sensed(self._ws, action, self._steps, self._const,
+                                                   gust, obs, *self._sensors.arrays)
+            if used == NOISE_BLOCK:
+                self._sensors.refill(0)
         else:
             reward, status = env_step(self._ws, action, self._steps, self._const, gust, obs)
         if status == INVALID_ACTION:

@@ -21,7 +21,7 @@ from .episode import EpisodeStart, start_workspace
 from .observation import observation_layout
 from .step import INFO, WORKSPACE, env_start, run_held
 
-__all__ = ["HeldEpisodes", "run_passive"]
+__all__ = ["HeldEpisodes", "interleaved", "run_passive"]
 
 
 @dataclass
@@ -37,6 +37,14 @@ class HeldEpisodes:
     returns: np.ndarray
     status: np.ndarray
     steps: np.ndarray
+
+
+def interleaved(n: int, threads: int) -> np.ndarray:
+    """Rows 0 … n−1 dealt round-robin to ``threads`` contiguous blocks (0, T, 2T, …, 1,
+    T+1, …): a parallel loop gives each thread one block, and a suite is ordered by speed,
+    so the fast-diverging episodes (short) and the held ones (long) are shared out instead
+    of landing on one thread. Any order gives the same numbers (rows are independent)."""
+    return np.concatenate([np.arange(t, n, max(1, threads)) for t in range(max(1, threads))])
 
 
 @lru_cache(maxsize=256)
@@ -72,7 +80,7 @@ def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
     status = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
     first = np.array([1 if s.gust_diverged else 0 for s in starts], dtype=np.int64)
-    threads_for(n, int(n_steps.max()) * max(c.substeps for c in passive))
+    threads = threads_for(n, int(n_steps.max()) * max(c.substeps for c in passive))
     run_held(WS, consts, G, n_steps, first, n_obs, states, infos, rewards, returns, status,
-             steps)
+             steps, interleaved(n, threads))
     return HeldEpisodes(states, infos, rewards, returns, status, steps)

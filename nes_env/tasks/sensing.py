@@ -24,7 +24,8 @@ from ..compiled import kernel
 from .config import EnvConfig
 from .observation import observation_bounds, observation_layout
 
-__all__ = ["NOISE_BLOCK", "SensorModel", "measure_row", "noise_generator", "sense_row"]
+__all__ = ["NOISE_BLOCK", "SensorModel", "draws_used", "measure_row", "noise_generator",
+           "sense_row"]
 
 NOISE_BLOCK = 64  # control steps of noise drawn at once per env (a generator call costs
 # as much as ~20 steps of noise: few calls; the same numbers whatever the block)
@@ -82,6 +83,12 @@ def sense_row(i, x, chain, rows):
             x[j] = rows[i, oldest + j]
 
 
+@kernel(inline=True)
+def draws_used(rows, i):
+    """How many draws of its noise block row ``i`` has used."""
+    return int(rows[i, _USED])
+
+
 @kernel
 def _sense_rows(index, obs, chain, rows):
     for r in range(index.shape[0]):
@@ -129,10 +136,11 @@ class SensorModel:
                                                        dtype=np.float32)
         self._rows[i, _USED] = 0
 
-    def ready(self, i: int) -> None:
-        """Row ``i`` has noise for its next step (a new block when this one is used up)."""
-        if self.noise > 0.0 and self._rows[i, _USED] == NOISE_BLOCK:
-            self._draw(i)
+    def refill(self, i: int) -> None:
+        """Row ``i`` draws its next noise block (its step kernel reported this one used up:
+        drawing it now or at the next step gives the same numbers, from the row's own
+        generator)."""
+        self._draw(i)
 
     def start(self, i: int, obs: np.ndarray, rng: np.random.Generator) -> None:
         """Row ``i`` starts an episode with the exact observation ``obs`` (n_obs,), replaced

@@ -33,11 +33,12 @@ from . import device
 from .config import CONST
 from .observation import observe
 from .reward import REWARD_INFO, reward_terms
-from .sensing import sense_row
+from .sensing import draws_used, sense_row
 
 __all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
-           "WORKSPACE", "env_start", "env_step", "env_step_batch", "env_step_sensed", "run_held",
-           "status_code", "step_one", "termination_reason", "valid_action"]
+           "WORKSPACE", "env_start", "env_step", "env_step_batch", "env_step_sensed",
+           "lagged_interval", "run_held", "status_code", "step_one", "termination_reason",
+           "valid_action"]
 
 ENERGY_INFO = Layout("energy_info", [
     Field("energy_wing", "J/m", "E_wing at the end of the step", label="wing"),
@@ -105,6 +106,34 @@ def energy_terms(y, p, w_gust, info):
 
 
 @kernel
+def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd):
+    """One control interval of a device with a first-order response toward (k_cmd, c_cmd):
+    at every RK4 step it moves by its decay and is paid (:func:`device.move`), then the
+    state takes the step. Returns (steps taken, status). A kernel of its own (its argument
+    types are always the workspace's), so the inlined RK4 step compiles once, not once
+    per action type of :func:`step_one`."""
+    decay = const[_C.actuator_decay]
+    dt, n_sub = const[_C.dt], int(const[_C.substeps])
+    bnd = bounds_tuple(const[_C.bounds:_C.bounds + 6])
+    windy = gust.shape[0] > 0
+    w0 = wm = w1 = 0.0
+    done, status = 0, 0
+    state = (y[0], y[1], y[2], y[3], y[4], y[5])
+    for j in range(n_sub):
+        device.move(p, store, k_cmd + (p[_KN2] - k_cmd) * decay,
+                    c_cmd + (p[_CY2] - c_cmd) * decay, state[2], const, dev)
+        if windy:
+            w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
+        state, status = rk4_step(state, frozen(p), dt, w0, wm, w1, bnd, ledger, True)
+        if status != 0:
+            break
+        done += 1
+    for k in range(6):
+        y[k] = state[k]
+    return done, status
+
+
+@kernel
 def step_one(ws, action, steps_done, const, gust, obs):
     """One control step of one env on its workspace, in place (``steps_done`` counts this
     step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
@@ -120,7 +149,7 @@ def step_one(ws, action, steps_done, const, gust, obs):
     change = device.command(cmd, action, const)
     k_cmd, c_cmd = device.targets(p, cmd, const)
     dt, n_sub, bounds = const[_C.dt], int(const[_C.substeps]), const[_C.bounds:_C.bounds + 6]
-    no_record = np.empty((0, 6))
+    no_record = y[:0].reshape((0, 6))  # an empty view: no allocation every step
     decay = const[_C.actuator_decay]
     if decay == 0.0:  # the device is at its command at once
         at_command = device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
@@ -133,22 +162,7 @@ def step_one(ws, action, steps_done, const, gust, obs):
         done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
     else:  # first-order response: the device moves, and is paid, at every RK4 step
         at_command = False
-        done, status = 0, 0
-        windy = gust.shape[0] > 0
-        w0 = wm = w1 = 0.0
-        bnd = bounds_tuple(bounds)
-        state = (y[0], y[1], y[2], y[3], y[4], y[5])
-        for j in range(n_sub):
-            device.move(p, store, k_cmd + (p[_KN2] - k_cmd) * decay,
-                        c_cmd + (p[_CY2] - c_cmd) * decay, state[2], const, dev)
-            if windy:
-                w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-            state, status = rk4_step(state, frozen(p), dt, w0, wm, w1, bnd, ledger, True)
-            if status != 0:
-                break
-            done += 1
-        for k in range(6):
-            y[k] = state[k]
+        done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd)
     device.settle(p, settings, cmd, at_command, const)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
@@ -184,11 +198,12 @@ def env_step(ws, action, steps_done, const, gust, obs):
 def env_step_sensed(ws, action, steps_done, const, gust, obs, chain, rows):
     """:func:`env_step` of the single env, then its sensors' noise and delay on the
     observation (:func:`~nes_env.tasks.sensing.sense_row`, row 0; ``chain, rows`` are
-    :attr:`SensorModel.arrays`): one compiled call a step."""
+    :attr:`SensorModel.arrays`): one compiled call a step. Returns (reward, status, noise
+    draws used of the block), the caller refilling the block when it is used up."""
     reward, status = env_step(ws, action, steps_done, const, gust, obs)
     if status != INVALID_ACTION:
         sense_row(0, obs, chain, rows)
-    return reward, status
+    return reward, status, draws_used(rows, 0)
 
 
 @kernel(parallel=True)
@@ -207,7 +222,7 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
 
 @kernel(parallel=True)
 def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rewards,
-             returns, status, steps):
+             returns, status, steps, order):
     """Whole episodes with every setting held (no action), row by row in parallel.
 
     Row i runs up to ``n_steps[i]`` control steps from workspace ``WS[i]`` with constants
@@ -216,8 +231,11 @@ def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rew
     gust already broke the wing). Records ``states[i, t]`` and ``infos[i, t]`` (t = 0: the
     start), ``rewards[i, t − 1]``, their sum in step order ``returns[i]``, the final
     ``status[i]`` and the steps taken ``steps[i]``; rows after the end repeat the last state.
+    ``order``: the rows in the order the parallel loop takes them (each thread flies one
+    contiguous block of it: see :func:`~nes_env.tasks.passive.interleaved`).
     """
-    for i in prange(WS.shape[0]):
+    for k in prange(WS.shape[0]):
+        i = order[k]
         ws = WS[i]
         const = consts[i]
         obs = np.empty(n_obs)
