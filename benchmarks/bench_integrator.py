@@ -10,15 +10,19 @@ Run by hand: ``python benchmarks/bench_integrator.py [--baseline-tree DIR]``. Pr
   constants and nothing else (no bounds test, no flush, no ledger): the floor;
 - the first call after import in a fresh interpreter (warm numba cache);
 - with ``--baseline-tree``, the interval and the right-hand side in another checkout, in
-  alternating fresh interpreters.
+  alternating fresh interpreters;
+- with ``--cold-cache``, the compile time with an empty numba cache of one env step, one
+  vector env step and one passive evaluation (here, and in the baseline tree if given).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import subprocess
 import sys
+import tempfile
 import timeit
 
 import numpy as np
@@ -40,6 +44,21 @@ from nes_env.integrate import advance
 from nes_env.params import System
 p = System().pack(18.4)
 advance(np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]), p, 1e-3, 10)
+print(time.perf_counter() - t0)
+"""
+# compile time [s] of what a first session runs, with an empty cache (for --cold-cache)
+COLD = """
+import time
+t0 = time.perf_counter()
+import numpy as np, gymnasium as gym, nes_env
+env = gym.make("nes_env/AirfoilNES-v1"); env.reset(seed=0)
+env.step(np.zeros(2, dtype=np.float32))
+venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=4, vectorization_mode="vector_entry_point")
+venv.reset(seed=0); venv.step(np.zeros((4, 2), dtype=np.float32))
+from nes_env.evaluation.evaluate import passive_rollouts
+from nes_env.evaluation.suites import load_suite
+from nes_env.params import NESParams
+passive_rollouts(NESParams(), load_suite("test")[0][:2])
 print(time.perf_counter() - t0)
 """
 # the interval [us] and one right-hand side [ns] of a checkout (for --baseline-tree)
@@ -125,6 +144,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline-tree", default=None,
                         help="another checkout to time the interval and right-hand side of")
+    parser.add_argument("--cold-cache", action="store_true",
+                        help="also time compiling with an empty numba cache (~1 min a tree)")
     args = parser.parse_args()
     system = System(wing_preset("subcritical"))
     p = system.pack(SPEED)
@@ -182,6 +203,16 @@ def main() -> None:
             print(f"{which}: {here:.2f} {unit} here, {there:.2f} {unit} in "
                   f"{args.baseline_tree} (median of alternating rounds): ratio "
                   f"{here / there:.3f}")
+    if args.cold_cache:
+        for tree in [os.getcwd()] + ([args.baseline_tree] if args.baseline_tree else []):
+            with tempfile.TemporaryDirectory() as cache:
+                root = os.path.abspath(tree)
+                out = subprocess.run([sys.executable, "-c", f"import sys; sys.path.insert(0, "
+                                      f"{root!r})\n" + COLD], capture_output=True, text=True,
+                                     check=True, cwd=root, env={**os.environ,
+                                                                "NUMBA_CACHE_DIR": cache})
+            print(f"compile time, empty cache ({tree}): "
+                  f"{float(out.stdout.strip().splitlines()[-1]):.1f} s")
 
 
 if __name__ == "__main__":

@@ -27,8 +27,8 @@ from .observation import observation_bounds, observation_layout
 __all__ = ["NOISE_BLOCK", "SensorModel", "draws_used", "measure_row", "noise_generator",
            "sense_row"]
 
-NOISE_BLOCK = 64  # control steps of noise drawn at once per env (a generator call costs
-# as much as ~20 steps of noise: few calls; the same numbers whatever the block)
+NOISE_BLOCK = 64  # control steps of noise drawn at once per env (few generator calls; the
+# same numbers whatever the block: one generator, drawn in order)
 
 
 def noise_generator(rng: np.random.Generator) -> np.random.Generator:
