@@ -148,6 +148,18 @@ def _wait_for_port(port: int, timeout: float = 60.0) -> None:
     raise TimeoutError(f"no rerun server on port {port}")
 
 
+def _wait_until_still(path: Path, quiet: float = 1.0, timeout: float = 60.0) -> None:
+    """Until the file has stopped growing for ``quiet`` seconds (or ``timeout``)."""
+    deadline, size, since = time.monotonic() + timeout, -1, time.monotonic()
+    while time.monotonic() < deadline:
+        now = path.stat().st_size if path.exists() else -1
+        if now != size:
+            size, since = now, time.monotonic()
+        elif size > 0 and time.monotonic() - since >= quiet:
+            return
+        time.sleep(0.1)
+
+
 def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
     """connect=URL streams to a running server; a headless `rerun --save` stands in for the
     viewer and writes what it receives, which must equal the file recording."""
@@ -163,13 +175,14 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
                              connect=f"rerun+http://127.0.0.1:{port}/proxy")
         data = run(env, [3])
         env.close()
+        _wait_until_still(saved)  # the server writes what it receives as it comes
     finally:
         server.send_signal(signal.SIGINT)
-        try:  # it writes out what it saved first: slow on a busy machine (>30 s seen)
-            server.wait(timeout=120)
+        try:  # its exit can take minutes on a busy machine (> 120 s seen), the file is written
+            server.wait(timeout=60)
         except subprocess.TimeoutExpired:
-            server.kill()  # leave no server behind
-            raise
+            server.kill()  # leave no server behind; what it received is checked below
+            server.wait()
     path, _, _ = recorded
     live, filed = load_episode(saved, "episode-0000-seed-3"), load_episode(path, 0)
     states = np.array(data[0]["state"])
