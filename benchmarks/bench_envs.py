@@ -75,7 +75,7 @@ def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
     no Python around them): the reference the vector env is measured against."""
     venv = gym.make_vec(V1, num_envs=num_envs, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
-    batch = venv.unwrapped.task_batch if hasattr(venv, "unwrapped") else venv.task_batch
+    batch = venv.unwrapped.task_batch
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float64)
     stepping = np.ones(num_envs, dtype=bool)

@@ -56,11 +56,11 @@ NON_FINITE = 2
 
 
 @kernel(inline=True)
-def _rk4_core(y, p, dt, w0, wm, w1, with_ledger):
-    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt) and, if
-    ``with_ledger`` (a constant at each call site, so the other branch compiles away), the
+def _rk4_core(y, p, dt, w0, wm, w1):
+    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt) and the
     step's aerodynamic work and damper dissipations [J/m] integrated with the same stages
-    (RK4 on the augmented system: fourth order)."""
+    (RK4 on the augmented system: fourth order). The work costs a few products a stage;
+    computing it always keeps one inlined copy of the stages (half the compile time)."""
     h, th, y2, hd, td, yd = y
     a1 = accelerations_and_loads(h, th, y2, hd, td, yd, p, w0)
     hdt = 0.5 * dt
@@ -80,15 +80,13 @@ def _rk4_core(y, p, dt, w0, wm, w1, with_ledger):
            hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
            td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
            yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
-    work = (0.0, 0.0, 0.0)
-    if with_ledger:
-        p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
-        p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
-        p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
-        p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
-        work = (k * (p1[0] + 2.0 * p2[0] + 2.0 * p3[0] + p4[0]),
-                k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
-                k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
+    p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
+    p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
+    p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
+    p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
+    work = (k * (p1[0] + 2.0 * p2[0] + 2.0 * p3[0] + p4[0]),
+            k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
+            k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
     return new, work
 
 
@@ -114,9 +112,7 @@ def rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, with_ledger):
     non-finite is not taken: the state comes back unchanged with status OUT_OF_BOUNDS or
     NON_FINITE. A step taken adds its work to ``ledger`` if ``with_ledger``; values below
     1e-200 are flushed to zero (subnormal floats are ~20x slower)."""
-    # one inlined copy of the stages (the work is computed either way: a few products of
-    # each stage, and half the compile time of a copy without it)
-    new, work = _rk4_core(state, q, dt, w0, wm, w1, True)
+    new, work = _rk4_core(state, q, dt, w0, wm, w1)
     if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
             and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
             and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was

@@ -110,14 +110,13 @@ class SensorModel:
     def __init__(self, config: EnvConfig, n_rows: int = 1):
         entries = observation_layout(config)
         n_obs = len(entries)
-        self.measured = np.array([e.measured for e in entries])
+        measured = np.array([e.measured for e in entries])
         self.noise = float(config.sensor_noise)
         self.delay = int(config.observation_delay)
-        self.low, self.high = observation_bounds(config)
-        n_noise = int(self.measured.sum()) if self.noise > 0.0 else 0
+        n_noise = int(measured.sum()) if self.noise > 0.0 else 0
         size = self.delay + 1
-        self._chain = np.concatenate([[self.noise, n_obs, n_noise, size], self.measured,
-                                      self.low, self.high]).astype(np.float64)
+        self._chain = np.concatenate([[self.noise, n_obs, n_noise, size], measured,
+                                      *observation_bounds(config)]).astype(np.float64)
         self._rows = np.zeros((n_rows, _NOISE + NOISE_BLOCK * n_noise + size * n_obs))
         # views: each row's noise block and its ring buffer of the last delay + 1 measurements
         end = _NOISE + NOISE_BLOCK * n_noise

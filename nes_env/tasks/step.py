@@ -151,18 +151,16 @@ def step_one(ws, action, steps_done, const, gust, obs):
     dt, n_sub, bounds = const[_C.dt], int(const[_C.substeps]), const[_C.bounds:_C.bounds + 6]
     no_record = y[:0].reshape((0, 6))  # an empty view: no allocation every step
     decay = const[_C.actuator_decay]
-    if decay == 0.0:  # the device is at its command at once
-        at_command = device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
-        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
-    elif k_cmd == p[_KN2] and c_cmd == p[_CY2]:
-        # already at its command (a passive NES, a settled device): each RK4 step's move
-        # would change nothing and cost nothing, so the interval is one kernel call (the
-        # same numbers as the loop below; the settings are read back as there)
-        at_command = False
-        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
-    else:  # first-order response: the device moves, and is paid, at every RK4 step
+    if decay != 0.0 and not (k_cmd == p[_KN2] and c_cmd == p[_CY2]):
+        # first-order response: the device moves, and is paid, at every RK4 step
         at_command = False
         done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd)
+    else:
+        # at its command at once (no lag), or already there (a passive NES, a settled
+        # device: each RK4 step's move would change nothing and cost nothing, so the
+        # interval is one kernel call; the settings are read back as after a lagged move)
+        at_command = decay == 0.0 and device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
+        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
     device.settle(p, settings, cmd, at_command, const)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
