@@ -110,8 +110,9 @@ def passive_rollouts(nes: NESParams | Sequence[NESParams], scenarios: Sequence[S
     out = []
     for i, (sc, cfg, design) in enumerate(zip(scenarios, configs, designs, strict=True)):
         t = int(res.steps[i])
-        out.append(Rollout(sc, res.states[i, :t + 1].copy(), res.infos[i, :t + 1].copy(),
-                           res.rewards[i, :t].copy(), None, float(res.returns[i]),
+        # views into this call's own result arrays (nothing else holds them): no copies
+        out.append(Rollout(sc, res.states[i, :t + 1], res.infos[i, :t + 1],
+                           res.rewards[i, :t], None, float(res.returns[i]),
                            int(res.status[i]), n_steps[i], starts[i],
                            System(cfg.wing_params(), design, cfg.model), cfg))
     return out
