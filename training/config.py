@@ -38,7 +38,8 @@ TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id 
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
              "noise_std", "env_wrapper", "frame_stack")
 MAX_FRAME_STACK = 256
-_TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants", "privileged_critic")
+_TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants", "privileged_critic",
+               "imitation")
 
 
 @dataclass
@@ -68,6 +69,8 @@ class RunConfig:
     # torch's intra-op threads while training: fixed, so a run's numbers do not depend on the
     # machine's load or on OMP_NUM_THREADS (torch's float32 reductions depend on the count)
     torch_threads: int = 1
+    # imitation of a planning teacher before RL (training.imitation; train.py's key, PPO)
+    imitation: dict | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -143,6 +146,15 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     if privileged not in (True, False) or (privileged and (algo != "ppo" or env != "semi-active")):
         raise ParameterError("privileged_critic", privileged, "false, or true for PPO on the "
                              "semi-active env")
+    imitation = hp.get("imitation")
+    if imitation is not None:
+        if algo != "ppo" or env != "semi-active":
+            raise ParameterError("imitation", "set", "only for PPO on the semi-active env")
+        from .imitation import QUICK_IMITATION, Imitation
+
+        if quick:  # a smoke run: a few pairs, a small teacher
+            imitation = {**imitation, **QUICK_IMITATION}
+        imitation = Imitation.from_dict(imitation).as_dict()
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     for key in _TRAIN_KEYS:
         hp.pop(key, None)
@@ -160,7 +172,7 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         algo_kwargs=hp, action_noise=noise, quick=quick, hyperparams_file=str(path),
         variant=variant, env_wrapper=zoo.get("env_wrapper"), torch_threads=int(torch_threads),
         frame_stack=check_count("frame_stack", zoo.get("frame_stack") or 1, 1, MAX_FRAME_STACK),
-        privileged_critic=bool(privileged))
+        privileged_critic=bool(privileged), imitation=imitation)
 
 
 def _normalize(value) -> dict | None:

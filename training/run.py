@@ -147,6 +147,11 @@ def _new_model(cfg: RunConfig, venv):
     if cfg.algo in ("ppo", "ppo_lstm") and "n_steps" in kwargs:
         kwargs["n_steps"] = int(kwargs["n_steps"])
     policy = cfg.policy
+    if cfg.imitation:  # the student's input scaling, fixed from the teacher's data
+        from nes_env.sb3.features import Standardized
+
+        kwargs["policy_kwargs"] = {**(kwargs.get("policy_kwargs") or {}),
+                                   "features_extractor_class": Standardized}
     if cfg.privileged_critic:  # the actor reads what the env observes, the critic all
         from nes_env.sb3.asymmetric import N_PRIVILEGED, AsymmetricPolicy
 
@@ -205,6 +210,8 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         start_steps = model.num_timesteps
     else:
         model = _new_model(cfg, venv)
+        if cfg.imitation:
+            _imitate(cfg, run_dir, model, progress)
     model.set_logger(Logger(str(run_dir), [AppendingCSVOutputFormat(
         str(run_dir / "progress.csv"))]))
 
@@ -245,6 +252,30 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         raise Interrupted(f"interrupted while evaluating: the trained model is saved in "
                           f"{run_dir}; write the report with: python train.py --resume "
                           f"{run_dir}") from None
+
+
+def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
+    """Teach the new model its teacher's actions (:mod:`training.imitation`), write
+    ``imitation.csv`` (a row per round) and a checkpoint at step 0, so that an interrupted
+    run resumes with the taught model, not a new one."""
+    from .imitation import Imitation, imitate
+
+    rows = []
+
+    def log(row: dict) -> None:
+        rows.append(row)
+        header = ",".join(row)
+        lines = [",".join("" if v is None else str(v) for v in r.values()) for r in rows]
+        write_text(run_dir / "imitation.csv", "\n".join([header, *lines]) + "\n",
+                   overwrite=True)
+        if progress:
+            print(f"imitation round {row['round']} ({row['flown_by']} flew): "
+                  f"{row['pairs']:,} pairs, loss {row['loss']:.4g}, {row['seconds']} s",
+                  flush=True)
+
+    spec = Imitation.from_dict(cfg.imitation)
+    imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed, log)
+    _save_checkpoint(run_dir, model, False)
 
 
 def train_run(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool = True

@@ -92,6 +92,9 @@ train.py:
         n_timesteps: !!float 2e6
         env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
                      wing_uncertainty: 0.1}
+      mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
+        imitation: {rounds: 3, envs: 32, steps: 1000}
+        n_timesteps: 0
       randomized:      # the full state on wings spread by ±10 % (domain randomisation)
         env_kwargs: {wing_uncertainty: 0.1}
   nes_env/AirfoilNESDesign-v2:

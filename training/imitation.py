@@ -1,0 +1,184 @@
+"""Imitation of a planning teacher before RL: behaviour cloning, then DAgger.
+
+The model-predictive controller (:mod:`baselines.mpc`) holds pitch an order of magnitude
+lower than PPO learns to from the reward alone; it plans with the task's model and the
+whole state, which a deployed policy does not have. Its actions can be taught to the
+agent's own network, which then acts on what the env observes in one forward pass:
+
+- round 0, behaviour cloning: the teacher flies ``envs`` training episodes side by side
+  (the run's env, its random resets) for ``steps`` control steps; every (observation,
+  teacher action) pair is kept;
+- rounds 1 …: DAgger (Ross, Gordon & Bagnell 2011): the *student* flies, the teacher labels
+  every state the student visits with the action it would take there, the pairs are added
+  to the data. A cloned policy drifts into states its teacher never visited, and there it
+  has nothing to copy; DAgger collects exactly those;
+- after each round the student's Gaussian mean is fitted to all pairs so far (squared error
+  of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
+  (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations.
+
+The teacher knows more than the student (the state of its own plan; the gust velocity now
+where there is one) and is used only in training: the student is a plain policy of the run's
+env and is evaluated, recorded and fine-tuned (PPO, the run's remaining steps) as any other.
+Every draw is seeded by the run's seed, torch runs on the run's fixed thread count: the same
+command gives the same student.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from nes_env.params import ParameterError, check_count, check_value
+
+__all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "imitate"]
+
+TEACHERS = ("mpc",)
+# key: (default, low, high); counts bound the data a run holds (rounds × envs × steps rows)
+IMITATION_DEFAULTS = {"teacher": "mpc", "rounds": 4, "envs": 32, "steps": 1000,
+                      "epochs": 30, "batch_size": 256, "learning_rate": 1e-3}
+_COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
+           "epochs": (1, 1000), "batch_size": (1, 65_536)}
+# what --quick flies instead (an end-to-end smoke run of seconds)
+QUICK_IMITATION = {"rounds": 2, "envs": 4, "steps": 25, "epochs": 2,
+                   "teacher_kwargs": {"samples": 16, "horizon": 0.1}}
+MAX_PAIRS = 4_000_000  # rounds × envs × steps at most (~200 MB of float32 observations)
+
+
+@dataclass(frozen=True)
+class Imitation:
+    """What :func:`imitate` does (the ``imitation`` key of a train.py variant; module doc).
+    ``teacher_kwargs``: keywords of the teacher (MPCController: samples, horizon, …)."""
+
+    teacher: str = "mpc"
+    rounds: int = 4
+    envs: int = 32
+    steps: int = 1000
+    epochs: int = 30
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+    teacher_kwargs: tuple = ()
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Imitation:
+        """Checked keywords (unknown keys, counts out of range, a bad rate: one line)."""
+        if not isinstance(d, dict):
+            raise ParameterError("imitation", d, "a mapping of " + ", ".join(IMITATION_DEFAULTS))
+        unknown = sorted(set(d) - set(IMITATION_DEFAULTS) - {"teacher_kwargs"})
+        if unknown:
+            raise ParameterError("imitation", unknown[0], "one of " + ", ".join(
+                [*IMITATION_DEFAULTS, "teacher_kwargs"]))
+        out = {**IMITATION_DEFAULTS, **{k: v for k, v in d.items() if k != "teacher_kwargs"}}
+        if out["teacher"] not in TEACHERS:
+            raise ParameterError("imitation.teacher", out["teacher"], "one of "
+                                 + ", ".join(TEACHERS))
+        for key, (low, high) in _COUNTS.items():
+            out[key] = check_count(f"imitation.{key}", out[key], low, high)
+        pairs = out["rounds"] * out["envs"] * out["steps"]
+        if pairs > MAX_PAIRS:
+            raise ParameterError("imitation", f"rounds × envs × steps = {pairs}",
+                                 f"at most {MAX_PAIRS}")
+        out["learning_rate"] = check_value("imitation.learning_rate", out["learning_rate"],
+                                           low=1e-6, high=1.0)
+        kwargs = d.get("teacher_kwargs") or {}
+        if not isinstance(kwargs, dict):
+            raise ParameterError("imitation.teacher_kwargs", kwargs, "a mapping")
+        return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
+
+    def as_dict(self) -> dict:
+        return {"teacher": self.teacher, "rounds": self.rounds, "envs": self.envs,
+                "steps": self.steps, "epochs": self.epochs, "batch_size": self.batch_size,
+                "learning_rate": self.learning_rate,
+                "teacher_kwargs": dict(self.teacher_kwargs)}
+
+
+def _teacher(spec: Imitation, env_id: str, env_kwargs: dict, seed: int):
+    from baselines.mpc import MPCController
+
+    return MPCController(env_id=env_id, env_kwargs=env_kwargs, seed=seed % 2**32,
+                         **dict(spec.teacher_kwargs))
+
+
+def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
+    """``epochs`` passes of Adam on the squared error of the policy's clipped Gaussian
+    mean against the labels; the mean loss of the last pass."""
+    import torch as th
+
+    X = th.as_tensor(obs)
+    Y = th.as_tensor(labels)
+    params = [p for name, p in policy.named_parameters()
+              if not name.startswith(("value_net", "mlp_extractor.value_net")) and name != "log_std"]
+    opt = th.optim.Adam(params, lr=spec.learning_rate)
+    policy.set_training_mode(True)
+    n = len(X)
+    last = 0.0
+    for _ in range(spec.epochs):
+        order = th.randperm(n, generator=generator)
+        total = 0.0
+        for i in range(0, n, spec.batch_size):
+            idx = order[i:i + spec.batch_size]
+            features = policy.extract_features(X[idx], policy.pi_features_extractor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            loss = ((mean.clamp(-1.0, 1.0) - Y[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(idx)
+        last = total / n
+    policy.set_training_mode(False)
+    return last
+
+
+def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
+            log=None) -> list[dict]:
+    """Teach ``model``'s policy (an SB3 ActorCriticPolicy with a Standardized extractor)
+    the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). Returns
+    one row per round: pairs so far, the fit's loss, the student's disagreement with the
+    teacher on the round's states, the episodes that ended by a structural limit and the
+    seconds it took; ``log(row)`` is called after each round."""
+    import torch as th
+
+    import gymnasium as gym
+
+    from nes_env.sb3.acting import deterministic_actor
+    from nes_env.sb3.features import set_statistics
+
+    teacher = _teacher(spec, env_id, env_kwargs, seed)
+    venv = gym.make_vec(env_id, num_envs=spec.envs, vectorization_mode="vector_entry_point",
+                        **env_kwargs).unwrapped  # the native vector env: its task batch
+    obs, _ = venv.reset(seed=int(seed))
+    generator = th.Generator().manual_seed(int(seed))
+    student = None
+    O, A, rows = [], [], []
+    for r in range(spec.rounds):
+        t0 = time.perf_counter()
+        O_r = np.empty((spec.steps, *obs.shape), dtype=np.float32)
+        A_r = np.empty((spec.steps, spec.envs, venv.single_action_space.shape[0]),
+                       dtype=np.float32)
+        failures = 0
+        for t in range(spec.steps):
+            label = teacher.act(obs, venv.task_batch)
+            O_r[t], A_r[t] = obs, label
+            action = label if student is None else student(obs)
+            obs, _, terminated, _, _ = venv.step(np.asarray(action, dtype=np.float32))
+            failures += int(terminated.sum())
+        disagreement = None
+        if student is not None:
+            flat = O_r.reshape(-1, O_r.shape[-1])
+            disagreement = float(np.mean((student(flat) - A_r.reshape(len(flat), -1)) ** 2))
+        O.append(O_r.reshape(-1, O_r.shape[-1]))
+        A.append(A_r.reshape(len(O[-1]), -1))
+        if r == 0:
+            set_statistics(model.policy, O[0])
+        loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator)
+        student = deterministic_actor(model)
+        row = {"round": r, "flown_by": "teacher" if r == 0 else "student",
+               "pairs": int(sum(len(o) for o in O)), "loss": loss,
+               "disagreement": disagreement, "failures": failures,
+               "seconds": round(time.perf_counter() - t0, 1)}
+        rows.append(row)
+        if log is not None:
+            log(row)
+    venv.close()
+    return rows
