@@ -23,6 +23,13 @@ speed, the gusts it suppresses at each speed, the linear-spring designs)::
     ...
     <!-- /results -->
 
+where learned policies are set beside model-predictive control scenario by scenario
+(``scripts/near_mpc.py``: how many scenarios each seed holds within 2× of the MPC's RMS θ)::
+
+    <!-- results-near-mpc NAME SUITE -->
+    ...
+    <!-- /results -->
+
 and where several experiments are compared on one suite — each one's learned policy beside
 the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
 with what it knows when it acts::
@@ -70,7 +77,7 @@ from training.aggregate import (  # noqa: E402
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
-                   r"(?P<envelope>-envelope)? "
+                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
@@ -218,8 +225,33 @@ def envelope_plot(result: dict, path: Path) -> Path:
     return save_figure(fig, path, overwrite=True)
 
 
+def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file (scripts/near_mpc.py): each policy's RMS θ against the MPC's on the
+    same scenarios."""
+    result = load_result(name, folder)
+    if result["suite"] != suite:
+        raise ParameterError("suite", suite, f"the suite of results/{name}.json: "
+                             f"{result['suite']}")
+    k = f"{result['within']:g}"
+    lines = [f"| policy | knows when it acts | IQM RMS θ [rad] | failures | scenarios within "
+             f"{k}× of MPC's RMS θ | median ratio to MPC | worst ratio (scenario) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for row in result["rows"]:
+        worst = result["scenarios"][row["worst_index"]]
+        lines.append(f"| {row['label']} | {row['knows']} | {row['rms_theta_iqm']:.4f} | "
+                     f"{row['failures']}/{row['n']} | {row['within']}/{row['n']} | "
+                     f"{row['median_ratio']:.2f} | {row['worst_ratio']:.2f} ({worst}) |")
+    meta = result["metadata"]
+    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
+            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
+            f"CPUs; MPC {result['mpc_seconds']:g} s for the {len(result['scenarios'])} "
+            f"episodes) by `python scripts/results_tables.py write`._\n")
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
     """The table a marker asks for, from its results file(s)."""
+    if match["near"]:
+        return near_mpc_table(match["name"], match["suite"], folder)
     if match["envelope"]:
         return envelope_table(match["name"], folder)
     if match["limits"]:
@@ -254,6 +286,7 @@ def stale_blocks(pages=PAGES, folder: Path = RESULTS) -> list[str]:
                            + (" (compare)" if m["compare"] else "")
                            + (" (limits)" if m["limits"] else "")
                            + (" (envelope)" if m["envelope"] else "")
+                           + (" (near MPC)" if m["near"] else "")
                            + (" per-seed" if m["seeds"] else ""))
     return out
 

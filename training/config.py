@@ -148,8 +148,9 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
                              "semi-active env")
     imitation = hp.get("imitation")
     if imitation is not None:
-        if algo != "ppo" or env != "semi-active":
-            raise ParameterError("imitation", "set", "only for PPO on the semi-active env")
+        if algo != "ppo" or env != "semi-active":  # a Gaussian-mean actor of the task
+            raise ParameterError("algo", f"{algo} on the {env} env", "ppo on the semi-active "
+                                 "env for a run with imitation")
         from .imitation import QUICK_IMITATION, Imitation
 
         if quick:  # a smoke run: a few pairs, a small teacher

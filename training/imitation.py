@@ -107,8 +107,9 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
 
     X = th.as_tensor(obs)
     Y = th.as_tensor(labels)
-    params = [p for name, p in policy.named_parameters()
-              if not name.startswith(("value_net", "mlp_extractor.value_net")) and name != "log_std"]
+    # the actor only: the critic and the exploration noise are left to RL
+    params = [*policy.pi_features_extractor.parameters(),
+              *policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
     opt = th.optim.Adam(params, lr=spec.learning_rate)
     policy.set_training_mode(True)
     n = len(X)
@@ -124,22 +125,24 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += float(loss.detach()) * len(idx)
         last = total / n
     policy.set_training_mode(False)
     return last
 
 
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
-            log=None) -> list[dict]:
+            log=None, torch_threads: int = 1) -> list[dict]:
     """Teach ``model``'s policy (an SB3 ActorCriticPolicy with a Standardized extractor)
     the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). Returns
     one row per round: pairs so far, the fit's loss, the student's disagreement with the
     teacher on the round's states, the episodes that ended by a structural limit and the
-    seconds it took; ``log(row)`` is called after each round."""
-    import torch as th
-
+    seconds it took; ``log(row)`` is called after each round. torch runs on
+    ``torch_threads`` threads throughout (set again after every teacher call: the
+    planner's parallel kernels reset the OpenMP count torch shares), so the student does
+    not depend on the machine's cores."""
     import gymnasium as gym
+    import torch as th
 
     from nes_env.sb3.acting import deterministic_actor
     from nes_env.sb3.features import set_statistics
@@ -159,6 +162,7 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
         failures = 0
         for t in range(spec.steps):
             label = teacher.act(obs, venv.task_batch)
+            th.set_num_threads(torch_threads)
             O_r[t], A_r[t] = obs, label
             action = label if student is None else student(obs)
             obs, _, terminated, _, _ = venv.step(np.asarray(action, dtype=np.float32))
@@ -171,6 +175,7 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
         A.append(A_r.reshape(len(O[-1]), -1))
         if r == 0:
             set_statistics(model.policy, O[0])
+        th.set_num_threads(torch_threads)
         loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator)
         student = deterministic_actor(model)
         row = {"round": r, "flown_by": "teacher" if r == 0 else "student",

@@ -1,0 +1,102 @@
+"""How near model-predictive control does a learned policy come, scenario by scenario?
+
+Run::
+
+    python scripts/near_mpc.py --out results/near-mpc.json [--suite test]
+        --experiments runs/ppo-semi-active-mpc-imitation-seeds0-2 [runs/...]
+
+Flies model-predictive control with a perfect model (``baselines.mpc``, its default
+settings: the yardstick of the device), the strongest classical law (clipped-optimal control
+from the full state), the best passive NES and every seed of the given ``train.py --seeds``
+experiments on each scenario of the suite, and compares each one's RMS θ (final quarter of
+the episode) with the MPC's on the same scenario: the ratio, how many scenarios are within
+2× of it, the median and the worst ratio, per seed. ``python scripts/results_tables.py
+write`` renders the file where a page has ``<!-- results-near-mpc NAME SUITE -->``. About
+15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import trim_mean
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from device_limits import KNOWS, begin_results, experiment_seeds
+
+from baselines import resolve_policy
+from baselines.mpc import MPCController
+from nes_env.cli.parsing import run_reporting
+from nes_env.evaluation.evaluate import evaluate
+from nes_env.evaluation.suites import load_suite
+from nes_env.files import check_output, write_text
+from training.seeds import seed_dir
+
+WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same scenario
+REFERENCES = ("optimized-passive", "clipped-optimal")
+
+
+def _metrics(ev) -> dict:
+    return {"rms_theta": [e.metrics["rms_theta"] for e in ev.episodes],
+            "return": [e.metrics["return"] for e in ev.episodes],
+            "failed": [e.outcome == "diverged" for e in ev.episodes]}
+
+
+def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
+    """One flown policy (one seed, one law) against the MPC, scenario by scenario."""
+    ratio = np.asarray(m["rms_theta"]) / np.maximum(np.asarray(mpc["rms_theta"]), 1e-12)
+    worst = int(np.argmax(ratio))
+    return {"label": label, "knows": knows, **m, "ratio": ratio.tolist(),
+            "within": int(np.sum(ratio <= WITHIN)), "n": len(ratio),
+            "median_ratio": float(np.median(ratio)), "worst_ratio": float(ratio[worst]),
+            "worst_index": worst, "failures": int(np.sum(m["failed"])),
+            "rms_theta_iqm": float(trim_mean(m["rms_theta"], 0.25))}  # IQM, as rliable's
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", required=True, help="the results file (JSON)")
+    p.add_argument("--suite", default="test")
+    p.add_argument("--experiments", nargs="+", required=True,
+                   help="train.py --seeds experiment folders of the semi-active task")
+    p.add_argument("--overwrite", action="store_true")
+    args = p.parse_args()
+    out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
+    scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
+    seeds = {folder: experiment_seeds(folder) for folder in args.experiments}
+    head, t0, metadata = begin_results("near_mpc.py", out)
+    t_mpc = time.perf_counter()
+    mpc = _metrics(evaluate(MPCController(), args.suite))
+    t_mpc = time.perf_counter() - t_mpc
+    rows = [summary("mpc", KNOWS["mpc"], mpc, mpc)]
+    rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
+                     mpc) for name in REFERENCES]
+    for folder, ss in seeds.items():
+        for s in ss:
+            ev = evaluate(resolve_policy(seed_dir(Path(folder), s)), args.suite)
+            rows.append({**summary(f"{Path(folder).name} seed {s}", "what its run's env "
+                                   "observes (a learned agent)", _metrics(ev), mpc),
+                         "experiment": Path(folder).name, "seed": s})
+    doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
+           "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
+           "rows": rows, "metadata": {**metadata,
+                                      "wall_seconds": round(time.perf_counter() - t0, 1)}}
+    for row in rows:
+        print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
+              f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "
+              f"({doc['scenarios'][row['worst_index']]}), failures {row['failures']}",
+              flush=True)
+    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    code, rc = run_reporting("near_mpc.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

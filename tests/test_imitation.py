@@ -1,0 +1,124 @@
+"""Imitation of the MPC before RL: the student's fixed input scaling, the DAgger rounds
+(reproducible, the student flying from round 1), and train.py's checks of the variant."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nes_env  # noqa: F401  (registers the ids)
+from nes_env.params import ParameterError
+from nes_env.sb3.features import Standardized, set_statistics
+from nes_env.sb3.vec_env import SB3VecEnv
+from training.config import build_config
+from training.imitation import MAX_PAIRS, Imitation, imitate
+
+ENV = "nes_env/AirfoilNES-v1"
+# a small teacher: the test checks the mechanics, not the teacher's quality
+SMALL = {"rounds": 2, "envs": 3, "steps": 12, "epochs": 3, "batch_size": 8,
+         "teacher_kwargs": {"samples": 12, "horizon": 0.05}}
+
+
+def _model(seed=0):
+    from stable_baselines3 import PPO
+
+    venv = SB3VecEnv(gym.make_vec(ENV, num_envs=2))
+    return PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=seed, device="cpu",
+               policy_kwargs={"features_extractor_class": Standardized})
+
+
+def _weights(model):
+    return np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
+
+
+def test_the_input_scaling_is_set_from_data_and_saved_with_the_model(tmp_path):
+    from stable_baselines3 import PPO
+
+    from nes_env.sb3.acting import deterministic_actor
+
+    model = _model()
+    obs = np.random.default_rng(0).normal(2.0, 3.0, (500, 10)).astype(np.float32)
+    obs[:, 9] = 0.5  # a constant entry keeps scale 1
+    set_statistics(model.policy, obs)
+    ext = model.policy.features_extractor
+    assert np.allclose(ext.centre.numpy(), obs.mean(0), atol=1e-5)
+    assert np.allclose(ext.scale.numpy()[:9], obs.std(0)[:9], rtol=1e-5)
+    assert ext.scale.numpy()[9] == 1.0
+    model.save(tmp_path / "m.zip")
+    back = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert np.array_equal(back.policy.features_extractor.scale.numpy(), ext.scale.numpy())
+    probe = obs[:7]
+    assert np.array_equal(deterministic_actor(back)(probe),
+                          back.predict(probe, deterministic=True)[0])
+    assert np.array_equal(deterministic_actor(back)(probe), deterministic_actor(model)(probe))
+
+
+def test_a_policy_without_the_scaling_is_refused():
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", SB3VecEnv(gym.make_vec(ENV, num_envs=2)), n_steps=16,
+                batch_size=16, device="cpu")
+    with pytest.raises(ValueError, match="Standardized"):
+        set_statistics(model.policy, np.zeros((4, 10)))
+
+
+def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
+    spec = Imitation.from_dict(SMALL)
+    rows = []
+    first = _model()
+    before = _weights(first)
+    out = imitate(first, spec, ENV, {}, seed=5, log=rows.append)
+    assert out == rows and [r["flown_by"] for r in rows] == ["teacher", "student"]
+    assert [r["pairs"] for r in rows] == [36, 72]
+    assert rows[0]["disagreement"] is None and rows[1]["disagreement"] >= 0.0
+    assert all(np.isfinite(r["loss"]) for r in rows)
+    assert not np.array_equal(_weights(first), before)  # the actor was fitted
+    assert first.policy.features_extractor.scale.numpy().min() > 0.0
+    # the same student whatever torch's thread count was before (the run's count is used)
+    import torch as th
+
+    before_threads = th.get_num_threads()
+    th.set_num_threads(2)
+    try:
+        again = _model()
+        imitate(again, spec, ENV, {}, seed=5)
+    finally:
+        th.set_num_threads(before_threads)
+    assert np.array_equal(_weights(first), _weights(again))
+    # the critic and the exploration noise are PPO's to learn: left as they were
+    fresh = _model()
+    assert np.array_equal(first.policy.log_std.detach().numpy(),
+                          fresh.policy.log_std.detach().numpy())
+    for a, b in zip(first.policy.value_net.parameters(), fresh.policy.value_net.parameters(),
+                    strict=True):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+@pytest.mark.parametrize("bad, name", [
+    ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
+    ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),
+    ({"learning_rate": -1.0}, "imitation.learning_rate"),
+    ({"rounds": 50, "envs": 1024, "steps": 1000}, "imitation"),
+    ({"teacher_kwargs": [1]}, "imitation.teacher_kwargs")])
+def test_bad_imitation_settings_are_one_line(bad, name):
+    with pytest.raises(ParameterError) as err:
+        Imitation.from_dict(bad)
+    assert str(err.value).startswith(f"{name} ")
+    assert "\n" not in str(err.value)
+    assert MAX_PAIRS >= 4 * 32 * 1000  # the shipped variant fits
+
+
+def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
+    cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                       n_envs=None, quick=False, variant="mpc-imitation")
+    assert cfg.imitation["teacher"] == "mpc" and cfg.imitation["rounds"] >= 2
+    assert cfg.n_timesteps == 0
+    quick = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                         n_envs=None, quick=True, variant="mpc-imitation")
+    assert quick.imitation["steps"] * quick.imitation["envs"] < 1000
+    # an LSTM agent has no Gaussian-mean actor to fit: refused before anything runs
+    (tmp_path / "ppo_lstm.yml").write_text(
+        "nes_env/AirfoilNES-v1:\n  n_envs: 2\n  n_timesteps: 100\n  policy: MlpLstmPolicy\n"
+        "  imitation: {rounds: 2}\n")
+    with pytest.raises(ParameterError, match=r"^algo = 'ppo_lstm on the semi-active env'"):
+        build_config(algo="ppo_lstm", env="semi-active", seed=0, device="cpu",
+                     timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
