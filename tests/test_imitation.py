@@ -93,12 +93,23 @@ def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
         assert np.array_equal(a.detach().numpy(), b.detach().numpy())
 
 
+def test_the_raw_inputs_ablation_needs_no_scaling():
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", SB3VecEnv(gym.make_vec(ENV, num_envs=2)), n_steps=16,
+                batch_size=16, seed=0, device="cpu")
+    rows = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "raw"}), ENV,
+                   {}, seed=1)
+    assert rows[0]["pairs"] == 36 and np.isfinite(rows[0]["loss"])
+
+
 @pytest.mark.parametrize("bad, name", [
     ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
     ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),
     ({"learning_rate": -1.0}, "imitation.learning_rate"),
     ({"rounds": 50, "envs": 1024, "steps": 1000}, "imitation"),
-    ({"teacher_kwargs": [1]}, "imitation.teacher_kwargs")])
+    ({"teacher_kwargs": [1]}, "imitation.teacher_kwargs"),
+    ({"inputs": "log"}, "imitation.inputs")])
 def test_bad_imitation_settings_are_one_line(bad, name):
     with pytest.raises(ParameterError) as err:
         Imitation.from_dict(bad)

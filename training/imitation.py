@@ -14,7 +14,8 @@ agent's own network, which then acts on what the env observes in one forward pas
   has nothing to copy; DAgger collects exactly those;
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
   of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
-  (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations.
+  (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
+  (``inputs: raw`` feeds the env's observation as it is: an ablation).
 
 The teacher knows more than the student (the state of its own plan; the gust velocity now
 where there is one) and is used only in training: the student is a plain policy of the run's
@@ -35,9 +36,12 @@ from nes_env.params import ParameterError, check_count, check_value
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "imitate"]
 
 TEACHERS = ("mpc",)
-# key: (default, low, high); counts bound the data a run holds (rounds × envs × steps rows)
+# the keys of ``imitation`` and their defaults; the counts' ranges bound the data a run
+# holds (rounds × envs × steps pairs)
 IMITATION_DEFAULTS = {"teacher": "mpc", "rounds": 4, "envs": 32, "steps": 1000,
-                      "epochs": 30, "batch_size": 256, "learning_rate": 1e-3}
+                      "epochs": 30, "batch_size": 256, "learning_rate": 1e-3,
+                      "inputs": "standardized"}
+INPUTS = ("standardized", "raw")  # raw: the env's observation as it is (an ablation)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536)}
 # what --quick flies instead (an end-to-end smoke run of seconds)
@@ -58,6 +62,7 @@ class Imitation:
     epochs: int = 30
     batch_size: int = 256
     learning_rate: float = 1e-3
+    inputs: str = "standardized"
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -73,6 +78,9 @@ class Imitation:
         if out["teacher"] not in TEACHERS:
             raise ParameterError("imitation.teacher", out["teacher"], "one of "
                                  + ", ".join(TEACHERS))
+        if out["inputs"] not in INPUTS:
+            raise ParameterError("imitation.inputs", out["inputs"], "one of "
+                                 + ", ".join(INPUTS))
         for key, (low, high) in _COUNTS.items():
             out[key] = check_count(f"imitation.{key}", out[key], low, high)
         pairs = out["rounds"] * out["envs"] * out["steps"]
@@ -89,7 +97,7 @@ class Imitation:
     def as_dict(self) -> dict:
         return {"teacher": self.teacher, "rounds": self.rounds, "envs": self.envs,
                 "steps": self.steps, "epochs": self.epochs, "batch_size": self.batch_size,
-                "learning_rate": self.learning_rate,
+                "learning_rate": self.learning_rate, "inputs": self.inputs,
                 "teacher_kwargs": dict(self.teacher_kwargs)}
 
 
@@ -133,7 +141,8 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
 
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             log=None, torch_threads: int = 1) -> list[dict]:
-    """Teach ``model``'s policy (an SB3 ActorCriticPolicy with a Standardized extractor)
+    """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor
+    unless ``spec.inputs`` is "raw")
     the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). Returns
     one row per round: pairs so far, the fit's loss, the student's disagreement with the
     teacher on the round's states, the episodes that ended by a structural limit and the
@@ -173,7 +182,7 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             disagreement = float(np.mean((student(flat) - A_r.reshape(len(flat), -1)) ** 2))
         O.append(O_r.reshape(-1, O_r.shape[-1]))
         A.append(A_r.reshape(len(O[-1]), -1))
-        if r == 0:
+        if r == 0 and spec.inputs == "standardized":
             set_statistics(model.policy, O[0])
         th.set_num_threads(torch_threads)
         loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator)

@@ -147,7 +147,8 @@ def _new_model(cfg: RunConfig, venv):
     if cfg.algo in ("ppo", "ppo_lstm") and "n_steps" in kwargs:
         kwargs["n_steps"] = int(kwargs["n_steps"])
     policy = cfg.policy
-    if cfg.imitation:  # the student's input scaling, fixed from the teacher's data
+    if cfg.imitation and cfg.imitation["inputs"] == "standardized":
+        # the student's input scaling, fixed from the teacher's data
         from nes_env.sb3.features import Standardized
 
         kwargs["policy_kwargs"] = {**(kwargs.get("policy_kwargs") or {}),

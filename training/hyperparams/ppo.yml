@@ -95,6 +95,12 @@ train.py:
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
         imitation: {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
+      mpc-bc:          # ablation: behaviour cloning alone (the MPC's own episodes)
+        imitation: {rounds: 1, envs: 32, steps: 1000}
+        n_timesteps: 0
+      mpc-bc-raw:      # ablation: cloning alone, the inputs not standardised
+        imitation: {rounds: 1, envs: 32, steps: 1000, inputs: raw}
+        n_timesteps: 0
       randomized:      # the full state on wings spread by ±10 % (domain randomisation)
         env_kwargs: {wing_uncertainty: 0.1}
   nes_env/AirfoilNESDesign-v2:
