@@ -3,8 +3,10 @@ and of one right-hand side against the minimal compiled one.
 
 Run by hand: ``python benchmarks/bench_integrator.py [--baseline-tree DIR]``. Prints
 
-- one control interval through ``advance`` (the call from Python included), through
-  ``simulate()``, and by ``solve_ivp`` (RK45, default tolerances) on the same state;
+- one control interval through ``advance`` (the call from Python included, and that call
+  alone: a compiled function of the same arguments doing nothing, and ``advance`` taking no
+  step), through ``simulate()``, and by ``solve_ivp`` (RK45, default tolerances) on the
+  same state;
 - the cost of one right-hand side inside the kernel (1000-step calls: the call amortised),
   against a minimal compiled RK4 of the same equations written out with the parameters as
   constants and nothing else (no bounds test, no flush, no ledger): the floor;
@@ -178,7 +180,23 @@ def main() -> None:
     def scipy_rk45():
         solve_ivp(rhs, (0.0, 0.01), STATE, method="RK45")
 
+    @njit
+    def call_only(y, p, dt, n_steps, gust=None, bounds=None):  # advance's arguments, no work
+        return 0, 0
+
+    call_only(y, p, 1e-3, 10)
+
+    def dispatch():
+        y[:] = STATE
+        call_only(y, p, 1e-3, 10)
+
+    def no_steps():
+        y[:] = STATE
+        advance(y, p, 1e-3, 0)
+
     t_kernel = best(kernel, 20000)
+    t_call = best(dispatch, 20000)
+    t_zero = best(no_steps, 20000)
     t_rhs = best(kernel_long, 500) / 4000
     t_floor = best(minimal_long, 500) / 4000
     t_wrapper = best(wrapper, 2000)
@@ -187,6 +205,11 @@ def main() -> None:
                                   text=True, check=True).stdout) for _ in range(3)]
     print("one 10 ms control interval, subcritical wing + Table 2 NES, U = 18.4 m/s")
     print(f"  compiled RK4 kernel (advance)     {t_kernel * 1e6:9.2f} us")
+    print(f"    of which the call from Python:  {t_call * 1e6:9.2f} us (a compiled function of "
+          f"the same arguments that does nothing: numba's dispatch)")
+    print(f"    advance with no step:           {t_zero * 1e6:9.2f} us (the call, the "
+          f"defaults, the tuple returned)")
+    print(f"    the 10 steps themselves:        {(t_kernel - t_zero) * 1e6:9.2f} us")
     print(f"  compiled RK4 via simulate()       {t_wrapper * 1e6:9.2f} us")
     print(f"  solve_ivp RK45 (default tol)      {t_scipy * 1e6:9.2f} us")
     print(f"  ratio solve_ivp / kernel          {t_scipy / t_kernel:9.1f} x")

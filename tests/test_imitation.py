@@ -133,3 +133,23 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
     with pytest.raises(ParameterError, match=r"^algo = 'ppo_lstm on the semi-active env'"):
         build_config(algo="ppo_lstm", env="semi-active", seed=0, device="cpu",
                      timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
+
+
+@pytest.mark.slow
+def test_train_py_teaches_then_fine_tunes_and_reports(tmp_path):
+    import csv
+    import json
+
+    from nes_env.cli.train import main
+
+    run = tmp_path / "run"
+    assert main(["--quick", "--variant", "mpc-imitation-ppo", "--no-progress", "--run-dir",
+                 str(run)]) == 0
+    rows = list(csv.DictReader((run / "imitation.csv").open()))
+    assert [r["flown_by"] for r in rows] == ["teacher", "student"]
+    evals = list(csv.DictReader((run / "evaluations.csv").open()))
+    assert evals[0]["timesteps"] == "0"  # the taught model was a candidate for the best
+    assert (run / "checkpoints" / "model_0_steps.zip").exists()
+    results = json.loads((run / "results.json").read_text())
+    assert json.loads((run / "config.json").read_text())["imitation"]["rounds"] == 2
+    assert results["rl"]["n"] == 24  # the test suite, evaluated as any run is

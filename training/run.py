@@ -228,6 +228,9 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
                                      str(run_dir / "checkpoints"), name_prefix="model",
                                      save_replay_buffer=cfg.algo not in ("ppo", "a2c"),
                                      save_vecnormalize=True)
+    if cfg.imitation and not resume:  # the taught model is the first candidate for best
+        evaluator.init_callback(model)
+        evaluator.run_eval()
     remaining = cfg.n_timesteps - model.num_timesteps
     if remaining > 0:
         try:

@@ -95,6 +95,11 @@ train.py:
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
         imitation: {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
+      mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor
+        imitation: {rounds: 3, envs: 32, steps: 1000}
+        n_timesteps: !!float 1e6
+        learning_rate: !!float 1e-4
+        policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
       mpc-bc:          # ablation: behaviour cloning alone (the MPC's own episodes)
         imitation: {rounds: 1, envs: 32, steps: 1000}
         n_timesteps: 0
