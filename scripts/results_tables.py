@@ -143,6 +143,14 @@ def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
             + " by `python scripts/results_tables.py write`._\n")
 
 
+def _with_source(lines: list[str], name: str, result: dict, detail: str) -> str:
+    """A table's lines and the line saying which file, command and commit it comes from."""
+    meta = result["metadata"]
+    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
+            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
+            f"CPUs; {detail}) by `python scripts/results_tables.py write`._\n")
+
+
 def _share(x) -> str:
     return "–" if x is None else f"{x:.2f}"
 
@@ -160,11 +168,8 @@ def limits_table(name: str, suite: str, folder: Path = RESULTS) -> str:
         lines.append(f"| {label} | {row['knows']} | "
                      f"{_cells(row, (row['improves_rms_theta'], row['improves_return']))} | "
                      f"{_share(row['captured_return'])} | {_share(row['captured_rms_theta'])} |")
-    meta = result["metadata"]
-    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
-            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
-            f"CPUs; MPC {s['mpc_seconds']} s, oracle {s['oracle_seconds']} s for the "
-            f"{s['episodes']} episodes) by `python scripts/results_tables.py write`._\n")
+    return _with_source(lines, name, result, f"MPC {s['mpc_seconds']} s, oracle "
+                        f"{s['oracle_seconds']} s for the {s['episodes']} episodes")
 
 
 ENVELOPE_SPEEDS = (18.0, 18.5, 19.0, 19.5, 20.0, 21.0)  # the columns of the envelope table
@@ -194,13 +199,9 @@ def envelope_table(name: str, folder: Path = RESULTS) -> str:
         env = (f"below {result['speeds'][0]:g}" if d["envelope_speed"] is None
                else f"{d['envelope_speed']:g}")
         lines.append(f"| {d['k_n0']:.1f} | {d['tuning_ratio'] ** 2:.2f} | {u_f} | {env} |")
-    meta, sec = result["metadata"], result["seconds"]
-    took = ", ".join(f"{k} {v:g} s" for k, v in sec.items())
-    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
-            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
-            f"CPUs; {len(result['gusts'])} gusts of the {result['suite']} suite, "
-            f"{result['duration']:g} s episodes; {took}) by `python scripts/results_tables.py "
-            f"write`._\n")
+    took = ", ".join(f"{k} {v:g} s" for k, v in result["seconds"].items())
+    return _with_source(lines, name, result, f"{len(result['gusts'])} gusts of the "
+                        f"{result['suite']} suite, {result['duration']:g} s episodes; {took}")
 
 
 def envelope_plot(result: dict, path: Path) -> Path:
@@ -241,11 +242,8 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
         lines.append(f"| {row['label']} | {row['knows']} | {row['rms_theta_iqm']:.4f} | "
                      f"{row['failures']}/{row['n']} | {row['within']}/{row['n']} | "
                      f"{row['median_ratio']:.2f} | {row['worst_ratio']:.2f} ({worst}) |")
-    meta = result["metadata"]
-    return ("\n".join(lines) + f"\n\n_Generated from `results/{name}.json` "
-            f"(`{result['command']}`, commit {meta.get('commit')}, {meta.get('cpu_count')} "
-            f"CPUs; MPC {result['mpc_seconds']:g} s for the {len(result['scenarios'])} "
-            f"episodes) by `python scripts/results_tables.py write`._\n")
+    return _with_source(lines, name, result, f"MPC {result['mpc_seconds']:g} s for the "
+                        f"{len(result['scenarios'])} episodes")
 
 
 def render(match: re.Match, folder: Path = RESULTS) -> str:
