@@ -1,9 +1,8 @@
 """Fixed input scaling inside a policy: each observation entry standardised by constants.
 
 The task's observations span decades: a suppressed wing's pitch is 1e-3 of its bound while
-a gust's transient reaches it. A network fed the raw entries cannot resolve the small
-motions a planner reacts to (measured: a behaviour-cloned student of the MPC fitted its
-teacher's actions with 4× the squared error on raw inputs). :class:`Standardized` divides
+a gust's transient reaches it, and a network fed the raw entries must resolve the small
+motions a planner reacts to at that scale. :class:`Standardized` divides
 each entry by a scale after subtracting a centre, both buffers of the module: saved in the
 model zip, loaded with it, not trained, and not moved by later training (unlike a
 VecNormalize, whose running statistics follow the data). :func:`set_statistics` sets them,
