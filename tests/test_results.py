@@ -112,3 +112,43 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize(("argv", "name"), [
+    (["--suite", "nope", "--experiments", "x"], "nope"),
+    (["--experiments", "no-such-folder"], "experiments")])
+def test_near_mpc_refuses_bad_input_in_one_line(tmp_path, argv, name):
+    import subprocess
+    import sys
+
+    out = tmp_path / "near.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "near_mpc.py"),
+                           "--out", str(out), *argv], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and name in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
+                                                                         monkeypatch):
+    tables = _script()
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # near_mpc imports device_limits
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    mpc = {"rms_theta": [0.001, 0.002, 0.004], "return": [-1, -1, -1],
+           "failed": [False] * 3}
+    student = {"rms_theta": [0.0015, 0.005, 0.004], "return": [-1, -2, -1],
+               "failed": [False, False, True]}
+    row = near.summary("s", "knows", student, mpc)
+    assert row["within"] == 2 and row["worst_index"] == 1 and row["failures"] == 1
+    assert row["worst_ratio"] == pytest.approx(2.5) and row["median_ratio"] == 1.5
+    doc = {"name": "n", "command": "python scripts/near_mpc.py", "suite": "test",
+           "within": 2.0, "scenarios": ["a", "b", "c"], "mpc_seconds": 1.0,
+           "rows": [near.summary("mpc", "k", mpc, mpc), row],
+           "metadata": {"commit": "abc", "cpu_count": 2}}
+    (tmp_path / "n.json").write_text(json.dumps(doc))
+    table = tables.near_mpc_table("n", "test", tmp_path)
+    assert "| s | knows | " in table and "| 2/3 | 1.50 | 2.50 (b) |" in table
+    with pytest.raises(ValueError, match="suite"):
+        tables.near_mpc_table("n", "stress", tmp_path)
