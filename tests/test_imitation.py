@@ -150,6 +150,9 @@ def test_train_py_teaches_then_fine_tunes_and_reports(tmp_path):
     evals = list(csv.DictReader((run / "evaluations.csv").open()))
     assert evals[0]["timesteps"] == "0"  # the taught model was a candidate for the best
     assert (run / "checkpoints" / "model_0_steps.zip").exists()
+    from training.rundir import run_outputs
+
+    assert run / "imitation.csv" in run_outputs(run)  # removed by --overwrite as train.py's
     results = json.loads((run / "results.json").read_text())
     assert json.loads((run / "config.json").read_text())["imitation"]["rounds"] == 2
     assert results["rl"]["n"] == 24  # the test suite, evaluated as any run is

@@ -27,7 +27,7 @@ command gives the same student.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -36,12 +36,8 @@ from nes_env.params import ParameterError, check_count, check_value
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "imitate"]
 
 TEACHERS = ("mpc",)
-# the keys of ``imitation`` and their defaults; the counts' ranges bound the data a run
-# holds (rounds × envs × steps pairs)
-IMITATION_DEFAULTS = {"teacher": "mpc", "rounds": 4, "envs": 32, "steps": 1000,
-                      "epochs": 30, "batch_size": 256, "learning_rate": 1e-3,
-                      "inputs": "standardized"}
 INPUTS = ("standardized", "raw")  # raw: the env's observation as it is (an ablation)
+# the counts' ranges bound the data a run holds (rounds × envs × steps pairs)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536)}
 # what --quick flies instead (an end-to-end smoke run of seconds)
@@ -95,10 +91,11 @@ class Imitation:
         return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
 
     def as_dict(self) -> dict:
-        return {"teacher": self.teacher, "rounds": self.rounds, "envs": self.envs,
-                "steps": self.steps, "epochs": self.epochs, "batch_size": self.batch_size,
-                "learning_rate": self.learning_rate, "inputs": self.inputs,
-                "teacher_kwargs": dict(self.teacher_kwargs)}
+        return {**asdict(self), "teacher_kwargs": dict(self.teacher_kwargs)}
+
+
+# the keys of ``imitation`` and their defaults (the dataclass's, stated once)
+IMITATION_DEFAULTS = {f.name: f.default for f in fields(Imitation) if f.name != "teacher_kwargs"}
 
 
 def _teacher(spec: Imitation, env_id: str, env_kwargs: dict, seed: int):

@@ -24,7 +24,7 @@ MARKER = ".nes-env-run"
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
            "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
-           "timeseries.png", "rollouts.rrd",
+           "timeseries.png", "rollouts.rrd", "imitation.csv",
            # an experiment over seeds (training.seeds): its file and the report over seeds
            "experiment.json", "aggregate.json", "aggregate.md", "performance_profile.png")
 _SEED_FOLDER = re.compile(r"seed\d+")
