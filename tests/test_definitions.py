@@ -5,6 +5,7 @@ failure path. Each test here fails on a plausible one-line bug in what it checks
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -209,6 +210,44 @@ def test_every_variant_changes_only_its_own_keywords():
         assert cfg.env_kwargs == expected, (algo, env, variant, quick)
         checked += 1
     assert checked >= 16
+
+
+def test_the_command_line_trains_each_entrys_default_variant(tmp_path):
+    """`python train.py` trains an entry's default_variant (its best recipe), `--variant
+    none` the entry as it is (what rl_zoo3 trains); every default names a variant of its
+    entry, and no variant takes the reserved name."""
+    from nes_env.cli.train import _new_config, build_parser
+    from training.config import ALGOS, ENV_IDS, NO_VARIANT, command_line_variant, load_hyperparams
+
+    defaults = {}
+    for algo in ALGOS:
+        for env in ENV_IDS:
+            try:
+                _, options, _ = load_hyperparams(algo, ENV_IDS[env])
+            except ValueError:
+                continue
+            variants = options.get("variants") or {}
+            assert NO_VARIANT not in variants, (algo, env)
+            if options.get("default_variant") is not None:
+                assert options["default_variant"] in variants, (algo, env)
+                defaults[algo, env] = options["default_variant"]
+            assert command_line_variant(None, algo, env) == options.get("default_variant")
+    assert defaults == {("ppo", "semi-active"): "mpc-imitation"}
+    assert command_line_variant(None, None, "semi-active") == "mpc-imitation"
+    assert command_line_variant(None, None, "design") is None
+
+    def config(*argv):
+        cfg, run_dir = _new_config(build_parser().parse_args([*argv, "--run-dir",
+                                                              str(tmp_path / str(len(argv)))]))
+        assert json.loads((run_dir / "config.json").read_text())["variant"] == cfg.variant
+        return cfg
+
+    taught = config()
+    assert taught.variant == "mpc-imitation" and taught.imitation["rounds"] == 3
+    scratch = config("--variant", "none")
+    assert scratch.variant is None and scratch.imitation is None
+    assert scratch.n_timesteps == 6_000_000
+    assert config("--variant", "sensors", "--quick").variant == "sensors"
 
 
 # -- the command line's failure path -----------------------------------------------------------

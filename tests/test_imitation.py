@@ -62,8 +62,14 @@ def test_a_policy_without_the_scaling_is_refused():
 
 
 def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
+    import torch as th
+
     spec = Imitation.from_dict(SMALL)
     rows = []
+    # the models are built on one thread, as train.py builds them (pinned first): PPO's
+    # orthogonal initialisation differs at 1e-7 between thread counts
+    before_threads = th.get_num_threads()
+    th.set_num_threads(1)
     first = _model()
     before = _weights(first)
     out = imitate(first, spec, ENV, {}, seed=5, log=rows.append)
@@ -74,12 +80,9 @@ def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
     assert not np.array_equal(_weights(first), before)  # the actor was fitted
     assert first.policy.features_extractor.scale.numpy().min() > 0.0
     # the same student whatever torch's thread count was before (the run's count is used)
-    import torch as th
-
-    before_threads = th.get_num_threads()
+    again = _model()
     th.set_num_threads(2)
     try:
-        again = _model()
         imitate(again, spec, ENV, {}, seed=5)
     finally:
         th.set_num_threads(before_threads)

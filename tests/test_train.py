@@ -12,7 +12,8 @@ from training.rundir import latest_checkpoint
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
            "evaluations_test.json", "evaluations_stress.json",
-           "learning_curve.png", "comparison.png", "timeseries.png", "rollouts.rrd")
+           "learning_curve.png", "comparison.png", "timeseries.png", "rollouts.rrd",
+           "imitation.csv")  # the default recipe is taught by the MPC first
 
 
 pytestmark = pytest.mark.slow  # every test here trains (still run in CI)
@@ -39,6 +40,7 @@ def test_quick_run_writes_every_output(quick_run):
                                                         "evaluations_stress.json"}
     results = json.loads((quick_run / "results.json").read_text())
     assert results["config"]["algo"] == "ppo" and results["config"]["quick"] is True
+    assert results["config"]["variant"] == "mpc-imitation"  # the default recipe
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",
                                          "optimized-passive"}
     assert results["improvement_over_best_passive"]["n"] == 24
@@ -48,7 +50,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
-    assert "| rl-ppo |" in table and "best passive baseline" in table
+    assert "| rl-ppo-mpc-imitation |" in table and "best passive baseline" in table
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
@@ -224,7 +226,7 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
 
     experiment = tmp_path / "seeds"
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
-                       n_envs=None, quick=True)
+                       n_envs=None, quick=True, variant="mpc-imitation")  # the CLI's default
     prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
     assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
         ["test"]

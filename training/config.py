@@ -7,9 +7,11 @@ overrides.
 ``policy``, ``normalize``, ``policy_kwargs``, ``env_kwargs``, ``noise_type``,
 ``noise_std``) and the algorithm's keywords. ``train.py``'s own options sit under a
 top-level ``train.py`` key, which the zoo ignores: per env id ``eval_freq``,
-``checkpoint_freq``, the ``quick`` overrides and named ``variants`` (overrides of the entry,
-e.g. ``damping-only``). The resolved configuration is what a run records in its folder, so
-a run is described by a file, not by edited code.
+``checkpoint_freq``, the ``quick`` overrides, named ``variants`` (overrides of the entry,
+e.g. ``damping-only``) and the ``default_variant`` the command line trains when none is
+named (its best recipe; ``--variant none`` trains the entry as it is, as the zoo does). The
+resolved configuration is what a run records in its folder, so a run is described by a
+file, not by edited code.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
 from nes_env.params import ParameterError, check_count
 
 __all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_FRAME_STACK", "MAX_N_ENVS",
-           "MAX_TORCH_THREADS", "TRAIN_SECTION", "RunConfig",
-           "build_config", "load_hyperparams", "resolve_env_kwargs"]
+           "MAX_TORCH_THREADS", "NO_VARIANT", "TRAIN_SECTION", "RunConfig",
+           "build_config", "command_line_variant", "load_hyperparams", "resolve_env_kwargs"]
 
 ALGOS = ("ppo", "ppo_lstm", "sac", "td3", "tqc")  # ppo_lstm: RecurrentPPO (the zoo's name)
 ENV_IDS = {"semi-active": SEMI_ACTIVE_ID, "design": DESIGN_ID}
@@ -35,11 +37,12 @@ HYPERPARAMS_DIR = Path(__file__).with_name("hyperparams")  # shipped with the pa
 MAX_N_ENVS = 4096
 MAX_TORCH_THREADS = 256
 TRAIN_SECTION = "train.py"  # train.py's own options (the zoo reads only env-id entries)
+NO_VARIANT = "none"  # --variant none: the entry as it is (what rl_zoo3 trains)
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "noise_type",
              "noise_std", "env_wrapper", "frame_stack")
 MAX_FRAME_STACK = 256
 _TRAIN_KEYS = ("eval_freq", "checkpoint_freq", "quick", "variants", "privileged_critic",
-               "imitation")
+               "imitation", "default_variant")
 
 
 @dataclass
@@ -103,6 +106,22 @@ def load_hyperparams(algo: str, env_id: str, directory: Path | None = None
     return copy.deepcopy(doc[env_id]), copy.deepcopy(options), path
 
 
+def command_line_variant(variant: str | None, algo: str | None, env: str,
+                         hyperparams_dir: Path | None = None) -> str | None:
+    """The variant the command line trains: the one named, the entry itself for
+    ``none``, or, when none is named, the entry's ``default_variant`` (the recipe the
+    project found best for it, e.g. PPO taught by the MPC; None where it has none)."""
+    if variant == NO_VARIANT:
+        return None
+    if variant is not None or env not in ENV_IDS:
+        return variant  # build_config checks it
+    algo = algo or DEFAULT_ALGO[env]
+    if algo not in ALGOS:
+        return None
+    _, options, _ = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
+    return options.get("default_variant")
+
+
 def resolve_env_kwargs(env_kwargs: dict) -> dict:
     """The env keywords of a run (lists as tuples; an old ``nes_from`` expanded)."""
     from baselines.configs import env_keywords
@@ -131,7 +150,7 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
     hp, options, path = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
     variants = options.get("variants") or {}
     if variant is not None:
-        if variant not in variants:
+        if variant not in variants:  # (NO_VARIANT is the command line's: never a variant)
             raise ParameterError("variant", variant, "one of " + (", ".join(variants) or
                                                                 "(none for this env)"))
         hp = _merge(hp, variants[variant])

@@ -14,7 +14,16 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from training.config import ALGOS, ENV_IDS, MAX_N_ENVS, MAX_TORCH_THREADS, RunConfig, build_config
+from training.config import (
+    ALGOS,
+    ENV_IDS,
+    MAX_N_ENVS,
+    MAX_TORCH_THREADS,
+    NO_VARIANT,
+    RunConfig,
+    build_config,
+    command_line_variant,
+)
 from training.run import Interrupted, train_run
 from training.rundir import latest_checkpoint, prepare_run_folder
 from training.seeds import SeedFailure, load_experiment, parse_seeds, prepare_experiment, run_seeds
@@ -37,7 +46,10 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                         "coming gust too)")
     p.add_argument("--variant", default=None,
                    help="a named variant of the entry (hyperparameter file, train.py "
-                        "section), e.g. damping-only, ideal")
+                        "section), e.g. damping-only, ideal; default: the entry's "
+                        "default_variant (PPO on the semi-active env: mpc-imitation, taught "
+                        f"by the MPC); {NO_VARIANT}: the entry as it is (PPO from scratch, "
+                        "6M steps, as rl_zoo3 trains it)")
     p.add_argument("--timesteps", type=integer(1, 10**11), default=None,
                    help="override n_timesteps (with --resume: the new total to train to)")
     p.add_argument("--n-envs", type=integer(1, MAX_N_ENVS), default=None,
@@ -131,7 +143,8 @@ def _new_config(args) -> tuple[RunConfig, Path]:
     _check_device(args.device)
     cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                       variant=args.variant, torch_threads=args.torch_threads)
+                       variant=command_line_variant(args.variant, args.algo, args.env),
+                       torch_threads=args.torch_threads)
     variant = f"-{cfg.variant}" if cfg.variant else ""
     default = f"runs/{cfg.algo}-{cfg.env}{variant}-seed{cfg.seed}" + ("-quick" if args.quick
                                                                         else "")
@@ -173,7 +186,8 @@ def _new_experiment(args, seeds: list[int]) -> tuple[RunConfig, Path]:
     _check_device(args.device)
     cfg = build_config(algo=args.algo, env=args.env, seed=seeds[0], device=args.device,
                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                       variant=args.variant, torch_threads=args.torch_threads)
+                       variant=command_line_variant(args.variant, args.algo, args.env),
+                       torch_threads=args.torch_threads)
     variant = f"-{cfg.variant}" if cfg.variant else ""
     span = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
     default = f"runs/{cfg.algo}-{cfg.env}{variant}-seeds{span}" + ("-quick" if args.quick

@@ -54,6 +54,9 @@ nes_env/AirfoilNESDesign-v1: *design
 
 train.py:
   nes_env/AirfoilNES-v1:
+    # what `python train.py` trains (the best recipe measured, docs/results.md); the entry
+    # above as it is, PPO from scratch (what the zoo trains): `--variant none`
+    default_variant: mpc-imitation
     eval_freq: 500000
     checkpoint_freq: 1000000
     quick:
