@@ -178,7 +178,8 @@ def test_random_starts_come_from_the_env_generator_only():
 
 
 # -- the training configuration's resolution ---------------------------------------------------
-def _entries():
+def _shipped_entries():
+    """(algo, env, the zoo entry, train.py's options) of every shipped hyperparameter entry."""
     from training.config import ALGOS, ENV_IDS, load_hyperparams
 
     for algo in ALGOS:
@@ -187,9 +188,14 @@ def _entries():
                 entry, options, _ = load_hyperparams(algo, ENV_IDS[env])
             except ValueError:
                 continue
-            for variant in [None, *(options.get("variants") or {})]:
-                for quick in (False, True):
-                    yield algo, env, entry, options, variant, quick
+            yield algo, env, entry, options
+
+
+def _entries():
+    for algo, env, entry, options in _shipped_entries():
+        for variant in [None, *(options.get("variants") or {})]:
+            for quick in (False, True):
+                yield algo, env, entry, options, variant, quick
 
 
 def test_every_variant_changes_only_its_own_keywords():
@@ -217,21 +223,16 @@ def test_the_command_line_trains_each_entrys_default_variant(tmp_path):
     none` the entry as it is (what rl_zoo3 trains); every default names a variant of its
     entry, and no variant takes the reserved name."""
     from nes_env.cli.train import _new_config, build_parser
-    from training.config import ALGOS, ENV_IDS, NO_VARIANT, command_line_variant, load_hyperparams
+    from training.config import NO_VARIANT, command_line_variant
 
     defaults = {}
-    for algo in ALGOS:
-        for env in ENV_IDS:
-            try:
-                _, options, _ = load_hyperparams(algo, ENV_IDS[env])
-            except ValueError:
-                continue
-            variants = options.get("variants") or {}
-            assert NO_VARIANT not in variants, (algo, env)
-            if options.get("default_variant") is not None:
-                assert options["default_variant"] in variants, (algo, env)
-                defaults[algo, env] = options["default_variant"]
-            assert command_line_variant(None, algo, env) == options.get("default_variant")
+    for algo, env, _, options in _shipped_entries():
+        variants = options.get("variants") or {}
+        assert NO_VARIANT not in variants, (algo, env)
+        if options.get("default_variant") is not None:
+            assert options["default_variant"] in variants, (algo, env)
+            defaults[algo, env] = options["default_variant"]
+        assert command_line_variant(None, algo, env) == options.get("default_variant")
     assert defaults == {("ppo", "semi-active"): "mpc-imitation"}
     assert command_line_variant(None, None, "semi-active") == "mpc-imitation"
     assert command_line_variant(None, None, "design") is None
