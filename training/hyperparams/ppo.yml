@@ -98,7 +98,7 @@ train.py:
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
         imitation: {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
-      mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor
+      mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor (worse)
         imitation: {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: !!float 1e6
         learning_rate: !!float 1e-4
