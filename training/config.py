@@ -115,10 +115,7 @@ def command_line_variant(variant: str | None, algo: str | None, env: str,
         return None
     if variant is not None or env not in ENV_IDS:
         return variant  # build_config checks it
-    algo = algo or DEFAULT_ALGO[env]
-    if algo not in ALGOS:
-        return None
-    _, options, _ = load_hyperparams(algo, ENV_IDS[env], hyperparams_dir)
+    _, options, _ = load_hyperparams(algo or DEFAULT_ALGO[env], ENV_IDS[env], hyperparams_dir)
     return options.get("default_variant")
 
 

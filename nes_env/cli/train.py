@@ -139,12 +139,18 @@ def _resumed_config(args) -> tuple[RunConfig, Path]:
     return cfg, run_dir
 
 
-def _new_config(args) -> tuple[RunConfig, Path]:
+def _config_of(args, seed: int) -> RunConfig:
+    """The configuration the options ask for (the entry's default variant unless one is
+    named), checked before anything is made."""
     _check_device(args.device)
-    cfg = build_config(algo=args.algo, env=args.env, seed=args.seed, device=args.device,
-                       timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                       variant=command_line_variant(args.variant, args.algo, args.env),
-                       torch_threads=args.torch_threads)
+    return build_config(algo=args.algo, env=args.env, seed=seed, device=args.device,
+                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
+                        variant=command_line_variant(args.variant, args.algo, args.env),
+                        torch_threads=args.torch_threads)
+
+
+def _new_config(args) -> tuple[RunConfig, Path]:
+    cfg = _config_of(args, args.seed)
     variant = f"-{cfg.variant}" if cfg.variant else ""
     default = f"runs/{cfg.algo}-{cfg.env}{variant}-seed{cfg.seed}" + ("-quick" if args.quick
                                                                         else "")
@@ -183,11 +189,7 @@ def _check_stats_extra() -> None:
 
 
 def _new_experiment(args, seeds: list[int]) -> tuple[RunConfig, Path]:
-    _check_device(args.device)
-    cfg = build_config(algo=args.algo, env=args.env, seed=seeds[0], device=args.device,
-                       timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                       variant=command_line_variant(args.variant, args.algo, args.env),
-                       torch_threads=args.torch_threads)
+    cfg = _config_of(args, seeds[0])
     variant = f"-{cfg.variant}" if cfg.variant else ""
     span = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
     default = f"runs/{cfg.algo}-{cfg.env}{variant}-seeds{span}" + ("-quick" if args.quick

@@ -96,10 +96,10 @@ train.py:
         env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
                      wing_uncertainty: 0.1}
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
-        imitation: {rounds: 3, envs: 32, steps: 1000}
+        imitation: &taught {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
       mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor (worse)
-        imitation: {rounds: 3, envs: 32, steps: 1000}
+        imitation: *taught
         n_timesteps: !!float 1e6
         learning_rate: !!float 1e-4
         policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
