@@ -103,6 +103,9 @@ train.py:
         n_timesteps: !!float 1e6
         learning_rate: !!float 1e-4
         policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
+      mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
+        imitation: {rounds: 6, envs: 32, steps: 1000}
+        n_timesteps: 0
       mpc-bc:          # ablation: behaviour cloning alone (the MPC's own episodes)
         imitation: {rounds: 1, envs: 32, steps: 1000}
         n_timesteps: 0
