@@ -112,11 +112,15 @@ class Sweep:
             actions[u] = [r.actions for r in part]
         return out, actions
 
+    @staticmethod
+    def envelope_speed(per_speed: list[dict]) -> float | None:
+        """The highest speed up to which every gust is suppressed at every speed."""
+        return envelope_speed([p["speed"] for p in per_speed],
+                              [p["suppressed"] == p["n"] for p in per_speed])
+
     def row(self, label: str, knows: str, per_speed: list[dict], **extra) -> dict:
-        ok = [p["suppressed"] == p["n"] for p in per_speed]
         return {"label": label, "knows": knows, "per_speed": per_speed,
-                "envelope_speed": envelope_speed([p["speed"] for p in per_speed], ok),
-                **extra}
+                "envelope_speed": self.envelope_speed(per_speed), **extra}
 
 
 def linear_designs(sweep: Sweep) -> tuple[dict, list[dict]]:
@@ -138,7 +142,7 @@ def linear_designs(sweep: Sweep) -> tuple[dict, list[dict]]:
         per_speed, _ = sweep.fly_all(design)
         flown.append(per_speed)
         designs.append({"tuning_ratio": r, "k_n0": k_n0, "flutter_speed": u_f,
-                        "envelope_speed": sweep.row("", "", per_speed)["envelope_speed"]})
+                        "envelope_speed": sweep.envelope_speed(per_speed)})
     best = []
     for j in range(len(sweep.speeds)):  # per speed: most suppressed, then the lowest peaks
         k = min(range(len(flown)), key=lambda i: (-flown[i][j]["suppressed"],

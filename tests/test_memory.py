@@ -153,6 +153,20 @@ def test_the_critic_is_told_the_exact_state_and_the_actor_never_reads_it():
                                   model.predict(obs, deterministic=True)[0])
 
 
+def test_the_privileged_state_is_scaled_as_the_state_observation_is():
+    import gymnasium as gym
+
+    env = gym.make("nes_env/AirfoilNES-v1").unwrapped
+    obs, _ = env.reset(seed=4)
+    for _ in range(20):  # away from rest, the rates inside their clip
+        obs, *_ = env.step(env.action_space.sample())
+    state = env.state
+    scale = env.config.state_scale()
+    order = [0, 1, 3, 4, 2, 5]  # the observation's order: h, θ, ḣ, θ̇, y2, ẏ2
+    np.testing.assert_allclose(obs[:6], (state / scale)[order], rtol=1e-6, atol=1e-7)
+    assert np.all(np.abs(obs[:6]) < 5.0)
+
+
 @pytest.mark.slow
 def test_train_py_trains_and_reports_a_stacked_asymmetric_agent(tmp_path):
     run = tmp_path / "stack"

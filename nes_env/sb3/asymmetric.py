@@ -46,12 +46,8 @@ class PrivilegedState(VecEnvWrapper):
 
     def __init__(self, venv):
         native = _native(venv)
-        c = native.config
         self.batch = native.task_batch
-        self.scale = np.array([c.plunge_limit, c.pitch_limit, c.nes_stroke,
-                               c.plunge_limit * c.rate_reference,
-                               c.pitch_limit * c.rate_reference,
-                               c.nes_stroke * c.rate_reference], dtype=np.float64)
+        self.scale = native.config.state_scale()
         low = np.concatenate([venv.observation_space.low,
                               np.full(N_PRIVILEGED, -PRIVILEGED_CLIP, np.float32)])
         high = np.concatenate([venv.observation_space.high,

@@ -68,7 +68,7 @@ class FrameStackActor:
         stack = self._stack
         stack[:, :-self.n_obs] = stack[:, self.n_obs:]  # shift out the oldest
         stack[:, -self.n_obs:] = rows
-        actions = np.asarray(self.forward(stack.copy()))
+        actions = np.asarray(self.forward(stack))  # read at once: no copy needed
         return actions[0] if single else actions
 
 

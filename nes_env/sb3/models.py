@@ -130,12 +130,11 @@ def _acting(model, norm, name: str, frame_stack: int = 1):
     act.__name__ = name
     if frame_stack == 1:
         return act
-    n_stacked = n_input
-    if n_stacked % frame_stack:
+    if n_input % frame_stack:
         raise ParameterError("frame_stack", frame_stack, f"a divisor of the model's "
-                             f"observation size {n_stacked}")
+                             f"observation size {n_input}")
     # each observation normalised before it is stacked (VecNormalize sits below VecFrameStack)
-    return FrameStackActor(forward, frame_stack, n_stacked // frame_stack, name, normalise)
+    return FrameStackActor(forward, frame_stack, n_input // frame_stack, name, normalise)
 
 
 def policy_from_model(model, norm, name: str, env_id: str, env_kwargs: dict,

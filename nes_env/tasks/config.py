@@ -302,6 +302,12 @@ class EnvConfig:
         b = DivergenceBounds(h=self.plunge_limit, theta=self.pitch_limit, y2=self.nes_stroke)
         return b.as_array()
 
+    def state_scale(self) -> np.ndarray:
+        """What the state observation divides (h, θ, y2, ḣ, θ̇, ẏ2) by: the structural
+        limits, and for the rates the limits times the rate reference ω_r (``observe``)."""
+        limits = np.array([self.plunge_limit, self.pitch_limit, self.nes_stroke])
+        return np.concatenate([limits, limits * self.rate_reference])
+
     @property
     def failure_step_cost(self) -> float:
         """Cost of each horizon step lost to a termination (default: the largest motion cost)."""
