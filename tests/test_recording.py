@@ -1,6 +1,7 @@
 """Rerun recording of episodes and headless read-back."""
 
 import json
+import os
 import shutil
 import signal
 import socket
@@ -160,6 +161,22 @@ def _wait_until_still(path: Path, quiet: float = 1.0, timeout: float = 60.0) -> 
         time.sleep(0.1)
 
 
+def _stop_group(proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """SIGINT to ``proc`` and every process of its session (the ``rerun`` command is a
+    wrapper that runs the viewer binary as its child, and killing the wrapper alone left
+    the binary running), then SIGKILL to whatever of it is left after ``timeout`` s."""
+    os.killpg(proc.pid, signal.SIGINT)
+    try:  # its exit can take minutes on a busy machine (> 120 s seen); the file is written
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)  # leave no server behind
+    except ProcessLookupError:  # all of it has exited
+        pass
+    proc.wait()
+
+
 def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
     """connect=URL streams to a running server; a headless `rerun --save` stands in for the
     viewer and writes what it receives, which must equal the file recording."""
@@ -168,7 +185,8 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
         pytest.skip("the rerun command (rerun-sdk) is not on PATH")
     port, saved = _free_port(), tmp_path / "live.rrd"
     server = subprocess.Popen([cli, "--bind", "127.0.0.1", "--port", str(port), "--save",
-                               str(saved)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                               str(saved)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)  # its own group: stopped as one
     try:
         _wait_for_port(port)
         env = RecordEpisodes(gym.make("nes_env/AirfoilNES-v1", **ENV_KW),
@@ -177,12 +195,7 @@ def test_live_stream_reaches_a_rerun_server(tmp_path, recorded):
         env.close()
         _wait_until_still(saved)  # the server writes what it receives as it comes
     finally:
-        server.send_signal(signal.SIGINT)
-        try:  # its exit can take minutes on a busy machine (> 120 s seen), the file is written
-            server.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            server.kill()  # leave no server behind; what it received is checked below
-            server.wait()
+        _stop_group(server)  # what it received is checked below
     path, _, _ = recorded
     live, filed = load_episode(saved, "episode-0000-seed-3"), load_episode(path, 0)
     states = np.array(data[0]["state"])
