@@ -158,6 +158,7 @@ def test_the_privileged_state_is_scaled_as_the_state_observation_is():
 
     env = gym.make("nes_env/AirfoilNES-v1").unwrapped
     obs, _ = env.reset(seed=4)
+    env.action_space.seed(4)  # the same actions every run
     for _ in range(20):  # away from rest, the rates inside their clip
         obs, *_ = env.step(env.action_space.sample())
     state = env.state
