@@ -15,9 +15,11 @@ linear flutter speed beside it); the switched-stiffness law; clipped-optimal con
 state, sensors); each seed of the given ``train.py --seeds`` experiments; and with
 ``--yardsticks`` model-predictive control with a perfect model and the clairvoyant
 per-episode optimum, started from every other policy's commands, and the per-episode
-optimum of a device that also holds the linear-spring row's k_n0 (``nes_linear_stiffness``)
-at each speed (all three flown upward from the lowest speed until the first speed they
-lose: minutes each). An episode suppresses flutter
+optimum of a device that can also hold a linear spring (``nes_linear_stiffness``): per
+episode the best of none, the linear-spring row's k_n0 at the speed and the k_n0 of the
+highest linear flutter speed, each searched from every policy's and the spring-less
+optimum's commands, so it is never below the spring-less optimum (all three flown upward
+from the lowest speed until the first speed they lose: minutes each). An episode suppresses flutter
 if it ends without a structural failure, not growing, and with a pitch peak over its last
 3 s below ``--lco-amplitude`` (``nes_env.evaluation.envelope``); a policy's envelope speed
 is the highest speed up to which it suppresses every gust at every speed. ``python
@@ -60,9 +62,10 @@ from training.seeds import seed_dir
 LAWS = ("switched-stiffness", "clipped-optimal", "clipped-optimal-sensors")
 LINEAR = "optimized-passive + linear spring k_n0 (a design variable, best per speed)"
 LINEAR_KNOWS = "the speed, before the flight (k_n0 chosen per speed, then held)"
-ORACLE_LINEAR = "oracle + linear spring k_n0 (the passive row's k_n0 at each speed)"
+ORACLE_LINEAR = ("oracle + linear spring k_n0 (per episode the best of none, the passive "
+                 "row's and the highest-flutter-speed spring)")
 ORACLE_LINEAR_KNOWS = ("the whole episode before it starts (an oracle), on a device that "
-                       "also has the best held linear spring for the speed")
+                       "also holds a linear spring chosen for the episode")
 # k_n0 = m2 (r ω_f)² for these r: the linear spring tuned below, at and above the bare wing's
 # flutter frequency ω_f (r = 0: the cubic NES as it is)
 TUNING_RATIOS = (0.0, 0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.6, 2.0)
@@ -151,9 +154,24 @@ def linear_designs(sweep: Sweep) -> tuple[dict, list[dict]]:
     return sweep.row(LINEAR, LINEAR_KNOWS, best), designs
 
 
-def best_linear_spring(row: dict) -> dict[float, float]:
-    """speed → the k_n0 [N/m] the linear-spring row holds at it."""
-    return {p["speed"]: p["k_n0"] for p in row["per_speed"]}
+def spring_candidates(row: dict, designs: list[dict]) -> dict[float, list[float]]:
+    """speed → the linear springs k_n0 > 0 [N/m] the oracle's device may hold there besides
+    none: the linear-spring row's at that speed and the design with the highest linear
+    flutter speed."""
+    highest = max((d for d in designs if d["flutter_speed"] is not None),
+                  key=lambda d: d["flutter_speed"])["k_n0"]
+    return {p["speed"]: sorted({k for k in (p["k_n0"], highest) if k > 0.0})
+            for p in row["per_speed"]}
+
+
+def best_per_episode(optima: dict[float, list]) -> tuple[list[float], list]:
+    """k_n0 → one ``EpisodeOptimum`` per episode: per episode the spring whose optimum has the
+    highest return (the first on a tie) and its rollout, so the row is at least as good as
+    each candidate's, the spring-less oracle's included."""
+    springs = list(optima)
+    ks = [max(springs, key=lambda k: optima[k][j].total_reward)
+          for j in range(len(optima[springs[0]]))]
+    return ks, [optima[k][j].rollout for j, k in enumerate(ks)]
 
 
 def climb(sweep: Sweep, fly_at) -> list[dict]:
@@ -201,28 +219,42 @@ def envelope(args) -> dict:
         rows.append(sweep.row("mpc", KNOWS["mpc"], climb(sweep, fly_mpc)))
         seconds["mpc"] = round(time.perf_counter() - t1, 1)
         t1 = time.perf_counter()
+        oracle_optima = {}
 
-        def fly_oracle(u):
+        def policy_starts(u):
             begin = {name: acts[u] for name, acts in starts.items()}
             if u in mpc_actions:
                 begin["mpc"] = mpc_actions[u]
-            optima = episode_optimum(at_speed(gusts, u, args.duration), begin,
-                                     env_kwargs=mpc.env_kwargs)
-            return [o.rollout for o in optima]
+            return begin
+
+        def fly_oracle(u):
+            oracle_optima[u] = episode_optimum(at_speed(gusts, u, args.duration),
+                                               policy_starts(u), env_kwargs=mpc.env_kwargs)
+            return [o.rollout for o in oracle_optima[u]]
 
         rows.append(sweep.row("oracle", KNOWS["oracle"], climb(sweep, fly_oracle)))
         seconds["oracle"] = round(time.perf_counter() - t1, 1)
         t1 = time.perf_counter()
-        springs = best_linear_spring(linear)
+        springs = spring_candidates(linear, designs)
+        chosen = {}
 
-        def fly_oracle_linear(u):  # the device with the held linear spring of the speed
-            optima = episode_optimum(at_speed(gusts, u, args.duration), env_kwargs={
-                **mpc.env_kwargs, "nes_linear_stiffness": springs[u]})
-            return [o.rollout for o in optima]
+        def fly_oracle_linear(u):  # per episode the best spring of the speed's candidates
+            flights = at_speed(gusts, u, args.duration)
+            begin = policy_starts(u)
+            if u not in oracle_optima:  # k_n0 = 0 is the oracle above
+                fly_oracle(u)
+            begin["oracle"] = [o.rollout.actions for o in oracle_optima[u]]
+            optima = {0.0: oracle_optima[u]}
+            for k_n0 in springs[u]:
+                optima[k_n0] = episode_optimum(flights, begin, env_kwargs={
+                    **mpc.env_kwargs, "nes_linear_stiffness": k_n0})
+            chosen[u], best = best_per_episode(optima)
+            return best
 
         row = sweep.row(ORACLE_LINEAR, ORACLE_LINEAR_KNOWS, climb(sweep, fly_oracle_linear))
         for p in row["per_speed"]:
-            p["k_n0"] = springs[p["speed"]]
+            p["k_n0"] = chosen[p["speed"]]
+            p["k_n0_candidates"] = [0.0, *springs[p["speed"]]]
         rows.append(row)
         seconds["oracle_linear"] = round(time.perf_counter() - t1, 1)
     seconds["all"] = round(time.perf_counter() - t0, 1)

@@ -61,6 +61,23 @@ def test_a_sweep_flies_each_distinct_reset_gust_once_at_each_speed():
     assert len(strongest_gusts(stress, 100)) == len(stress)
 
 
+def test_the_spring_oracle_picks_per_episode_and_is_never_below_the_springless_one():
+    from flight_envelope import best_per_episode, spring_candidates
+
+    def optimum(ret, tag):
+        return SimpleNamespace(total_reward=ret, rollout=tag)
+
+    optima = {0.0: [optimum(-1.0, "a0"), optimum(-5.0, "b0"), optimum(-2.0, "c0")],
+              20.0: [optimum(-3.0, "a1"), optimum(-4.0, "b1"), optimum(-2.0, "c1")],
+              35.7: [optimum(-9.0, "a2"), optimum(-0.5, "b2"), optimum(-7.0, "c2")]}
+    ks, rollouts = best_per_episode(optima)
+    assert ks == [0.0, 35.7, 0.0] and rollouts == ["a0", "b2", "c0"]  # a tie: the first
+    row = {"per_speed": [{"speed": 18.0, "k_n0": 0.0}, {"speed": 18.5, "k_n0": 20.0}]}
+    designs = [{"k_n0": 0.0, "flutter_speed": 18.7}, {"k_n0": 35.7, "flutter_speed": 20.25},
+               {"k_n0": 140.0, "flutter_speed": None}]
+    assert spring_candidates(row, designs) == {18.0: [35.7], 18.5: [20.0, 35.7]}
+
+
 @pytest.mark.slow
 def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     from results_tables import envelope_plot, envelope_table
