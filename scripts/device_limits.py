@@ -16,8 +16,10 @@ script exits 1 if one does on any scenario. Per
 policy: IQM RMS θ and return with stratified bootstrap intervals, the failure rate
 (Clopper–Pearson), P(better than the best passive NES) and the share of the achievable
 improvement it captures, (J_policy − J_passive) / (J_oracle − J_passive), on the suite's
-mean return and on its IQM RMS θ. ``python scripts/results_tables.py write`` renders the
-file where a page has ``<!-- results-limits NAME SUITE -->``. About 20 minutes on 2 quiet
+mean return and on its IQM RMS θ; and each run's scores per scenario (``episodes``), which
+``near_mpc.py --mpc-from`` reuses instead of flying the MPC again. ``python
+scripts/results_tables.py write`` renders the file where a page has ``<!--
+results-limits NAME SUITE -->``. About 20 minutes on 2 quiet
 cores for test and stress (the MPC's 128 candidates × 30 steps per control step dominate).
 """
 
@@ -102,6 +104,9 @@ def _row(label: str, knows: str, evals: list, names: list[str], passive: dict,
     iqm = row["rms_theta"]["iqm"]
     row["captured_rms_theta"] = captured(-iqm, -iqm_interval(passive["rms_theta"])["iqm"],
                                          -iqm_interval(oracle["rms_theta"])["iqm"])
+    # per run (seed), per scenario: what near_mpc.py --mpc-from reads back
+    row["episodes"] = {"rms_theta": m["rms_theta"].tolist(), "return": m["return"].tolist(),
+                       "failed": m["failed"].astype(bool).tolist()}
     return row
 
 

@@ -10,8 +10,11 @@ settings: the yardstick of the device), the strongest classical law (clipped-opt
 from the full state), the best passive NES and every seed of the given ``train.py --seeds``
 experiments on each scenario of the suite, and compares each one's RMS θ (final quarter of
 the episode) with the MPC's on the same scenario: the ratio, how many scenarios are within
-2× of it, the median and the worst ratio, per seed. ``python scripts/results_tables.py
-write`` renders the file where a page has ``<!-- results-near-mpc NAME SUITE -->``. About
+2× of it, the median and the worst ratio, per seed. ``--mpc-from
+results/device-limits-large.json`` takes the MPC's scores from a ``device_limits.py`` run
+of the same suite instead of flying it again (half an hour of MPC on ``test-large``).
+``python scripts/results_tables.py write`` renders the file where a page has ``<!--
+results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
 """
 
@@ -36,6 +39,7 @@ from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output, write_text
+from nes_env.params import ParameterError
 from training.seeds import seed_dir
 
 WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same scenario
@@ -46,6 +50,22 @@ def _metrics(ev) -> dict:
     return {"rms_theta": [e.metrics["rms_theta"] for e in ev.episodes],
             "return": [e.metrics["return"] for e in ev.episodes],
             "failed": [e.outcome == "diverged" for e in ev.episodes]}
+
+
+def mpc_from(path: Path, suite: str, version: str) -> dict:
+    """The MPC's scores per scenario from a ``device_limits.py`` results file: the same
+    controller (its default settings) on the same suite version, flown once for both."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        row = next(r for r in doc["suites"][suite]["rows"] if r["label"] == "mpc")
+        if doc["suites"][suite]["suite_version"] != version:
+            raise KeyError("suite_version")
+        episodes = row["episodes"]
+        return {key: episodes[key][0] for key in ("rms_theta", "return", "failed")}
+    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+        raise ParameterError("mpc_from", str(path), f"a device_limits.py results file with "
+                             f"the MPC's per-scenario scores on {suite} version "
+                             f"{version}") from None
 
 
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
@@ -65,14 +85,23 @@ def main() -> int:
     p.add_argument("--suite", default="test")
     p.add_argument("--experiments", nargs="+", required=True,
                    help="train.py --seeds experiment folders of the semi-active task")
+    p.add_argument("--mpc-from", type=Path, default=None,
+                   help="a device_limits.py results file with this suite: its MPC's scores "
+                        "per scenario, instead of flying the MPC again")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
+    if args.mpc_from is not None:
+        mpc_from(args.mpc_from, args.suite, version)
     seeds = {folder: experiment_seeds(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("near_mpc.py", out)
     t_mpc = time.perf_counter()
-    mpc = _metrics(evaluate(MPCController(), args.suite))
+    if args.mpc_from is None:
+        mpc = _metrics(evaluate(MPCController(), args.suite))
+    else:
+        mpc = mpc_from(args.mpc_from, args.suite, version)
+        head["mpc_from"] = str(args.mpc_from)
     t_mpc = time.perf_counter() - t_mpc
     rows = [summary("mpc", KNOWS["mpc"], mpc, mpc)]
     rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),

@@ -116,6 +116,7 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
 
 @pytest.mark.parametrize(("argv", "name"), [
     (["--suite", "nope", "--experiments", "x"], "nope"),
+    (["--mpc-from", "no-such-file.json", "--experiments", "x"], "mpc-from"),
     (["--experiments", "no-such-folder"], "experiments")])
 def test_near_mpc_refuses_bad_input_in_one_line(tmp_path, argv, name):
     import subprocess
@@ -152,3 +153,12 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     assert "| s | knows | " in table and "| 2/3 | 1.50 | 2.50 (b) |" in table
     with pytest.raises(ValueError, match="suite"):
         tables.near_mpc_table("n", "stress", tmp_path)
+    # the MPC's scores read back from a device_limits.py file of the same suite version
+    limits = {"suites": {"test": {"suite_version": "v1", "rows": [
+        {"label": "oracle", "episodes": {}},
+        {"label": "mpc", "episodes": {k: [v] for k, v in mpc.items()}}]}}}
+    (tmp_path / "limits.json").write_text(json.dumps(limits))
+    assert near.mpc_from(tmp_path / "limits.json", "test", "v1") == mpc
+    for suite, version in (("test", "v2"), ("stress", "v1")):
+        with pytest.raises(ValueError, match="mpc_from"):
+            near.mpc_from(tmp_path / "limits.json", suite, version)
