@@ -268,3 +268,16 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
     out = json.loads((experiment / "aggregate.json").read_text())
     assert set(out["suites"]) == {"test"} and out["seeds"] == [0, 1]
     assert out["suites"] == agg["suites"]  # the same numbers, bootstrap intervals included
+
+
+def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
+    from nes_env.cli.train import _default_folder
+    from training.config import build_config
+
+    cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                       n_envs=None, quick=False, variant="mpc-imitation")
+    assert _default_folder(cfg, "seeds0-4", False) == \
+        "runs/ppo-semi-active-mpc-imitation-seeds0-4"
+    plain = build_config(algo="sac", env="semi-active", seed=3, device="cpu", timesteps=None,
+                         n_envs=None, quick=True, variant=None)
+    assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"

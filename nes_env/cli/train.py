@@ -149,12 +149,15 @@ def _config_of(args, seed: int) -> RunConfig:
                         torch_threads=args.torch_threads)
 
 
+def _default_folder(cfg: RunConfig, seeds: str, quick: bool) -> str:
+    """runs/ALGO-ENV[-VARIANT]-SEEDS[-quick]: the folder a run writes when none is named."""
+    variant = f"-{cfg.variant}" if cfg.variant else ""
+    return f"runs/{cfg.algo}-{cfg.env}{variant}-{seeds}" + ("-quick" if quick else "")
+
+
 def _new_config(args) -> tuple[RunConfig, Path]:
     cfg = _config_of(args, args.seed)
-    variant = f"-{cfg.variant}" if cfg.variant else ""
-    default = f"runs/{cfg.algo}-{cfg.env}{variant}-seed{cfg.seed}" + ("-quick" if args.quick
-                                                                        else "")
-    run_dir = Path(args.run_dir or default)
+    run_dir = Path(args.run_dir or _default_folder(cfg, f"seed{cfg.seed}", args.quick))
     prepare_run_folder(run_dir, args.overwrite)
     write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
     return cfg, run_dir
@@ -190,11 +193,8 @@ def _check_stats_extra() -> None:
 
 def _new_experiment(args, seeds: list[int]) -> tuple[RunConfig, Path]:
     cfg = _config_of(args, seeds[0])
-    variant = f"-{cfg.variant}" if cfg.variant else ""
     span = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
-    default = f"runs/{cfg.algo}-{cfg.env}{variant}-seeds{span}" + ("-quick" if args.quick
-                                                                      else "")
-    experiment = Path(args.run_dir or default)
+    experiment = Path(args.run_dir or _default_folder(cfg, f"seeds{span}", args.quick))
     prepare_experiment(cfg, seeds, experiment, args.overwrite)
     return cfg, experiment
 
