@@ -30,9 +30,11 @@ def test_wheel_in_a_clean_venv_runs_from_an_empty_folder(tmp_path):
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
     py = str(env_dir / "bin" / "python")
-    # torch first (the local CPU build), then the wheel with what training needs
-    _run([py, "-m", "pip", "install", "-q", "torch==2.13.0"], cwd=tmp_path)
-    _run([py, "-m", "pip", "install", "-q", f"{wheel}[train,logging]"], cwd=tmp_path)
+    # torch first (the local CPU build), then the wheel with what training needs; not
+    # byte-compiled at install (a minute for torch alone: Python compiles what it imports)
+    _run([py, "-m", "pip", "install", "-q", "--no-compile", "torch==2.13.0"], cwd=tmp_path)
+    _run([py, "-m", "pip", "install", "-q", "--no-compile", f"{wheel}[train,logging]"],
+         cwd=tmp_path)
     work = tmp_path / "empty"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}

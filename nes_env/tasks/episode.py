@@ -38,7 +38,7 @@ _OPTION_RANGES = {"speed": RANGES["speed_range"], "gust_amplitude": RANGES["gust
                   "nes_mass_ratio": RANGES["nes_mass_ratio"]}
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=1024)  # every policy evaluated on a suite flies the same drawn wings
 def _flutter_speed(system: System) -> float:
     return flutter_speed(system).speed
 
@@ -200,10 +200,11 @@ def episode_wing(config: EnvConfig, start: EpisodeStart) -> WingParams:
 
 def wing_flutter_speed(config: EnvConfig, start: EpisodeStart) -> float:
     """U_f [m/s] of the episode's wing without NES: the nominal :func:`bare_flutter_speed`,
-    or that of the wing drawn by ``wing_uncertainty`` (computed anew: ~20 ms)."""
+    or that of the wing drawn by ``wing_uncertainty`` (~0.1 s the first time a wing is
+    seen, then remembered)."""
     if not start.wing:
         return bare_flutter_speed(config)
-    return flutter_speed(System(episode_wing(config, start), NO_NES, config.model)).speed
+    return _flutter_speed(System(episode_wing(config, start), NO_NES, config.model))
 
 
 def sample_episode(config: EnvConfig, rng: np.random.Generator,
