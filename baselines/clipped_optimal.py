@@ -155,6 +155,9 @@ class ClippedOptimal:
         self.sensors = c.observation == "sensors"
         names = [e.name for e in observation_layout(c)]
         self._col = {k: names.index(k) for k in names}
+        if self.sensors:  # the measured outputs the filter reads, in its model's order
+            self._sensor_cols = [self._col[k] for k in ("acceleration_front",
+                                                        "acceleration_back", "y2", "y2_dot")]
         self.flutter = bare_flutter_speed(c)
         self.k_range, self.c_range = c.stiffness_range, c.damping_range
         self.f_ref = self.k_range[1] * c.nes_stroke ** 3 + self.c_range[1] * c.nes_stroke \
@@ -216,7 +219,7 @@ class ClippedOptimal:
         c = self.c_range[0] + 0.5 * (s_c + 1.0) * (self.c_range[1] - self.c_range[0])
         return k, c
 
-    def _estimate(self, obs: np.ndarray, which: np.ndarray, u_now: np.ndarray) -> np.ndarray:
+    def _estimate(self, obs: np.ndarray, groups: list, u_now: np.ndarray) -> np.ndarray:
         """The state now: measured, or the filter's update at the measurement's time carried
         forward over the observation delay with the forces commanded since."""
         n, delay = obs.shape[0], self.config.observation_delay
@@ -226,19 +229,14 @@ class ClippedOptimal:
         if self._x is None or self._x.shape[0] != n:
             self._x = np.zeros((n, 6))
             self._forces = np.zeros((n, delay))
-        z = obs[:, [self._col[k] for k in ("acceleration_front", "acceleration_back", "y2",
-                                            "y2_dot")]]
+        z = obs[:, self._sensor_cols]
         x = np.zeros((n, 6))
-        for j in np.unique(which):
-            rows = which == j
-            g = self._gains[j]
+        for rows, g in groups:
             innov = z[rows] - self._x[rows] @ g["C"].T - u_now[rows, None] @ g["D"].T
             x[rows] = self._x[rows] + innov @ g["L"].T
         self._updated = x.copy()  # at the measurement's time: the next prior grows from it
         for t in range(delay):
-            for j in np.unique(which):
-                rows = which == j
-                g = self._gains[j]
+            for rows, g in groups:
                 x[rows] = x[rows] @ g["Ad"].T + self._forces[rows, t, None] @ g["Bd"].T
         return x
 
@@ -251,11 +249,12 @@ class ClippedOptimal:
         u_meas = -k_now * y2 ** 3 - c_now * y2_dot  # the force as the measurement saw it
         ratio = obs[:, self._col["speed_ratio"]]
         which = np.abs(self.speeds[None, :] - (ratio * self.flutter)[:, None]).argmin(axis=1)
-        x = self._estimate(obs, which, u_meas)
+        # the rows of each scheduled speed flown now, with its gains (found once a call)
+        groups = [(which == j, self._gains[j]) for j in np.unique(which)]
+        x = self._estimate(obs, groups, u_meas)
         u_d = np.zeros(obs.shape[0])
-        for j in np.unique(which):
-            rows = which == j
-            u_d[rows] = -(x[rows] @ self._gains[j]["K"].T)[:, 0]
+        for rows, g in groups:
+            u_d[rows] = -(x[rows] @ g["K"].T)[:, 0]
         if self.sensors and self.config.observation_delay:  # the sink as it is now
             y2, y2_dot = x[:, 2], x[:, 5]
         k_cmd, c_cmd = self._clip(u_d, y2, y2_dot, k_now, c_now)
@@ -265,9 +264,7 @@ class ClippedOptimal:
                 first = self._forces[:, 0].copy()
                 self._forces = np.column_stack([self._forces[:, 1:], u_made])
                 u_made = first
-            for j in np.unique(which):
-                rows = which == j
-                g = self._gains[j]
+            for rows, g in groups:
                 self._x[rows] = self._updated[rows] @ g["Ad"].T + u_made[rows, None] @ g["Bd"].T
         s_k, s_c = settings_of(self.config, k_cmd, c_cmd)
         return np.column_stack([s_k, s_c]).astype(np.float32)
