@@ -242,8 +242,10 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
         lines.append(f"| {row['label']} | {row['knows']} | {row['rms_theta_iqm']:.4f} | "
                      f"{row['failures']}/{row['n']} | {row['within']}/{row['n']} | "
                      f"{row['median_ratio']:.2f} | {row['worst_ratio']:.2f} ({worst}) |")
-    return _with_source(lines, name, result, f"MPC {result['mpc_seconds']:g} s for the "
-                        f"{len(result['scenarios'])} episodes")
+    mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
+           else f"MPC {result['mpc_seconds']:g} s")
+    return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "
+                        "episodes")
 
 
 def render(match: re.Match, folder: Path = RESULTS) -> str:
