@@ -281,3 +281,51 @@ def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
     plain = build_config(algo="sac", env="semi-active", seed=3, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant=None)
     assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"
+
+
+def test_an_experiment_grows_by_more_seeds_and_never_drops_one(tmp_path, monkeypatch, capsys):
+    """--resume EXPERIMENT --seeds 0:3 adds seed 2 (its folder and config.json, the
+    experiment's configuration) and trains what is unfinished; a list without a seed the
+    experiment has is refused in one line, and nothing changes."""
+    import nes_env.cli.train as cli
+    from training.config import build_config
+    from training.seeds import prepare_experiment, seed_dir
+
+    cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                       n_envs=None, quick=True, variant="mpc-imitation")
+    experiment = tmp_path / "seeds"
+    prepare_experiment(cfg, [0, 1], experiment, overwrite=False, suites=("test",))
+    (seed_dir(experiment, 0) / "results.json").write_text('{"finished": true}')
+    trained = []
+    monkeypatch.setattr(cli, "run_seeds", lambda cfg, seeds, exp, **kw: trained.append(
+        (list(seeds), kw["suites"])))
+    assert cli.main(["--resume", str(experiment), "--seeds", "0:3", "--no-progress"]) == 0
+    assert trained == [([0, 1, 2], ["test"])]
+    doc = json.loads((experiment / "experiment.json").read_text())
+    assert doc["seeds"] == [0, 1, 2] and doc["aggregate_suites"] == ["test"]
+    first, added = (json.loads((seed_dir(experiment, s) / "config.json").read_text())
+                    for s in (0, 2))
+    assert added["seed"] == 2 and {**added, "seed": 0} == first
+    assert (seed_dir(experiment, 0) / "results.json").read_text() == '{"finished": true}'
+    before = (experiment / "experiment.json").read_text()
+    capsys.readouterr()
+    assert cli.main(["--resume", str(experiment), "--seeds", "1:4", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--seeds" in err[0] and "drop 0" in err[0]
+    assert (experiment / "experiment.json").read_text() == before and len(trained) == 1
+    assert not seed_dir(experiment, 3).exists()
+    assert cli.main(["--resume", str(seed_dir(experiment, 0)), "--seeds", "0:2"]) == 2
+    assert "experiment folder" in capsys.readouterr().err
+    # a seed trained on its own and moved in is kept as it is; a foreign folder is refused
+    alone = tmp_path / "alone"
+    prepare_experiment(cfg, [3], alone, overwrite=False, suites=("test",))
+    (seed_dir(alone, 3) / "results.json").write_text('{"seed": 3}')
+    seed_dir(alone, 3).rename(seed_dir(experiment, 3))
+    seed_dir(experiment, 4).mkdir()
+    (seed_dir(experiment, 4) / "notes.txt").write_text("mine")
+    assert cli.main(["--resume", str(experiment), "--seeds", "0:5", "--no-progress"]) == 2
+    assert "seed4" in capsys.readouterr().err
+    assert (seed_dir(experiment, 4) / "notes.txt").read_text() == "mine"
+    assert cli.main(["--resume", str(experiment), "--seeds", "0:4", "--no-progress"]) == 0
+    assert trained[-1][0] == [0, 1, 2, 3]
+    assert (seed_dir(experiment, 3) / "results.json").read_text() == '{"seed": 3}'

@@ -33,8 +33,8 @@ from nes_env.params import ParameterError
 from .config import RunConfig
 from .rundir import latest_checkpoint, prepare_run_folder
 
-__all__ = ["EXPERIMENT_FILE", "MAX_SEEDS", "SeedFailure", "load_experiment", "parse_seeds",
-           "prepare_experiment", "run_seeds", "seed_dir"]
+__all__ = ["EXPERIMENT_FILE", "MAX_SEEDS", "SeedFailure", "extend_experiment",
+           "load_experiment", "parse_seeds", "prepare_experiment", "run_seeds", "seed_dir"]
 
 EXPERIMENT_FILE = "experiment.json"
 MAX_SEEDS = 100  # a bounded cost: each seed is a full training run
@@ -74,14 +74,53 @@ def prepare_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
     from .aggregate import AGGREGATE_SUITES
 
     prepare_run_folder(experiment, overwrite)
-    doc = {"seeds": list(seeds), "aggregate_suites": list(suites or AGGREGATE_SUITES),
+    _write_experiment(cfg, seeds, experiment, list(suites or AGGREGATE_SUITES))
+    for seed in seeds:
+        _prepare_seed(cfg, seed, experiment, overwrite)
+
+
+def _write_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
+                      suites: Sequence[str]) -> None:
+    doc = {"seeds": list(seeds), "aggregate_suites": list(suites),
            "config": {**cfg.as_dict(), "seed": None}}
     write_text(experiment / EXPERIMENT_FILE, json.dumps(doc, indent=1) + "\n", overwrite=True)
-    for seed in seeds:
-        d = seed_dir(experiment, seed)
-        prepare_run_folder(d, overwrite)
-        write_text(d / "config.json", json.dumps(replace(cfg, seed=seed).as_dict(), indent=1)
-                   + "\n", overwrite=True)
+
+
+def _prepare_seed(cfg: RunConfig, seed: int, experiment: Path, overwrite: bool) -> None:
+    d = seed_dir(experiment, seed)
+    prepare_run_folder(d, overwrite)
+    write_text(d / "config.json", json.dumps(replace(cfg, seed=seed).as_dict(), indent=1)
+               + "\n", overwrite=True)
+
+
+def _same_run(cfg: RunConfig, seed: int, run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a run of this configuration and seed (trained on its own,
+    then moved in): where the hyperparameter file was read from does not count."""
+    try:
+        found = json.loads((run_dir / "config.json").read_text())
+    except (OSError, ValueError):
+        return False
+    wanted = replace(cfg, seed=seed).as_dict()
+    return isinstance(found, dict) and found.keys() == wanted.keys() and all(
+        found[k] == wanted[k] for k in wanted if k != "hyperparams_file")
+
+
+def extend_experiment(experiment: Path, wanted: Sequence[int]) -> list[int]:
+    """Add the seeds of ``wanted`` an experiment folder lacks (each a run folder with the
+    experiment's configuration) and return all its seeds, ascending. ``wanted`` keeps every
+    seed the experiment has: more seeds, never fewer (a finished seed is never dropped)."""
+    cfg, seeds, suites = load_experiment(experiment)
+    dropped = sorted(set(seeds) - set(wanted))
+    if dropped:
+        raise ParameterError("seeds", ",".join(map(str, wanted)), f"every seed the "
+                             f"experiment has ({', '.join(map(str, seeds))}) and more; it "
+                             f"would drop {', '.join(map(str, dropped))}")
+    for seed in sorted(set(wanted) - set(seeds)):
+        if not _same_run(cfg, seed, seed_dir(experiment, seed)):
+            _prepare_seed(cfg, seed, experiment, overwrite=False)
+    everything = sorted(set(seeds) | set(wanted))
+    _write_experiment(cfg, everything, experiment, suites)
+    return everything
 
 
 def load_experiment(experiment: Path) -> tuple[RunConfig, list[int], list[str]] | None:

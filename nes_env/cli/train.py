@@ -26,7 +26,14 @@ from training.config import (
 )
 from training.run import Interrupted, train_run
 from training.rundir import latest_checkpoint, prepare_run_folder
-from training.seeds import SeedFailure, load_experiment, parse_seeds, prepare_experiment, run_seeds
+from training.seeds import (
+    SeedFailure,
+    extend_experiment,
+    load_experiment,
+    parse_seeds,
+    prepare_experiment,
+    run_seeds,
+)
 
 from ..files import check_output, write_text
 from ..params import ParameterError
@@ -73,7 +80,8 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                    help="default: runs/<algo>-<env>[-<variant>]-seed<seed>")
     p.add_argument("--resume", metavar="RUN_DIR", default=None,
                    help="continue an interrupted run from its last checkpoint (or write its "
-                        "report); only --timesteps, --no-progress may be given with it")
+                        "report); only --timesteps, --no-progress may be given with it (with "
+                        "an experiment folder: --seeds adds seeds, --workers, --scheduler)")
     p.add_argument("--quick", action="store_true", help="end-to-end smoke run (< 2 min)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --run-dir (only a folder train.py made)")
@@ -101,9 +109,11 @@ def _check_device(device: str) -> str:
 _RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite", "seeds")
 
 
-def _refuse_fixed_options(args, allowed: str = "--timesteps, --no-progress") -> None:
-    """A resumed run keeps its configuration: refuse an option that would change it."""
-    given = [k for k in _RESUME_FIXED if getattr(args, k) not in (None, False)]
+def _refuse_fixed_options(args, allowed: str = "--timesteps, --no-progress",
+                          also: tuple[str, ...] = ()) -> None:
+    """A resumed run keeps its configuration: refuse an option that would change it
+    (``also``: the fixed options this resume may take)."""
+    given = [k for k in _RESUME_FIXED if k not in also and getattr(args, k) not in (None, False)]
     defaults = (("env", "semi-active"), ("seed", 0), ("device", "cpu"), ("torch_threads", 1))
     given += [k for k, d in defaults if getattr(args, k) != d]
     if given:
@@ -203,12 +213,19 @@ def _experiment(args, prog: str):
     """Train (or continue) an experiment over seeds and report over them."""
     if args.resume:
         experiment = Path(args.resume)
-        cfg, seeds, suites = load_experiment(experiment)
+        loaded = load_experiment(experiment)
+        if loaded is None:  # --seeds with --resume of one run
+            raise ParameterError("seeds", args.seeds, "given with --resume only of an "
+                                 "experiment folder (experiment.json), not of a single run")
+        cfg, seeds, suites = loaded
         _check_stats_extra()
-        _refuse_fixed_options(args, "--workers, --scheduler, --no-progress")
+        _refuse_fixed_options(args, "--seeds (more of them), --workers, --scheduler, "
+                              "--no-progress", also=("seeds",))
         if args.timesteps is not None:
             raise ParameterError("timesteps", args.timesteps, "not given with --resume of an "
                                  "experiment (each seed keeps its configuration)")
+        if args.seeds is not None:  # more seeds of the same experiment
+            seeds = extend_experiment(experiment, parse_seeds(args.seeds))
     else:
         seeds, suites = _check_seed_options(args), None
         cfg, experiment = _new_experiment(args, seeds)
