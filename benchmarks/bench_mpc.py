@@ -8,6 +8,10 @@ prints RMS θ over the final quarter, the return and the wall time. The referenc
 the same run is the passive evaluation of the same scenarios (the batched kernel), so the
 time column is a ratio any machine reproduces. ``--suite test`` flies all 24 scenarios of
 the test suite with the default settings: the issue's budget is ≤ 10 minutes on 2 cores.
+``--oracle`` times the clairvoyant per-episode optimum (:mod:`baselines.oracle`, default
+settings) on each of the five scenarios alone, started from the held settings and the MPC's
+commands on it, as ``scripts/device_limits.py`` starts it: the budget is ≤ 2 minutes for
+one 10 s scenario on 2 cores.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController
+from baselines.oracle import episode_optimum
 from nes_env.evaluation.metrics import episode_metrics
 from nes_env.evaluation.rollouts import passive_rollouts, policy_rollouts
 from nes_env.evaluation.suites import load_suite
@@ -44,6 +49,8 @@ def main() -> None:
     parser.add_argument("--suite", default=None, help="fly every scenario of this suite with "
                         "the default settings instead of the comparison")
     parser.add_argument("--only", default=None, help="comma-separated names of SETTINGS")
+    parser.add_argument("--oracle", action="store_true", help="time the per-episode optimum "
+                        "on each scenario alone instead")
     args = parser.parse_args()
     scenarios, _ = load_suite(args.suite or "test")
     if not args.suite:
@@ -56,6 +63,8 @@ def main() -> None:
     t_ref = time.perf_counter() - t0
     print(f"{len(scenarios)} scenarios; reference: the passive evaluation, "
           f"{t_ref * 1e3:.1f} ms")
+    if args.oracle:
+        return oracle_times(scenarios, t_ref)
     rows = [("optimized-passive", passive, t_ref)]
     chosen = {"default": {}} if args.suite else {
         k: v for k, v in SETTINGS.items() if not args.only or k in args.only.split(",")}
@@ -71,6 +80,21 @@ def main() -> None:
         q = np.sort(rms)[len(rms) // 4: len(rms) - len(rms) // 4]
         print(f"{name:20s} {seconds:7.1f}s {seconds / t_ref:10.0f} {ret:12.3f} "
               f"{q.mean():10.4f} " + " ".join(f"{x:9.4f}" for x in rms[:8]))
+
+
+def oracle_times(scenarios, t_ref: float) -> None:
+    """Each scenario alone: the MPC's flight (a start), then the optimum from it."""
+    mpc = MPCController()
+    episode_optimum(scenarios[:1], sweeps=0)  # compile / load caches
+    print(f"{'scenario':10s} {'duration':>8s} {'optimum':>9s} {'× reference':>16s} "
+          f"{'return MPC → optimum':>22s}")
+    for sc in scenarios:
+        (start,), _ = fly(mpc, [sc])
+        t0 = time.perf_counter()
+        (best,) = episode_optimum([sc], {"mpc": [start.actions]}, env_kwargs=mpc.env_kwargs)
+        seconds = time.perf_counter() - t0
+        print(f"{sc.name:10s} {sc.duration:7.0f}s {seconds:8.1f}s {seconds / t_ref:16.0f} "
+              f"{start.total_reward:10.3f} → {best.total_reward:9.3f}")
 
 
 if __name__ == "__main__":
