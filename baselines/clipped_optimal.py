@@ -160,6 +160,15 @@ class ClippedOptimal:
                                                         "acceleration_back", "y2", "y2_dot")]
         self.flutter = bare_flutter_speed(c)
         self.k_range, self.c_range = c.stiffness_range, c.damping_range
+        self._log_k_range = np.log10(self.k_range)
+        self._scale = {"h": c.plunge_limit, "theta": c.pitch_limit,  # observation units
+                       "h_dot": c.plunge_limit * c.rate_reference,
+                       "theta_dot": c.pitch_limit * c.rate_reference, "y2": c.nes_stroke,
+                       "y2_dot": c.nes_stroke * c.rate_reference}
+        if not self.sensors:  # the state (h, θ, y2, ḣ, θ̇, ẏ2) read from the observation
+            state = ("h", "theta", "y2", "h_dot", "theta_dot", "y2_dot")
+            self._state_cols = [self._col[k] for k in state]
+            self._state_scales = np.array([self._scale[k] for k in state])
         self.f_ref = self.k_range[1] * c.nes_stroke ** 3 + self.c_range[1] * c.nes_stroke \
             * c.rate_reference
         self._gains = _LazyGains(self._design, self.speeds)  # each designed when first used
@@ -201,31 +210,37 @@ class ClippedOptimal:
         """Forget the filters' states (a new batch of episodes)."""
         self._x: np.ndarray | None = None      # a priori estimates at the measurement time
         self._forces: np.ndarray | None = None  # forces commanded since then (delay)
+        self._ratios: np.ndarray | None = None  # the U/U_f the speed groups were found for
 
     def _measured(self, obs: np.ndarray, name: str) -> np.ndarray:
-        c = self.config
-        scale = {"h": c.plunge_limit, "theta": c.pitch_limit,
-                 "h_dot": c.plunge_limit * c.rate_reference,
-                 "theta_dot": c.pitch_limit * c.rate_reference, "y2": c.nes_stroke,
-                 "y2_dot": c.nes_stroke * c.rate_reference}[name]
-        return obs[:, self._col[name]] * scale
+        return obs[:, self._col[name]] * self._scale[name]
 
     def _settings(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The device's present (k_n2, C_y2) from its normalised settings in the observation."""
         s_k = obs[:, self._col["stiffness_setting"]]
         s_c = obs[:, self._col["damping_setting"]]
-        lk = np.log10(self.k_range)
+        lk = self._log_k_range
         k = 10.0 ** (lk[0] + 0.5 * (s_k + 1.0) * (lk[1] - lk[0]))
         c = self.c_range[0] + 0.5 * (s_c + 1.0) * (self.c_range[1] - self.c_range[0])
         return k, c
+
+    def _groups(self, ratio: np.ndarray) -> list:
+        """The rows of each scheduled speed flown now (the observed U/U_f ``ratio``), with
+        its gains: found again only when the ratios change (a new batch, sensor noise)."""
+        if self._ratios is None or not np.array_equal(ratio, self._ratios):
+            which = np.abs(self.speeds[None, :] - (ratio * self.flutter)[:, None]).argmin(
+                axis=1)
+            self._row_groups = [(np.nonzero(which == j)[0], self._gains[j])
+                                for j in np.unique(which)]
+            self._ratios = ratio.copy()
+        return self._row_groups
 
     def _estimate(self, obs: np.ndarray, groups: list, u_now: np.ndarray) -> np.ndarray:
         """The state now: measured, or the filter's update at the measurement's time carried
         forward over the observation delay with the forces commanded since."""
         n, delay = obs.shape[0], self.config.observation_delay
         if not self.sensors:
-            return np.column_stack([self._measured(obs, k) for k in
-                                    ("h", "theta", "y2", "h_dot", "theta_dot", "y2_dot")])
+            return obs[:, self._state_cols] * self._state_scales
         if self._x is None or self._x.shape[0] != n:
             self._x = np.zeros((n, 6))
             self._forces = np.zeros((n, delay))
@@ -247,10 +262,7 @@ class ClippedOptimal:
         y2, y2_dot = self._measured(obs, "y2"), self._measured(obs, "y2_dot")
         k_now, c_now = self._settings(obs)
         u_meas = -k_now * y2 ** 3 - c_now * y2_dot  # the force as the measurement saw it
-        ratio = obs[:, self._col["speed_ratio"]]
-        which = np.abs(self.speeds[None, :] - (ratio * self.flutter)[:, None]).argmin(axis=1)
-        # the rows of each scheduled speed flown now, with its gains (found once a call)
-        groups = [(which == j, self._gains[j]) for j in np.unique(which)]
+        groups = self._groups(obs[:, self._col["speed_ratio"]])
         x = self._estimate(obs, groups, u_meas)
         u_d = np.zeros(obs.shape[0])
         for rows, g in groups:

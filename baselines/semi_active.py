@@ -119,24 +119,30 @@ class SemiActiveLaw:
     def _physical(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[:, self._col[name]] * self._scale[name]
 
-    def _action(self, log_stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    def _action(self, log_stiffness, damping, n: int) -> np.ndarray:
         s_k, s_c = settings_of(self.config, 10.0 ** log_stiffness, damping)
-        return np.column_stack([s_k, s_c]).astype(np.float32)
+        out = np.empty((n, 2), dtype=np.float32)  # float64 → float32 as astype rounds
+        out[:, 0], out[:, 1] = s_k, s_c
+        return out
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        n = obs.shape[0]
-        g = {k: np.broadcast_to(v, (n,)) for k, v in self.gains.items()}
-        y2, y2_dot = self._physical(obs, "y2"), self._physical(obs, "y2_dot")
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim == 1:
+            obs = obs[None]
+        n, g = obs.shape[0], self.gains
+        for k, v in g.items():  # one gain per row of a search: it must match the batch
+            if v.ndim and v.shape not in ((n,), (1,)):
+                raise ParameterError(k, v, f"a float or one per row of the batch ({n})")
+        y2_dot = self._physical(obs, "y2_dot")
         if self.law == "groundhook":
             v1 = self._physical(obs, "h_dot") + self._d * self._physical(
                 obs, "theta_dot") * np.cos(self._physical(obs, "theta"))
             hard = v1 * (v1 - (v1 + y2_dot)) >= 0.0  # v1 (v1 − v2) ≥ 0
             return self._action(g["log_stiffness"],
-                                np.where(hard, g["damping_high"], g["damping_low"]))
-        loading = y2 * y2_dot >= 0.0
+                                np.where(hard, g["damping_high"], g["damping_low"]), n)
+        loading = self._physical(obs, "y2") * y2_dot >= 0.0
         return self._action(np.where(loading, g["log_stiffness_high"], g["log_stiffness_low"]),
-                            g["damping"])
+                            g["damping"], n)
 
 
 def law_from_config(doc: dict) -> SemiActiveLaw:

@@ -354,6 +354,18 @@ def test_semi_active_laws_run_through_the_protocol_and_respect_the_store(law):
     assert per_step == pytest.approx(cfg["provenance"]["objective"], rel=1e-9)
 
 
+def test_a_law_with_a_gain_per_row_refuses_a_batch_of_another_size():
+    from baselines.semi_active import SemiActiveLaw
+
+    cfg = named_config("groundhook")
+    gains = {k: np.full(3, v) for k, v in cfg["gains"].items()}
+    law = SemiActiveLaw("groundhook", gains, cfg["env_kwargs"])
+    obs = np.zeros((3, 10), dtype=np.float32)
+    assert law(obs).shape == (3, 2) and law(obs).dtype == np.float32
+    with pytest.raises(ValueError, match="damping_low"):
+        law(obs[:2])
+
+
 def test_a_law_never_does_worse_than_the_passive_point_it_starts_from():
     """The search's initial population holds the passive settings, so on its objective a
     tuned law is at least as good as holding them (a short search, checked here)."""

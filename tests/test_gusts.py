@@ -145,9 +145,9 @@ def test_response_gust_equals_the_env_samples():
     env = gym.make("nes_env/AirfoilNES-v1", turbulence="dryden").unwrapped
     cfg = env.config
     d = Disturbance(cfg, 18.0, np.random.default_rng(4))
-    full = response_gust(cfg, 18.0, np.random.default_rng(4), 5)
-    assert full.shape == (2 * cfg.substeps * 5 + 1,)
-    for k in range(5):
+    full = response_gust(cfg, 18.0, np.random.default_rng(4), 25)  # across chunks of steps
+    assert full.shape == (2 * cfg.substeps * 25 + 1,)
+    for k in range(25):
         np.testing.assert_array_equal(full[2 * cfg.substeps * k:2 * cfg.substeps * (k + 1) + 1],
                                       d.samples(k))
 

@@ -83,6 +83,39 @@ def test_vector_env_metadata_spaces_and_errors():
     assert np.all(info["speed"] == 18.0)
 
 
+def test_advance_flies_the_rows_step_flies_and_freezes_the_others():
+    # windy rows cross several gust chunks; row 2 stops after 7 steps and keeps its state
+    kwargs = {"turbulence": "dryden", "turbulence_intensity": 1.5,
+              "gust_schedule": [(0.05, 1.0, 2.0)], "observe_gust": True}
+    stepped, advanced = (AirfoilNESVectorEnv(num_envs=3, **kwargs) for _ in range(2))
+    stepped.reset(seed=3)
+    advanced.reset(seed=3)
+    rows = advanced.task_batch
+    rng = np.random.default_rng(0)
+    running = np.ones(3, dtype=bool)
+    for t in range(35):
+        actions = rng.uniform(-1, 1, size=(3, 2)).astype(np.float32)
+        obs, rewards, *_ , infos = stepped.step(actions)
+        if t == 7:
+            running[2] = False
+            frozen = rows.states[2].copy(), rows.obs[2].copy()
+        advanced.advance(actions, running)
+        for i in np.nonzero(running)[0]:
+            np.testing.assert_array_equal(rows.obs[i], obs[i])
+            np.testing.assert_array_equal(rows.states[i], infos["state"][i])
+            assert rows.rewards[i] == rewards[i]
+            assert rows.info_column("gust_velocity")[i] == infos["gust_velocity"][i]
+    np.testing.assert_array_equal(rows.states[2], frozen[0])
+    np.testing.assert_array_equal(rows.obs[2], frozen[1])
+    assert rows.status[2] == 0
+    with pytest.raises(ValueError, match="stepping"):
+        advanced.advance(np.zeros((3, 2)), np.ones(2, dtype=bool))
+    with pytest.raises(ValueError, match="actions"):
+        advanced.advance(np.full((3, 2), 2.0))
+    with pytest.raises(RuntimeError, match="reset"):
+        AirfoilNESVectorEnv(num_envs=1).advance(np.zeros((1, 2)))
+
+
 def test_vector_render():
     venv = AirfoilNESVectorEnv(num_envs=2, render_mode="rgb_array")
     venv.reset(seed=0)

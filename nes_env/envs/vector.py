@@ -39,7 +39,7 @@ from ..params import ParameterError, check_count
 from ..tasks.batch import TaskBatch
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
-from ..tasks.disturbance import Disturbance
+from ..tasks.disturbance import CHUNK_STEPS, Disturbance
 from ..tasks.episode import sample_episode
 from ..tasks.step import INFO, STATUS
 from .airfoil_nes import semi_active_spaces
@@ -102,6 +102,10 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._states, self._info = self._batch.states, self._batch.info
         self._steps, self._obs = self._batch.steps, self._batch.obs
         self._to_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset at the next step
+        # each windy row's gust samples of its present chunk of steps (Disturbance.window)
+        per_chunk = CHUNK_STEPS * self._batch.gusts.shape[1] - CHUNK_STEPS + 1
+        self._windows = np.zeros((n, per_chunk if self._windy else 0))
+        self._window_chunk = np.full(n, -1, dtype=np.int64)
 
     # -- one sub-env ----------------------------------------------------------------------
     def _reset_one(self, i: int, options: dict | None) -> None:
@@ -109,6 +113,7 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._starts[i] = start
         self._speeds[i], self._flutter_speeds[i] = start.speed, start.flutter_speed
         self._disturbances[i] = Disturbance(self.config, start.speed, self._rngs[i])
+        self._window_chunk[i] = -1
         self._batch.start(i, start, self._disturbances[i].value(0), self._rngs[i])
 
     def _infos(self, index: np.ndarray, status: np.ndarray) -> dict[str, Any]:
@@ -176,9 +181,33 @@ class AirfoilNESVectorEnv(VectorEnv):
     def _advance(self, a: np.ndarray, stepping: np.ndarray) -> None:
         """Step the sub-envs marked ``stepping`` (one compiled call)."""
         if self._windy:
-            for i in np.nonzero(stepping)[0]:
-                self._batch.gusts[i] = self._disturbances[i].samples(int(self._steps[i]))
+            # each row's samples of its chunk of steps (refreshed as a row enters the next
+            # chunk), then every stepping row's slice of them in one gather
+            rows = np.nonzero(stepping)[0]
+            chunk, k = np.divmod(self._steps[rows], CHUNK_STEPS)
+            for j in np.nonzero(chunk != self._window_chunk[rows])[0]:
+                i = rows[j]
+                self._windows[i] = self._disturbances[i].window(int(chunk[j]))
+                self._window_chunk[i] = chunk[j]
+            per_step = self._batch.gusts.shape[1] - 1
+            self._batch.gusts[rows] = self._windows[
+                rows[:, None], k[:, None] * per_step + np.arange(per_step + 1)]
         self._batch.step(a, stepping)
+
+    def advance(self, actions, stepping: np.ndarray | None = None) -> None:
+        """Step the sub-envs marked ``stepping`` (default: all) one control step, with no
+        autoreset and none of Gymnasium's return values: for a loop that reads the results
+        from :attr:`task_batch` (``obs``, ``states``, ``info`` rows, ``rewards``,
+        ``status``; a row not stepped keeps its state and gets status 0), as the evaluation
+        protocol does. The same compiled step as :meth:`step`."""
+        if not self._started:
+            raise RuntimeError("call reset() before advance()")
+        a = checked_action(actions, self.action_space.shape, "actions")
+        rows = np.ones(self.num_envs, dtype=bool) if stepping is None else np.asarray(
+            stepping, dtype=bool)
+        if rows.shape != (self.num_envs,):
+            raise ParameterError("stepping", stepping, f"{self.num_envs} booleans")
+        self._advance(a, rows)
 
     def _step_same(self, a: np.ndarray):
         n = self.num_envs

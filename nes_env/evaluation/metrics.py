@@ -64,7 +64,9 @@ class EpisodeResult:
 def _envelope(x: np.ndarray, width: int) -> np.ndarray:
     """Running max |x| over the next ``width`` samples (a forward-looking envelope)."""
     a = np.abs(x)
-    return np.array([a[i:i + width].max() for i in range(len(a))])
+    # zeros after the end leave each shortened window's max as it is (|x| ≥ 0)
+    padded = np.concatenate([a, np.zeros(width - 1)])
+    return np.lib.stride_tricks.sliding_window_view(padded, width).max(axis=1)
 
 
 def _total(r: Rollout, name: str) -> float:

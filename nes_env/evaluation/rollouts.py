@@ -24,7 +24,7 @@ from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.disturbance import response_gust
 from nes_env.tasks.episode import EpisodeStart, bare_flutter_speed, draw_condition, start_episode
 from nes_env.tasks.passive import run_passive
-from nes_env.tasks.step import INFO, status_code
+from nes_env.tasks.step import INFO
 
 from .suites import Scenario
 
@@ -63,11 +63,6 @@ class Rollout:
         if self.start.nes_mass_ratio == 0.0:
             return np.zeros((len(self.states), 2))
         return np.column_stack([self.info("nes_stiffness"), self.info("nes_damping")])
-
-
-def _info_rows(info: dict) -> np.ndarray:
-    """(n, INFO.size) rows of a vector env's info dict."""
-    return np.column_stack([np.asarray(info[k], dtype=np.float64) for k in INFO.names])
 
 
 def _n_steps(scenario: Scenario, cfg: EnvConfig) -> int:
@@ -157,39 +152,32 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
     before each group.
     """
     out: list[Rollout | None] = [None] * len(scenarios)
-    for idx, venv, cfg, n_ctrl, (obs, info) in scenario_batches(scenarios, env_kwargs,
-                                                                env_id):
+    for idx, venv, cfg, n_ctrl, _ in scenario_batches(scenarios, env_kwargs, env_id):
         if getattr(policy, "stateful", False):  # a planner, a filter: start afresh
             policy.reset()
-        n = len(idx)
+        n, batch = len(idx), venv.task_batch
         starts = [venv.episode_start(j) for j in range(n)]
-        # (steps + 1, n, ...) records, filled a whole batch at a time
+        # (steps + 1, n, ...) records, filled a whole batch at a time from the rows the
+        # vector env flies (advance: no autoreset; a finished episode's row is not stepped)
         states = np.zeros((n_ctrl + 1, n, 6))
         infos = np.zeros((n_ctrl + 1, n, INFO.size))
         rewards = np.zeros((n_ctrl, n))
         actions = np.zeros((n_ctrl, n, venv.single_action_space.shape[0]))
-        states[0], infos[0] = info["state"], _info_rows(info)
+        states[0], infos[0] = batch.states, batch.info
         status = np.zeros(n, dtype=np.int64)
         length = np.full(n, n_ctrl)
         running = np.ones(n, dtype=bool)
         for t in range(1, n_ctrl + 1):
-            act = np.broadcast_to(np.asarray(policy_act(policy, obs, venv.task_batch),
+            act = np.broadcast_to(np.asarray(policy_act(policy, batch.obs.copy(), batch),
                                              dtype=np.float32),
                                   venv.action_space.shape)
-            obs, r, terminated, truncated, step_info = venv.step(act)
-            done = terminated | truncated
-            view = step_info
-            if done.any():  # a finished episode's last values are in final_info
-                final = step_info["final_info"]
-                view = {"state": np.where(done[:, None], final["state"], step_info["state"]),
-                        **{k: np.where(done, final[k], step_info[k]) for k in INFO.names}}
+            venv.advance(act, running)
             states[t], infos[t], rewards[t - 1], actions[t - 1] = (
-                view["state"], _info_rows(view), r, act)
-            ended = running & terminated
-            for j in np.nonzero(ended)[0]:
-                status[j] = status_code(step_info["final_info"]["terminated_by"][j])
+                batch.states, batch.info, batch.rewards, act)
+            ended = running & (batch.status != 0)
+            status[ended] = batch.status[ended]
             length[ended] = t
-            running &= ~done
+            running &= ~ended
             if not running.any():
                 break
         for j, i in enumerate(idx):

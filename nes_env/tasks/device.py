@@ -198,14 +198,21 @@ def physical_settings(config: EnvConfig, settings: np.ndarray) -> tuple[float, f
 def settings_of(config: EnvConfig, stiffness, damping) -> tuple[np.ndarray, np.ndarray]:
     """Normalised settings (clipped to [-1, 1]) of physical k_n2 [N/m³] and C_y2 [N s/m]
     (arrays): the action that commands them."""
-    lk_lo, lk_hi = np.log10(config.stiffness_range)
-    c_lo, c_hi = config.damping_range
+    lk_lo, lk_hi, c_lo, c_hi = _setting_spans(config)
     with np.errstate(divide="ignore"):
         s_k = (2.0 * (np.log10(stiffness) - lk_lo) / (lk_hi - lk_lo) - 1.0 if lk_hi > lk_lo
                else np.zeros_like(np.asarray(stiffness, dtype=np.float64)))
     s_c = (2.0 * (np.asarray(damping, dtype=np.float64) - c_lo) / (c_hi - c_lo) - 1.0
            if c_hi > c_lo else np.zeros_like(np.asarray(damping, dtype=np.float64)))
     return np.clip(s_k, -1.0, 1.0), np.clip(s_c, -1.0, 1.0)
+
+
+@lru_cache(maxsize=64)
+def _setting_spans(config: EnvConfig) -> tuple[float, float, float, float]:
+    """log10 of the stiffness range and the damping range (a classical law asks each step)."""
+    lk_lo, lk_hi = np.log10(config.stiffness_range)
+    return float(lk_lo), float(lk_hi), float(config.damping_range[0]), \
+        float(config.damping_range[1])
 
 
 def check_tunable_start(config: EnvConfig) -> None:

@@ -11,13 +11,17 @@ import numpy as np
 
 from ..gusts import TURBULENCE_MODELS, GustSchedule
 
-__all__ = ["Disturbance", "response_gust"]
+__all__ = ["CHUNK_STEPS", "Disturbance", "response_gust"]
 
 CHUNK_STEPS = 10  # a small first chunk keeps a turbulent reset cheap
 
 
 class Disturbance:
-    """Gust velocity w_g [m/s] over an episode flown at ``speed`` [m/s] (None if calm)."""
+    """Gust velocity w_g [m/s] over an episode flown at ``speed`` [m/s] (None if calm).
+
+    The turbulence is drawn ``CHUNK_STEPS`` control steps at a time, when an episode first
+    enters a chunk; the samples of a whole chunk (turbulence plus scheduled gusts) are
+    summed once (:meth:`window`) and each step's are a slice of them."""
 
     def __init__(self, config, speed: float, rng: np.random.Generator):
         self.per_step = 2 * config.substeps
@@ -31,31 +35,49 @@ class Disturbance:
             self.stream = model.stream(self.half_dt, rng)
         self._turb = np.array([self.stream.value]) if self.stream is not None else None
         self._base = 0  # global sample index of _turb[0]
+        self._chunk = -1  # the chunk _window holds
+        self._window = np.empty(0)
 
     def __bool__(self) -> bool:
         return self.schedule is not None or self.stream is not None
 
-    def samples(self, step: int) -> np.ndarray:
-        """The 2 n_sub + 1 half-step samples of control step ``step`` (0 = the first)."""
-        lo, hi = step * self.per_step, (step + 1) * self.per_step + 1
+    def _between(self, lo: int, hi: int) -> np.ndarray:
+        """Samples lo … hi − 1 (global half-step indices; lo never before an earlier call's)."""
         w = np.zeros(hi - lo)
         if self.stream is not None:
             if lo > self._base:  # drop what earlier steps consumed (keeps memory small)
                 self._turb = self._turb[lo - self._base:]
                 self._base = lo
-            while self._base + len(self._turb) < hi:
-                self._turb = np.concatenate([self._turb,
-                                             self.stream.next(CHUNK_STEPS * self.per_step)])
+            chunk = CHUNK_STEPS * self.per_step
+            missing = hi - self._base - len(self._turb)
+            if missing > 0:  # whole chunks, drawn one after another as they are entered
+                self._turb = np.concatenate([self._turb, *(
+                    self.stream.next(chunk) for _ in range(-(-missing // chunk)))])
             w += self._turb[lo - self._base:hi - self._base]
         if self.schedule is not None:
             w += self.schedule(np.arange(lo, hi) * self.half_dt)
         return w
 
+    def window(self, chunk: int) -> np.ndarray:
+        """The CHUNK_STEPS · 2 n_sub + 1 half-step samples of control steps
+        ``chunk · CHUNK_STEPS`` … ``(chunk + 1) · CHUNK_STEPS − 1`` (read only)."""
+        if chunk != self._chunk:
+            n = CHUNK_STEPS * self.per_step
+            self._window = self._between(chunk * n, (chunk + 1) * n + 1)
+            self._window.flags.writeable = False
+            self._chunk = chunk
+        return self._window
+
+    def samples(self, step: int) -> np.ndarray:
+        """The 2 n_sub + 1 half-step samples of control step ``step`` (0 = the first)."""
+        chunk, k = divmod(step, CHUNK_STEPS)
+        lo = k * self.per_step
+        return self.window(chunk)[lo:lo + self.per_step + 1].copy()
+
     def ahead(self, first: int, n_steps: int) -> np.ndarray:
         """The half-step samples of control steps ``first`` … ``first + n_steps − 1`` in one
         array (2 n_sub n_steps + 1; each step's last sample is the next one's first)."""
-        return np.concatenate([*(self.samples(first + t)[:-1] for t in range(n_steps)),
-                               self.samples(first + n_steps - 1)[-1:]])
+        return self._between(first * self.per_step, (first + n_steps) * self.per_step + 1)
 
     def value(self, step: int) -> float:
         """w_g at the end of control step ``step`` − 1 (at the start of ``step``)."""
