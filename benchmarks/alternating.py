@@ -14,9 +14,17 @@ import statistics
 import subprocess
 import sys
 
-__all__ = ["alternating"]
+__all__ = ["alternating", "run_snippet"]
 
 _HEAD = "import sys, warnings\nsys.path.insert(0, {tree!r})\nwarnings.filterwarnings('ignore')\n"
+
+
+def run_snippet(tree: str, snippet: str) -> float:
+    """The number ``snippet`` prints last, run once in a fresh interpreter in ``tree``."""
+    root = os.path.abspath(tree)
+    out = subprocess.run([sys.executable, "-c", _HEAD.format(tree=root) + snippet],
+                         capture_output=True, text=True, check=True, cwd=root)
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def alternating(tree: str, snippet: str, rounds: int) -> tuple[float, float]:
@@ -25,8 +33,5 @@ def alternating(tree: str, snippet: str, rounds: int) -> tuple[float, float]:
     here, there = [], []
     for _ in range(rounds):
         for target, values in ((os.getcwd(), here), (tree, there)):
-            root = os.path.abspath(target)
-            out = subprocess.run([sys.executable, "-c", _HEAD.format(tree=root) + snippet],
-                                 capture_output=True, text=True, check=True, cwd=root)
-            values.append(float(out.stdout.strip().splitlines()[-1]))
+            values.append(run_snippet(target, snippet))
     return statistics.median(here), statistics.median(there)

@@ -1,9 +1,12 @@
-"""Evaluating one passive NES on the test suite: batched kernel vs a loop of single envs.
+"""The evaluation protocol's cost: a passive NES on the test suite (batched kernel vs the
+vector env with the settings held), and the classical laws on test and stress.
 
-Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR]``. Both paths
-score the same episodes (the tests check they agree); the reference is measured in the same
-run. ``--baseline-tree`` also times the batched evaluation in another checkout, in
-alternating fresh interpreters.
+Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--laws]``. Both
+passive paths score the same episodes (the tests check they agree); the reference is
+measured in the same run. ``--laws`` times ``evaluate`` of each classical law per control
+step of its suite, against the passive evaluation of the same suite. ``--baseline-tree``
+also times the batched passive evaluation (and, with ``--laws``, each law's) in another
+checkout, in alternating fresh interpreters.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import argparse
 import time
 
 import numpy as np
-from alternating import alternating
+from alternating import alternating, run_snippet
 
 from baselines.configs import passive_config
 from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
@@ -47,11 +50,32 @@ for _ in range(5):
 print(1e3 * min(times))
 """
 
+# one law's evaluation on one suite [µs per control step] in a checkout
+LAW_TIMING = """
+import time
+from baselines import resolve_policy
+from nes_env.evaluation.evaluate import evaluate
+from nes_env.evaluation.suites import load_suite
+policy = resolve_policy({law!r})
+evaluate(policy, "test")  # compile / load caches, design the gains met on test
+scenarios, _ = load_suite({suite!r})
+steps = sum(round(s.duration / 0.01) for s in scenarios)
+times = []
+for _ in range(2):
+    t0 = time.perf_counter()
+    evaluate(policy, {suite!r})
+    times.append(time.perf_counter() - t0)
+print(1e6 * min(times) / steps)
+"""
+LAWS = ("groundhook", "switched-stiffness", "clipped-optimal", "clipped-optimal-sensors")
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline-tree", default=None,
                         help="another checkout to time the batched evaluation in")
+    parser.add_argument("--laws", action="store_true",
+                        help="also time the classical laws' evaluation on test and stress")
     args = parser.parse_args()
     nes = passive_config("paper-5pct-front")
     scenarios, _ = load_suite("test")
@@ -65,12 +89,37 @@ def main() -> None:
     steps = sum(round(s.duration / 0.01) for s in scenarios)
     print(f"paper-5pct-front on the test suite ({len(scenarios)} episodes, {steps} control steps)")
     print(f"  batched kernel (passive_rollouts)      {t_batch * 1e3:8.1f} ms")
-    print(f"  loop of single envs (policy_rollouts)  {t_loop * 1e3:8.1f} ms")
+    print(f"  vector env, held (policy_rollouts)     {t_loop * 1e3:8.1f} ms")
     print(f"  ratio                                  {t_loop / t_batch:8.1f} x")
     if args.baseline_tree:
         here, there = alternating(args.baseline_tree, TIMING, 5)
         print(f"batched: {here:.1f} ms here, {there:.1f} ms in {args.baseline_tree} (median of "
               f"alternating rounds): ratio {here / there:.3f}")
+    if args.laws:
+        laws(args.baseline_tree)
+
+
+def laws(baseline_tree: str | None) -> None:
+    """Each classical law's evaluation, µs per control step of the suite, against the
+    passive evaluation's (batched kernel) of the same suite, measured here now."""
+    nes = passive_config("optimized-passive")
+    print("classical laws (evaluate, µs per control step; reference: the passive NES "
+          "evaluation of the same suite)")
+    for suite in ("test", "stress"):
+        scenarios, _ = load_suite(suite)
+        steps = sum(round(s.duration / 0.01) for s in scenarios)
+        passive_rollouts(nes, scenarios)
+        t_passive = best_of(lambda sc=scenarios: passive_rollouts(nes, sc)) * 1e6 / steps
+        print(f"  {suite}: passive {t_passive:6.2f} µs per step")
+        for law in LAWS:
+            snippet = LAW_TIMING.format(law=law, suite=suite)
+            if baseline_tree:
+                here, there = alternating(baseline_tree, snippet, 3)
+                print(f"    {law:24s} {here:8.1f} µs  ({here / t_passive:5.1f}x passive); "
+                      f"{there:8.1f} µs in {baseline_tree}: ratio {here / there:.3f}")
+            else:
+                here = run_snippet(".", snippet)
+                print(f"    {law:24s} {here:8.1f} µs  ({here / t_passive:5.1f}x passive)")
 
 
 if __name__ == "__main__":

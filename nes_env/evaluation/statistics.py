@@ -6,7 +6,10 @@ trained, and which scenarios were drawn — so every interval here is a stratifi
 over both (``rliable``'s ``StratifiedBootstrap`` with ``task_bootstrap=True``: scenarios
 resampled, then seeds within each), percentile 95 %, drawn from numpy's global generator
 seeded for the call and restored after it, so that the same scores give the same interval
-on any machine and a caller's own draws are not disturbed.
+on any machine and a caller's own draws are not disturbed. The resamples are rliable's,
+index for index, but drawn here in a plain loop: rliable's own (through ``arch``, and
+scipy's checked ``trim_mean``) spent ~0.4 ms a resample on bookkeeping, most of a seeds
+report; ``tests/test_statistics.py`` checks the intervals against rliable's to the bit.
 
 - :func:`iqm_interval`: the interquartile mean (mean of the middle 50 % of all runs ×
   scenarios) and its interval — robust to the few diverged episodes that dominate a mean;
@@ -58,28 +61,56 @@ def _seeded():
         np.random.set_state(state)
 
 
-def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
-    from rliable import library as rly
+def _replicates(data: np.ndarray, func, reps: int) -> np.ndarray:
+    """(reps, k) values of ``func`` on rliable's stratified bootstrap resamples of ``data``
+    (runs, scenarios, ...) with ``task_bootstrap=True``: the indices its
+    ``StratifiedBootstrap.update_indices`` draws, in its order, from numpy's global
+    generator — a run for every cell, then the scenarios — without arch's per-resample
+    overhead (``tests/test_statistics.py`` checks the intervals equal rliable's)."""
+    shape = data.shape
+    rest = np.ogrid[tuple(slice(x) for x in (0, *shape[1:]))][2:]
+    task_shape = (1, shape[1], *([1] * (len(shape) - 2)))
+    out = []
+    for _ in range(reps):
+        runs = np.random.choice(shape[0], shape, replace=True)
+        tasks = np.random.choice(shape[1], task_shape, replace=True)
+        out.append(np.atleast_1d(func(data[(runs, tasks, *rest)])))
+    return np.array(out, dtype=np.float64)
 
+
+def _percentile_interval(values: np.ndarray, size: float = 0.95) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+    """arch's two-sided percentile interval of each column of bootstrap ``values``."""
+    alpha = (1.0 - size) / 2
+    lower, upper = np.zeros(values.shape[1]), np.zeros(values.shape[1])
+    for i in range(values.shape[1]):
+        lower[i], upper[i] = np.percentile(values[:, i], [100 * alpha, 100 * (1.0 - alpha)])
+    return lower, upper
+
+
+def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
     with _seeded():
-        point, ci = rly.get_interval_estimates(
-            {"x": data}, lambda d: np.array([func(d)]), task_bootstrap=True, reps=reps,
-            random_state=np.random.RandomState(BOOTSTRAP_SEED))
-    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
+        low, high = _percentile_interval(_replicates(data, func, reps))
+    return float(np.atleast_1d(func(data))[0]), float(low[0]), float(high[0])
+
+
+def _trim_mean(a: np.ndarray) -> float:
+    """The 25 % trimmed mean of every entry: scipy's ``trim_mean(a, 0.25, axis=None)`` (what
+    rliable's ``aggregate_iqm`` calls), the same operations without its per-call checks."""
+    a = np.ravel(a)
+    low = int(0.25 * a.shape[0])
+    high = a.shape[0] - low
+    return np.mean(np.partition(a, (low, high - 1))[low:high])
 
 
 def iqm(scores) -> float:
     """The interquartile mean of every entry (rliable's ``aggregate_iqm``)."""
-    from rliable import metrics
-
-    return float(metrics.aggregate_iqm(_scores(scores)))
+    return float(_trim_mean(_scores(scores)))
 
 
 def iqm_interval(scores, reps: int = BOOTSTRAP_REPS) -> dict[str, float]:
     """IQM of a (runs, scenarios) matrix and its stratified bootstrap 95 % interval."""
-    from rliable import metrics
-
-    point, low, high = _interval(_scores(scores), metrics.aggregate_iqm, reps)
+    point, low, high = _interval(_scores(scores), _trim_mean, reps)
     return {"iqm": point, "low": low, "high": high}
 
 
@@ -127,12 +158,17 @@ def performance_profile(scores: dict[str, np.ndarray], thresholds: Sequence[floa
     """For each policy the fraction of its runs × scenarios with a score below each
     threshold (lower is better), with the stratified bootstrap band (rliable's
     ``create_performance_profile`` on the negated scores)."""
-    from rliable import library as rly
-
     taus = np.asarray(thresholds, dtype=float)
+    negated_taus = -taus
+
+    def fractions(d):  # rliable's score_distributions: P(−score > −τ) at every τ
+        return np.mean(d.reshape(-1)[None, :] > negated_taus[:, None], axis=1)
+
+    point, band = {}, {}
     with _seeded():
-        point, band = rly.create_performance_profile(
-            {k: -_scores(v) for k, v in scores.items()}, -taus, task_bootstrap=True,
-            reps=reps)
+        for k, v in scores.items():
+            negated = -_scores(v)
+            point[k] = fractions(negated)
+            band[k] = _percentile_interval(_replicates(negated, fractions, reps))
     return {k: {"threshold": taus.tolist(), "fraction": point[k].tolist(),
                 "low": band[k][0].tolist(), "high": band[k][1].tolist()} for k in scores}
