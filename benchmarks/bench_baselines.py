@@ -114,7 +114,7 @@ def laws(baseline_tree: str | None) -> None:
         for law in LAWS:
             snippet = LAW_TIMING.format(law=law, suite=suite)
             if baseline_tree:
-                here, there = alternating(baseline_tree, snippet, 3)
+                here, there = alternating(baseline_tree, snippet, 2)
                 print(f"    {law:24s} {here:8.1f} µs  ({here / t_passive:5.1f}x passive); "
                       f"{there:8.1f} µs in {baseline_tree}: ratio {here / there:.3f}")
             else:

@@ -39,7 +39,7 @@ from ..params import ParameterError, check_count
 from ..tasks.batch import TaskBatch
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
-from ..tasks.disturbance import CHUNK_STEPS, Disturbance
+from ..tasks.disturbance import CHUNK_STEPS, Disturbance, gather_gusts
 from ..tasks.episode import sample_episode
 from ..tasks.step import INFO, STATUS
 from .airfoil_nes import semi_active_spaces
@@ -180,18 +180,14 @@ class AirfoilNESVectorEnv(VectorEnv):
 
     def _advance(self, a: np.ndarray, stepping: np.ndarray) -> None:
         """Step the sub-envs marked ``stepping`` (one compiled call)."""
-        if self._windy:
-            # each row's samples of its chunk of steps (refreshed as a row enters the next
-            # chunk), then every stepping row's slice of them in one gather
-            rows = np.nonzero(stepping)[0]
-            chunk, k = np.divmod(self._steps[rows], CHUNK_STEPS)
-            for j in np.nonzero(chunk != self._window_chunk[rows])[0]:
-                i = rows[j]
-                self._windows[i] = self._disturbances[i].window(int(chunk[j]))
-                self._window_chunk[i] = chunk[j]
-            per_step = self._batch.gusts.shape[1] - 1
-            self._batch.gusts[rows] = self._windows[
-                rows[:, None], k[:, None] * per_step + np.arange(per_step + 1)]
+        if self._windy:  # each row's samples sliced from its window of a chunk of steps
+            args = (self._windows, self._window_chunk, self._steps, stepping, self._batch.gusts)
+            if gather_gusts(*args):  # rows entering their next chunk: new windows
+                chunks = self._steps // CHUNK_STEPS
+                for i in np.nonzero(stepping & (chunks != self._window_chunk))[0]:
+                    self._windows[i] = self._disturbances[i].window(int(chunks[i]))
+                    self._window_chunk[i] = chunks[i]
+                gather_gusts(*args)
         self._batch.step(a, stepping)
 
     def advance(self, actions, stepping: np.ndarray | None = None) -> None:

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..compiled import kernel
 from ..gusts import TURBULENCE_MODELS, GustSchedule
 
-__all__ = ["CHUNK_STEPS", "Disturbance", "response_gust"]
+__all__ = ["CHUNK_STEPS", "Disturbance", "gather_gusts", "response_gust"]
 
 CHUNK_STEPS = 10  # a small first chunk keeps a turbulent reset cheap
 
@@ -82,6 +83,27 @@ class Disturbance:
     def value(self, step: int) -> float:
         """w_g at the end of control step ``step`` − 1 (at the start of ``step``)."""
         return float(self.samples(step)[0]) if self else 0.0
+
+
+@kernel
+def gather_gusts(windows, window_chunk, steps, stepping, gusts):
+    """Each stepping row's 2 n_sub + 1 half-step samples of its control step ``steps[i]``,
+    copied into ``gusts[i]`` from ``windows[i]``, the row's :meth:`Disturbance.window` of
+    chunk ``window_chunk[i]``. Returns how many stepping rows hold another chunk's window
+    (not filled: the caller refreshes their windows and calls again)."""
+    per_step = gusts.shape[1] - 1
+    stale = 0
+    for i in range(steps.shape[0]):
+        if not stepping[i]:
+            continue
+        chunk = steps[i] // CHUNK_STEPS
+        if chunk != window_chunk[i]:
+            stale += 1
+            continue
+        lo = (steps[i] - chunk * CHUNK_STEPS) * per_step
+        for j in range(per_step + 1):
+            gusts[i, j] = windows[i, lo + j]
+    return stale
 
 
 def response_gust(config, speed: float, rng: np.random.Generator, n_steps: int) -> np.ndarray:
