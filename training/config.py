@@ -167,6 +167,9 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         if algo != "ppo" or env != "semi-active":  # a Gaussian-mean actor of the task
             raise ParameterError("algo", f"{algo} on the {env} env", "ppo on the semi-active "
                                  "env for a run with imitation")
+        if privileged:  # the student is the actor of the env's observation alone
+            raise ParameterError("privileged_critic", privileged, "false for a run with "
+                                 "imitation")
         from .imitation import QUICK_IMITATION, Imitation
 
         if quick:  # a smoke run: a few pairs, a small teacher

@@ -136,11 +136,22 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
     return last
 
 
+def _stacked(stack, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
+    """The next stacked observation (VecFrameStack's update: an ended row starts afresh).
+    Its info entries only say which rows ended: the terminal observation is not used."""
+    infos = [{"terminal_observation": obs[i]} if d else {} for i, d in enumerate(done)]
+    return stack.update(obs, done, infos)[0]
+
+
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
-            log=None, torch_threads: int = 1) -> list[dict]:
+            log=None, torch_threads: int = 1, frame_stack: int = 1) -> list[dict]:
     """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor
     unless ``spec.inputs`` is "raw")
-    the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). Returns
+    the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). The
+    student is fed what the model is fed in training: with ``frame_stack`` > 1 its last
+    ``frame_stack`` observations, stacked by SB3's own ``StackedObservations`` (what
+    ``VecFrameStack`` uses: oldest first, zeros before an episode's first). The teacher
+    plans from the rows' exact state whatever the student observes. Returns
     one row per round: pairs so far, the fit's loss, the student's disagreement with the
     teacher on the round's states, the episodes that ended by a structural limit and the
     seconds it took; ``log(row)`` is called after each round. torch runs on
@@ -157,22 +168,34 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     venv = gym.make_vec(env_id, num_envs=spec.envs, vectorization_mode="vector_entry_point",
                         **env_kwargs).unwrapped  # the native vector env: its task batch
     obs, _ = venv.reset(seed=int(seed))
+    stack = None
+    if frame_stack > 1:  # the student's memory, as VecFrameStack builds it in training
+        from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+        stack = StackedObservations(spec.envs, frame_stack, venv.single_observation_space)
+        seen = stack.reset(obs)
+    else:
+        seen = obs
     generator = th.Generator().manual_seed(int(seed))
     student = None
     O, A, rows = [], [], []
     for r in range(spec.rounds):
         t0 = time.perf_counter()
-        O_r = np.empty((spec.steps, *obs.shape), dtype=np.float32)
+        O_r = np.empty((spec.steps, *seen.shape), dtype=np.float32)
         A_r = np.empty((spec.steps, spec.envs, venv.single_action_space.shape[0]),
                        dtype=np.float32)
         failures = 0
         for t in range(spec.steps):
             label = teacher.act(obs, venv.task_batch)
             th.set_num_threads(torch_threads)
-            O_r[t], A_r[t] = obs, label
-            action = label if student is None else student(obs)
-            obs, _, terminated, _, _ = venv.step(np.asarray(action, dtype=np.float32))
+            O_r[t], A_r[t] = seen, label
+            action = label if student is None else student(seen)
+            obs, _, terminated, truncated, _ = venv.step(np.asarray(action, dtype=np.float32))
             failures += int(terminated.sum())
+            if stack is not None:  # an ended row was reset in this step (SB3's autoreset)
+                seen = _stacked(stack, obs, terminated | truncated)
+            else:
+                seen = obs
         disagreement = None
         if student is not None:
             flat = O_r.reshape(-1, O_r.shape[-1])

@@ -279,7 +279,7 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
 
     spec = Imitation.from_dict(cfg.imitation)
     imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed, log,
-            cfg.torch_threads)
+            cfg.torch_threads, cfg.frame_stack)
     pin_torch_threads(cfg.torch_threads)
     _save_checkpoint(run_dir, model, False)
 

@@ -98,6 +98,22 @@ train.py:
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
         imitation: &taught {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
+      sensors-memory-imitation:  # the sensors and the stack of 8, taught as mpc-imitation
+        frame_stack: 8
+        imitation: *taught
+        n_timesteps: 0
+        env_kwargs: {observation: sensors}
+      noisy-memory-imitation:    # the same with sensor noise 0.01 and one step of delay
+        frame_stack: 8
+        imitation: *taught
+        n_timesteps: 0
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
+      robust-memory-imitation:   # and the wings spread by ±10 % (the robust variant's env)
+        frame_stack: 8
+        imitation: *taught
+        n_timesteps: 0
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
+                     wing_uncertainty: 0.1}
       mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor (worse)
         imitation: *taught
         n_timesteps: !!float 1e6
