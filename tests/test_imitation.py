@@ -96,6 +96,57 @@ def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
         assert np.array_equal(a.detach().numpy(), b.detach().numpy())
 
 
+def test_a_student_with_memory_is_fed_its_stack_as_vecframestack_feeds_it(monkeypatch):
+    """With a frame stack, every pair's input is the last 3 sensor observations of its row,
+    oldest first, zeros before the episode's first (episodes of 5 steps: each round of 12
+    steps crosses two resets), and the student flies on the stack from round 1."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    import training.imitation as imitation
+
+    kwargs = {"observation": "sensors", "max_episode_steps": 5}
+
+    class Labels:  # a teacher that needs no planning: a fixed action per step
+        def __init__(self):
+            self.t = 0
+
+        def act(self, obs, batch):
+            self.t += 1
+            return np.full((len(obs), 2), np.sin(self.t), dtype=np.float32)
+
+    fitted = []
+    fit = imitation._fit
+
+    def recording_fit(policy, obs, labels, spec, generator):
+        fitted.append(obs.copy())
+        return fit(policy, obs, labels, spec, generator)
+
+    monkeypatch.setattr(imitation, "_teacher", lambda *a: Labels())
+    monkeypatch.setattr(imitation, "_fit", recording_fit)
+    stacked = VecFrameStack(SB3VecEnv(gym.make_vec(ENV, num_envs=3, **kwargs)), 3)
+    model = PPO("MlpPolicy", stacked, n_steps=16, batch_size=16, seed=0, device="cpu",
+                policy_kwargs={"features_extractor_class": Standardized})
+    spec = Imitation.from_dict({**SMALL, "rounds": 2})
+    imitate(model, spec, ENV, kwargs, seed=3, frame_stack=3)
+    # the reference: the teacher's round flown again, each row's history kept by hand
+    venv = gym.make_vec(ENV, num_envs=3, vectorization_mode="vector_entry_point", **kwargs)
+    obs, _ = venv.reset(seed=3)
+    n = obs.shape[1]
+    history = [[o] for o in obs]
+    labels = Labels()
+    for t in range(spec.steps):
+        expected = np.stack([np.concatenate([np.zeros(n * (3 - len(h[-3:]))), *h[-3:]])
+                             for h in history]).astype(np.float32)
+        assert np.array_equal(fitted[0][3 * t:3 * t + 3], expected), t
+        obs, _, terminated, truncated, _ = venv.step(labels.act(obs, None))
+        for i, done in enumerate(terminated | truncated):
+            history[i] = [obs[i]] if done else [*history[i], obs[i]]
+    assert fitted[0].shape == (36, 3 * n) and fitted[1].shape == (72, 3 * n)
+    # round 1 was flown by the student on its stack: its inputs are new states
+    assert not np.array_equal(fitted[1][36:], fitted[0])
+
+
 def test_the_raw_inputs_ablation_needs_no_scaling():
     from stable_baselines3 import PPO
 
@@ -136,6 +187,20 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
     with pytest.raises(ParameterError, match=r"^algo = 'ppo_lstm on the semi-active env'"):
         build_config(algo="ppo_lstm", env="semi-active", seed=0, device="cpu",
                      timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
+    # nor an asymmetric critic: the student is the actor of the env's observation alone
+    (tmp_path / "ppo.yml").write_text(
+        "nes_env/AirfoilNES-v1:\n  n_envs: 2\n  n_timesteps: 100\n  policy: MlpPolicy\n"
+        "  frame_stack: 2\n  privileged_critic: true\n  imitation: {rounds: 2}\n")
+    with pytest.raises(ParameterError, match=r"^privileged_critic = True is invalid"):
+        build_config(algo="ppo", env="semi-active", seed=0, device="cpu",
+                     timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
+    # the memory variants taught by the MPC: the student is fed its stack of 8
+    for name in ("sensors-memory-imitation", "noisy-memory-imitation",
+                 "robust-memory-imitation"):
+        cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                           timesteps=None, n_envs=None, quick=False, variant=name)
+        assert cfg.frame_stack == 8 and cfg.imitation["rounds"] == 3
+        assert cfg.env_kwargs["observation"] == "sensors" and cfg.n_timesteps == 0
 
 
 @pytest.mark.slow

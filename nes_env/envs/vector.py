@@ -39,7 +39,7 @@ from ..params import ParameterError, check_count
 from ..tasks.batch import TaskBatch
 from ..tasks.config import EnvConfig
 from ..tasks.device import check_tunable_start
-from ..tasks.disturbance import CHUNK_STEPS, Disturbance, gather_gusts
+from ..tasks.disturbance import CHUNK_STEPS, Disturbance, gather_gusts, window_length
 from ..tasks.episode import sample_episode
 from ..tasks.step import INFO, STATUS
 from .airfoil_nes import semi_active_spaces
@@ -103,8 +103,8 @@ class AirfoilNESVectorEnv(VectorEnv):
         self._steps, self._obs = self._batch.steps, self._batch.obs
         self._to_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset at the next step
         # each windy row's gust samples of its present chunk of steps (Disturbance.window)
-        per_chunk = CHUNK_STEPS * self._batch.gusts.shape[1] - CHUNK_STEPS + 1
-        self._windows = np.zeros((n, per_chunk if self._windy else 0))
+        per_step = self._batch.gusts.shape[1] - 1  # a step's samples: 2 n_sub + 1
+        self._windows = np.zeros((n, window_length(per_step) if self._windy else 0))
         self._window_chunk = np.full(n, -1, dtype=np.int64)
 
     # -- one sub-env ----------------------------------------------------------------------

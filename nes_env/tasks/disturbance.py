@@ -12,9 +12,15 @@ import numpy as np
 from ..compiled import kernel
 from ..gusts import TURBULENCE_MODELS, GustSchedule
 
-__all__ = ["CHUNK_STEPS", "Disturbance", "gather_gusts", "response_gust"]
+__all__ = ["CHUNK_STEPS", "Disturbance", "gather_gusts", "response_gust", "window_length"]
 
 CHUNK_STEPS = 10  # a small first chunk keeps a turbulent reset cheap
+
+
+def window_length(per_step: int) -> int:
+    """Half-step samples in a window of CHUNK_STEPS control steps of ``per_step`` = 2 n_sub
+    half-steps each: its last sample is the next chunk's first."""
+    return CHUNK_STEPS * per_step + 1
 
 
 class Disturbance:
@@ -64,7 +70,7 @@ class Disturbance:
         ``chunk · CHUNK_STEPS`` … ``(chunk + 1) · CHUNK_STEPS − 1`` (read only)."""
         if chunk != self._chunk:
             n = CHUNK_STEPS * self.per_step
-            self._window = self._between(chunk * n, (chunk + 1) * n + 1)
+            self._window = self._between(chunk * n, chunk * n + window_length(self.per_step))
             self._window.flags.writeable = False
             self._chunk = chunk
         return self._window
