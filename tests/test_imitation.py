@@ -180,20 +180,18 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
     quick = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant="mpc-imitation")
     assert quick.imitation["steps"] * quick.imitation["envs"] < 1000
-    # an LSTM agent has no Gaussian-mean actor to fit: refused before anything runs
-    (tmp_path / "ppo_lstm.yml").write_text(
-        "nes_env/AirfoilNES-v1:\n  n_envs: 2\n  n_timesteps: 100\n  policy: MlpLstmPolicy\n"
-        "  imitation: {rounds: 2}\n")
-    with pytest.raises(ParameterError, match=r"^algo = 'ppo_lstm on the semi-active env'"):
-        build_config(algo="ppo_lstm", env="semi-active", seed=0, device="cpu",
-                     timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
-    # nor an asymmetric critic: the student is the actor of the env's observation alone
-    (tmp_path / "ppo.yml").write_text(
-        "nes_env/AirfoilNES-v1:\n  n_envs: 2\n  n_timesteps: 100\n  policy: MlpPolicy\n"
-        "  frame_stack: 2\n  privileged_critic: true\n  imitation: {rounds: 2}\n")
-    with pytest.raises(ParameterError, match=r"^privileged_critic = True is invalid"):
-        build_config(algo="ppo", env="semi-active", seed=0, device="cpu",
-                     timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
+    # refused before anything runs: an LSTM agent has no Gaussian-mean actor to fit, and
+    # with an asymmetric critic the student would not be the actor of the observation alone
+    for algo, entry, refusal in [
+            ("ppo_lstm", "policy: MlpLstmPolicy", r"^algo = 'ppo_lstm on the semi-active env'"),
+            ("ppo", "frame_stack: 2\n  privileged_critic: true",
+             r"^privileged_critic = True is invalid")]:
+        (tmp_path / f"{algo}.yml").write_text(
+            f"nes_env/AirfoilNES-v1:\n  n_envs: 2\n  n_timesteps: 100\n  {entry}\n"
+            "  imitation: {rounds: 2}\n")
+        with pytest.raises(ParameterError, match=refusal):
+            build_config(algo=algo, env="semi-active", seed=0, device="cpu",
+                         timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
     # the memory variants taught by the MPC: the student is fed its stack of 8
     for name in ("sensors-memory-imitation", "noisy-memory-imitation",
                  "robust-memory-imitation"):
