@@ -65,6 +65,13 @@ KNOWS = {
 }
 
 
+def noisy_sensor_law() -> ClippedOptimal:
+    """Clipped-optimal control from the sensors, its filter's gains and its prediction over
+    the delay made for noise σ 0.01 and one step of delay (:data:`NOISY`)."""
+    return ClippedOptimal({**mpc_placement(), "observation": "sensors", **NOISY},
+                          name=NOISY_LABEL)
+
+
 def begin_results(script: str, out, argv=None) -> tuple[dict, float, dict]:
     """A results file's head (its name; the command that writes it, without --overwrite),
     the start time, and the metadata of the code that runs (taken now, at the start)."""
@@ -120,9 +127,8 @@ def suite_limits(suite: str, experiments: list[str]) -> dict:
         flown[law] = [evaluate(resolve_policy(law), suite, keep_rollouts=True)]
     # the law knows its sensors' noise and delay (its filter's gains, its prediction over
     # the delay); the evaluation applies them (noise is a condition of the flight)
-    noisy = ClippedOptimal({**mpc_placement(), "observation": "sensors", **NOISY},
-                           name=NOISY_LABEL)
-    flown[NOISY_LABEL] = [evaluate(noisy, suite, env_kwargs=NOISY, keep_rollouts=True)]
+    flown[NOISY_LABEL] = [evaluate(noisy_sensor_law(), suite, env_kwargs=NOISY,
+                                   keep_rollouts=True)]
     t_mpc = time.perf_counter()
     mpc = MPCController()
     flown["mpc"] = [evaluate(mpc, suite, keep_rollouts=True)]

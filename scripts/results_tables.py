@@ -30,6 +30,14 @@ where learned policies are set beside model-predictive control scenario by scena
     ...
     <!-- /results -->
 
+where sensor agents are judged against their targets (``scripts/sensor_targets.py``: each
+one's IQM RMS θ and failures against the full-state agent's and clipped-optimal control's
+on the same sensors, suite by suite)::
+
+    <!-- results-targets NAME all -->
+    ...
+    <!-- /results -->
+
 and where several experiments are compared on one suite — each one's learned policy beside
 the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
 with what it knows when it acts::
@@ -77,7 +85,7 @@ from training.aggregate import (  # noqa: E402
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
-                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)? "
+                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
@@ -248,8 +256,40 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
                         "episodes")
 
 
+def _met(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def targets_table(name: str, folder: Path = RESULTS) -> str:
+    """A sensor-targets file (scripts/sensor_targets.py): each sensor agent, suite by suite,
+    against the full-state agent and clipped-optimal control on the same sensors."""
+    result = load_result(name, folder)
+    within = f"{round(100 * (result['within_full_state'] - 1)):d} %"
+    below = f"{round(100 * (1 - result['below_law'])):d} %"
+    lines = [f"| suite | sensor agent | IQM RMS θ [rad] | failures | × the full-state agent's "
+             f"IQM | its failures | within {within}, no more failures | law on the same "
+             f"sensors: IQM RMS θ | × the law's IQM | P(agent lower than the law) | "
+             f"{below} lower |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for suite, s in result["suites"].items():
+        for exp, e in s["experiments"].items():
+            a, f, w = e["agent"], e["full_state"], e["law"]
+            noise = f", noise σ {e['sensor_noise']:g}" if e["sensor_noise"] else ""
+            lines.append(
+                f"| {suite} | {exp}{noise}, {a['runs']} seeds | "
+                f"{interval_text(a['rms_theta'], '{:.4f}')} | {rate_text(a['failure_rate'])} | "
+                f"{e['ratio_to_full_state']:.2f} | {rate_text(f['failure_rate'])} | "
+                f"{_met(e['within_15pct_of_full_state'])}, {_met(e['no_more_failures'])} | "
+                f"{w['label']}: {interval_text(w['rms_theta'], '{:.4f}')} | "
+                f"{e['ratio_to_law']:.2f} | {probability_text(e['agent_below_law'])} | "
+                f"{_met(e['20pct_below_law'])} |")
+    return _with_source(lines, name, result, f"the full-state agent: {result['full_state']}")
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
     """The table a marker asks for, from its results file(s)."""
+    if match["targets"]:
+        return targets_table(match["name"], folder)
     if match["near"]:
         return near_mpc_table(match["name"], match["suite"], folder)
     if match["envelope"]:
@@ -287,6 +327,7 @@ def stale_blocks(pages=PAGES, folder: Path = RESULTS) -> list[str]:
                            + (" (limits)" if m["limits"] else "")
                            + (" (envelope)" if m["envelope"] else "")
                            + (" (near MPC)" if m["near"] else "")
+                           + (" (targets)" if m["targets"] else "")
                            + (" per-seed" if m["seeds"] else ""))
     return out
 

@@ -162,3 +162,55 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     for suite, version in (("test", "v2"), ("stress", "v1")):
         with pytest.raises(ValueError, match="mpc_from"):
             near.mpc_from(tmp_path / "limits.json", suite, version)
+
+
+@pytest.mark.parametrize(("argv", "name"), [
+    (["--suites", "nope", "--experiments", "x"], "nope"),
+    (["--full-state", "nobody", "--experiments", "x"], "full_state"),
+    (["--experiments", "no-such-folder"], "experiments")])
+def test_sensor_targets_refuse_bad_input_in_one_line(tmp_path, argv, name):
+    import subprocess
+    import sys
+
+    out = tmp_path / "targets.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "sensor_targets.py"),
+                           "--out", str(out), *argv], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and name in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, monkeypatch):
+    import numpy as np
+
+    tables = _script()
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # it imports device_limits
+    spec = importlib.util.spec_from_file_location("sensor_targets",
+                                                  ROOT / "scripts" / "sensor_targets.py")
+    targets = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(targets)
+    rng = np.random.default_rng(0)
+    scores = {"rms_theta": rng.uniform(1.0, 2.0, (5, 40)), "failed": np.zeros((5, 40))}
+    full = targets.summary(scores)  # as the device-limits files hold it
+    law = {"rms_theta": 2.0 * scores["rms_theta"][:1], "failed": np.zeros((1, 40))}
+    near = {"rms_theta": 1.1 * scores["rms_theta"][:3], "failed": np.zeros((3, 40))}
+    verdict = targets.judge(near, full, law, "the law")
+    assert verdict["ratio_to_full_state"] == pytest.approx(1.1, rel=0.05)
+    assert verdict["within_15pct_of_full_state"] and verdict["no_more_failures"]
+    assert verdict["20pct_below_law"] and verdict["agent_below_law"]["probability"] > 0.9
+    far = {"rms_theta": 1.5 * scores["rms_theta"][:3], "failed": np.eye(3, 40)}
+    verdict_far = targets.judge(far, full, law, "the law")
+    assert not verdict_far["within_15pct_of_full_state"]
+    assert not verdict_far["no_more_failures"] and verdict_far["20pct_below_law"]
+    doc = {"name": "t", "command": "python scripts/sensor_targets.py", "full_state": "fs",
+           "within_full_state": 1.15, "below_law": 0.8, "metadata": {"commit": "abc",
+                                                                      "cpu_count": 2},
+           "suites": {"test": {"experiments": {
+               "near": {"seeds": [0, 1, 2], "sensor_noise": 0.0, **verdict},
+               "far": {"seeds": [0, 1, 2], "sensor_noise": 0.01, **verdict_far}}}}}
+    (tmp_path / "t.json").write_text(json.dumps(doc))
+    rows = tables.targets_table("t", tmp_path).splitlines()
+    assert "within 15 %" in rows[0] and "20 % lower" in rows[0]
+    assert rows[2].startswith("| test | near, 3 seeds |") and "| yes, yes |" in rows[2]
+    assert "far, noise σ 0.01, 3 seeds" in rows[3] and "| **no**, **no** |" in rows[3]
+    assert "3/120" in rows[3] and "the law:" in rows[3]
