@@ -114,16 +114,19 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
-@pytest.mark.parametrize(("argv", "name"), [
-    (["--suite", "nope", "--experiments", "x"], "nope"),
-    (["--mpc-from", "no-such-file.json", "--experiments", "x"], "mpc-from"),
-    (["--experiments", "no-such-folder"], "experiments")])
-def test_near_mpc_refuses_bad_input_in_one_line(tmp_path, argv, name):
+@pytest.mark.parametrize(("script", "argv", "name"), [
+    ("near_mpc.py", ["--suite", "nope", "--experiments", "x"], "nope"),
+    ("near_mpc.py", ["--mpc-from", "no-such-file.json", "--experiments", "x"], "mpc-from"),
+    ("near_mpc.py", ["--experiments", "no-such-folder"], "experiments"),
+    ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
+    ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
+    ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments")])
+def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
     import subprocess
     import sys
 
-    out = tmp_path / "near.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "near_mpc.py"),
+    out = tmp_path / "out.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
@@ -162,22 +165,6 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     for suite, version in (("test", "v2"), ("stress", "v1")):
         with pytest.raises(ValueError, match="mpc_from"):
             near.mpc_from(tmp_path / "limits.json", suite, version)
-
-
-@pytest.mark.parametrize(("argv", "name"), [
-    (["--suites", "nope", "--experiments", "x"], "nope"),
-    (["--full-state", "nobody", "--experiments", "x"], "full_state"),
-    (["--experiments", "no-such-folder"], "experiments")])
-def test_sensor_targets_refuse_bad_input_in_one_line(tmp_path, argv, name):
-    import subprocess
-    import sys
-
-    out = tmp_path / "targets.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "sensor_targets.py"),
-                           "--out", str(out), *argv], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 2 and name in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
 def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, monkeypatch):
