@@ -193,12 +193,24 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
             build_config(algo=algo, env="semi-active", seed=0, device="cpu",
                          timesteps=None, n_envs=None, quick=False, hyperparams_dir=tmp_path)
     # the memory variants taught by the MPC: the student is fed its stack of 8
-    for name in ("sensors-memory-imitation", "noisy-memory-imitation",
-                 "robust-memory-imitation"):
+    # (the -long ones taught as mpc-imitation-long: one ingredient changed, the rounds)
+    rounds = {v: build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                              timesteps=None, n_envs=None, quick=False,
+                              variant=v).imitation["rounds"]
+              for v in ("mpc-imitation", "mpc-imitation-long")}
+    for name, taught in [("sensors-memory-imitation", "mpc-imitation"),
+                         ("noisy-memory-imitation", "mpc-imitation"),
+                         ("robust-memory-imitation", "mpc-imitation"),
+                         ("sensors-memory-imitation-long", "mpc-imitation-long"),
+                         ("noisy-memory-imitation-long", "mpc-imitation-long")]:
         cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu",
                            timesteps=None, n_envs=None, quick=False, variant=name)
-        assert cfg.frame_stack == 8 and cfg.imitation["rounds"] == 3
+        assert cfg.frame_stack == 8 and cfg.imitation["rounds"] == rounds[taught]
         assert cfg.env_kwargs["observation"] == "sensors" and cfg.n_timesteps == 0
+        noisy = not name.startswith("sensors")
+        assert (cfg.env_kwargs.get("sensor_noise", 0.0), cfg.env_kwargs.get(
+            "observation_delay", 0)) == ((0.01, 1) if noisy else (0.0, 0))
+    assert rounds == {"mpc-imitation": 3, "mpc-imitation-long": 6}
 
 
 @pytest.mark.slow

@@ -98,20 +98,16 @@ train.py:
       mpc-imitation:   # taught by the MPC first: behaviour cloning, 2 DAgger rounds; no PPO
         imitation: &taught {rounds: 3, envs: 32, steps: 1000}
         n_timesteps: 0
-      sensors-memory-imitation:  # the sensors and the stack of 8, taught as mpc-imitation
+      sensors-memory-imitation: &sensor-taught  # the sensors, the stack of 8, as mpc-imitation
         frame_stack: 8
         imitation: *taught
         n_timesteps: 0
         env_kwargs: {observation: sensors}
       noisy-memory-imitation:    # the same with sensor noise 0.01 and one step of delay
-        frame_stack: 8
-        imitation: *taught
-        n_timesteps: 0
+        <<: *sensor-taught
         env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
       robust-memory-imitation:   # and the wings spread by ±10 % (the robust variant's env)
-        frame_stack: 8
-        imitation: *taught
-        n_timesteps: 0
+        <<: *sensor-taught
         env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1,
                      wing_uncertainty: 0.1}
       mpc-imitation-ppo:  # mpc-imitation, then 1M steps of PPO from the taught actor (worse)
@@ -120,8 +116,15 @@ train.py:
         learning_rate: !!float 1e-4
         policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
       mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
-        imitation: {rounds: 6, envs: 32, steps: 1000}
+        imitation: &taught-long {rounds: 6, envs: 32, steps: 1000}
         n_timesteps: 0
+      sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
+        <<: *sensor-taught
+        imitation: *taught-long
+      noisy-memory-imitation-long:    # noisy-memory-imitation, taught as mpc-imitation-long
+        <<: *sensor-taught
+        imitation: *taught-long
+        env_kwargs: {observation: sensors, sensor_noise: 0.01, observation_delay: 1}
       mpc-bc:          # ablation: behaviour cloning alone (the MPC's own episodes)
         imitation: {rounds: 1, envs: 32, steps: 1000}
         n_timesteps: 0
