@@ -17,7 +17,7 @@ from rliable import metrics
 
 from nes_env.evaluation.statistics import (
     BOOTSTRAP_REPS,
-    _seeded,
+    bootstrap_generator,
     improvement_probability,
     iqm_interval,
     performance_profile,
@@ -38,21 +38,21 @@ def main() -> None:
     reps = BOOTSTRAP_REPS
 
     def rliable_iqm():
-        with _seeded():
+        with bootstrap_generator():
             return rly.get_interval_estimates(
                 {"x": x}, lambda d: np.array([metrics.aggregate_iqm(d)]), task_bootstrap=True,
                 reps=reps, random_state=np.random.RandomState(0))[1]["x"][:, 0].tolist()
 
     def rliable_poi():
         stacked = np.stack([x, np.resize(y, x.shape)], axis=-1)
-        with _seeded():
+        with bootstrap_generator():
             return rly.get_interval_estimates(
                 {"x": stacked}, lambda d: np.array([probability_of_improvement(
                     d[..., 0], d[..., 1])]), task_bootstrap=True, reps=reps,
                 random_state=np.random.RandomState(0))[1]["x"][:, 0].tolist()
 
     def rliable_profile():
-        with _seeded():
+        with bootstrap_generator():
             band = rly.create_performance_profile({"x": -x, "y": -y}, -taus,
                                                   task_bootstrap=True, reps=reps)[1]
         return [band[k][0].tolist() + band[k][1].tolist() for k in ("x", "y")]

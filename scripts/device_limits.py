@@ -26,12 +26,13 @@ cores for test and stress (the MPC's 128 candidates × 30 steps per control step
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from results_file import begin_results, end_results
 
 from baselines import resolve_policy
 from baselines.clipped_optimal import ClippedOptimal
@@ -42,9 +43,9 @@ from nes_env.evaluation.evaluate import evaluate, evaluation_of
 from nes_env.evaluation.metrics import failure_rate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
-from nes_env.files import check_output, write_text
+from nes_env.files import check_output
 from nes_env.params import ParameterError
-from training.aggregate import run_metadata, score_matrices
+from training.aggregate import score_matrices
 from training.seeds import load_experiment, seed_dir
 
 BEST_PASSIVE = "optimized-passive"
@@ -70,15 +71,6 @@ def noisy_sensor_law() -> ClippedOptimal:
     the delay made for noise σ 0.01 and one step of delay (:data:`NOISY`)."""
     return ClippedOptimal({**mpc_placement(), "observation": "sensors", **NOISY},
                           name=NOISY_LABEL)
-
-
-def begin_results(script: str, out, argv=None) -> tuple[dict, float, dict]:
-    """A results file's head (its name; the command that writes it, without --overwrite),
-    the start time, and the metadata of the code that runs (taken now, at the start)."""
-    given = sys.argv[1:] if argv is None else argv
-    head = {"name": Path(out).stem, "command": f"python scripts/{script} "
-            + " ".join(a for a in given if a != "--overwrite")}
-    return head, time.perf_counter(), run_metadata()
 
 
 def experiment_seeds(folder) -> list[int]:
@@ -192,9 +184,7 @@ def main() -> int:
                   f"{row['captured_return']}", flush=True)
         print(f"{suite}: MPC {s['mpc_seconds']} s, oracle {s['oracle_seconds']} s; beaten "
               f"by: {s['beaten_by']}", flush=True)
-    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
-    print(f"wrote {out}")
+    end_results(doc, out, t0, metadata, args.overwrite)
     return 0 if not any(v for s in doc["suites"].values() for v in s["beaten_by"].values()) \
         else 1
 

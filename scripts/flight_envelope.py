@@ -30,7 +30,6 @@ results-envelope NAME all -->`` and draws ``docs/figures/NAME.png``.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
@@ -38,7 +37,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from device_limits import BEST_PASSIVE, KNOWS, begin_results, experiment_seeds
+from device_limits import BEST_PASSIVE, KNOWS, experiment_seeds
+from results_file import begin_results, end_results
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController, mpc_placement
@@ -54,7 +54,7 @@ from nes_env.evaluation.envelope import (
 )
 from nes_env.evaluation.evaluate import fly
 from nes_env.evaluation.suites import load_suite
-from nes_env.files import check_output, write_text
+from nes_env.files import check_output
 from nes_env.params import ParameterError, System, check_count, check_value
 from nes_env.tasks.config import EnvConfig
 from training.seeds import seed_dir
@@ -301,9 +301,7 @@ def main(argv=None) -> int:
         print(f"{row['label'][:60]:>60s}: envelope {row['envelope_speed']} m/s, first lost "
               f"{lost}", flush=True)
     print(f"seconds: {doc['seconds']}")
-    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
-    print(f"wrote {out}")
+    end_results(doc, out, t0, metadata, args.overwrite)
     return 0
 
 

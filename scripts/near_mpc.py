@@ -31,14 +31,15 @@ from scipy.stats import trim_mean
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from device_limits import KNOWS, begin_results, experiment_seeds
+from device_limits import KNOWS, experiment_seeds
+from results_file import begin_results, end_results
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.suites import load_suite
-from nes_env.files import check_output, write_text
+from nes_env.files import check_output
 from nes_env.params import ParameterError
 from training.seeds import seed_dir
 
@@ -114,15 +115,13 @@ def main() -> int:
                          "experiment": Path(folder).name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
-           "rows": rows, "metadata": {**metadata,
-                                      "wall_seconds": round(time.perf_counter() - t0, 1)}}
+           "rows": rows}
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "
               f"({doc['scenarios'][row['worst_index']]}), failures {row['failures']}",
               flush=True)
-    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
-    print(f"wrote {out}")
+    end_results(doc, out, t0, metadata, args.overwrite)
     return 0
 
 

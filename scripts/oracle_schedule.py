@@ -20,12 +20,13 @@ the best passive NES), each scenario's design, and how often a learned schedule 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from results_file import begin_results, end_results
 
 from baselines import resolve_policy
 from baselines.search import oracle_schedule
@@ -35,9 +36,9 @@ from nes_env.evaluation.metrics import failure_rate
 from nes_env.evaluation.rollouts import passive_rollouts
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
-from nes_env.files import check_output, write_text
+from nes_env.files import check_output
 from nes_env.params import ParameterError
-from training.aggregate import AGGREGATE_SUITES, run_metadata, score_matrices
+from training.aggregate import AGGREGATE_SUITES, score_matrices
 from training.report import baseline_evaluation
 from training.seeds import load_experiment, seed_dir
 
@@ -122,10 +123,8 @@ def main() -> int:
         load_suite(suite)
     for folder in args.experiments:
         checked_experiment(folder)
-    t0 = time.perf_counter()
-    metadata = run_metadata()  # the commit whose code runs
-    doc = {"name": Path(out).stem, "label": LABEL, "knows": KNOWS,
-           "command": "python scripts/oracle_schedule.py " + " ".join(sys.argv[1:]),
+    head, t0, metadata = begin_results("oracle_schedule.py", out)
+    doc = {**head, "label": LABEL, "knows": KNOWS,
            "placement": BEST_PASSIVE, "suites": {}}
     for suite in suites:
         doc["suites"][suite] = suite_oracle(suite, args.experiments)
@@ -135,9 +134,7 @@ def main() -> int:
               f"{s['oracle']['failure_rate']['failures']}/{s['episodes']}, beaten by a "
               f"learned schedule: {s['beaten_by_learned']} ({s['search_seconds']} s)",
               flush=True)
-    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
-    print(f"wrote {out}")
+    end_results(doc, out, t0, metadata, args.overwrite)
     return 0 if not any(v for s in doc["suites"].values()
                         for v in s["beaten_by_learned"].values()) else 1
 

@@ -33,14 +33,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from device_limits import NOISY, NOISY_LABEL, begin_results, noisy_sensor_law
+from device_limits import NOISY, NOISY_LABEL, noisy_sensor_law
+from results_file import begin_results, end_results
 
 from baselines import resolve_policy
 from nes_env.cli.parsing import run_reporting
@@ -48,7 +48,7 @@ from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.metrics import failure_rate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
-from nes_env.files import check_output, write_text
+from nes_env.files import check_output
 from nes_env.params import ParameterError
 from training.aggregate import score_matrices
 from training.seeds import load_experiment, seed_dir
@@ -177,9 +177,7 @@ def main() -> int:
                   f"{a['failure_rate']['failures']}/{a['failure_rate']['n']} against "
                   f"{verdict['full_state']['failure_rate']['failures']}/"
                   f"{verdict['full_state']['failure_rate']['n']}", flush=True)
-    doc["metadata"] = {**metadata, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    write_text(out, json.dumps(doc, indent=1) + "\n", overwrite=args.overwrite)
-    print(f"wrote {out}")
+    end_results(doc, out, t0, metadata, args.overwrite)
     return 0
 
 

@@ -90,14 +90,14 @@ def test_the_intervals_are_rliables_bit_for_bit():
     per-resample overhead: the same intervals to the last bit, from rliable itself."""
     from rliable import library as rly
 
-    from nes_env.evaluation.statistics import _seeded
+    from nes_env.evaluation.statistics import bootstrap_generator
 
     rng = np.random.default_rng(5)
     for shape in ((1, 24), (3, 24), (5, 7)):
         x = rng.random(shape) ** 2
         x[0, :3] = x[0, 0]  # ties
         y = rng.random((1, shape[1]))
-        with _seeded():
+        with bootstrap_generator():
             _, ci = rly.get_interval_estimates(
                 {"x": x}, lambda d: np.array([rliable_metrics.aggregate_iqm(d)]),
                 task_bootstrap=True, reps=300, random_state=np.random.RandomState(0))
@@ -105,7 +105,7 @@ def test_the_intervals_are_rliables_bit_for_bit():
         assert (ours["iqm"], ours["low"], ours["high"]) == (
             stats.trim_mean(x, 0.25, axis=None), ci["x"][0, 0], ci["x"][1, 0])
         stacked = np.stack([x, np.resize(y, x.shape)], axis=-1)
-        with _seeded():
+        with bootstrap_generator():
             _, ci = rly.get_interval_estimates(
                 {"x": stacked}, lambda d: np.array([probability_of_improvement(
                     d[..., 0], d[..., 1])]), task_bootstrap=True, reps=200,
@@ -113,7 +113,7 @@ def test_the_intervals_are_rliables_bit_for_bit():
         p = improvement_probability(x, y, reps=200)
         assert (p["low"], p["high"]) == (ci["x"][0, 0], ci["x"][1, 0])
         taus = np.linspace(0.0, 1.0, 9)
-        with _seeded():
+        with bootstrap_generator():
             point, band = rly.create_performance_profile({"x": -x, "y": -y}, -taus,
                                                          task_bootstrap=True, reps=150)
         profile = performance_profile({"x": x, "y": y}, taus, reps=150)

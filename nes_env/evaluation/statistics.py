@@ -18,8 +18,9 @@ report; ``tests/test_statistics.py`` checks the intervals against rliable's to t
 - :func:`performance_profile`: the fraction of runs × scenarios whose score is below each
   threshold (lower is better, as for RMS pitch), with a band.
 
-``rliable`` needs ``arch``, which does not import with pandas ≥ 3: the ``train`` extra pins
-``pandas<3``.
+Nothing here imports rliable: it is needed only by that test and by
+``benchmarks/bench_statistics.py`` (the ``test`` extra). :func:`bootstrap_generator` is the
+seeded global generator, for a caller that draws rliable's own intervals to compare.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["BOOTSTRAP_REPS", "BOOTSTRAP_SEED", "improvement_probability", "iqm",
+__all__ = ["BOOTSTRAP_REPS", "BOOTSTRAP_SEED", "bootstrap_generator",
+           "improvement_probability", "iqm",
            "iqm_interval", "mean_interval", "performance_profile",
            "probability_of_improvement"]
 
@@ -47,7 +49,7 @@ def _scores(x) -> np.ndarray:
 
 
 @contextmanager
-def _seeded():
+def bootstrap_generator():
     """numpy's global generator seeded with :data:`BOOTSTRAP_SEED`, then restored:
     rliable's stratified bootstrap draws its indices from it (its ``random_state`` only
     reaches arch's own draws)."""
@@ -89,7 +91,7 @@ def _percentile_interval(values: np.ndarray, size: float = 0.95) -> tuple[np.nda
 
 
 def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
-    with _seeded():
+    with bootstrap_generator():
         low, high = _percentile_interval(_replicates(data, func, reps))
     return float(np.atleast_1d(func(data))[0]), float(low[0]), float(high[0])
 
@@ -165,7 +167,7 @@ def performance_profile(scores: dict[str, np.ndarray], thresholds: Sequence[floa
         return np.mean(d.reshape(-1)[None, :] > negated_taus[:, None], axis=1)
 
     point, band = {}, {}
-    with _seeded():
+    with bootstrap_generator():
         for k, v in scores.items():
             negated = -_scores(v)
             point[k] = fractions(negated)
