@@ -143,6 +143,18 @@ for a in acts:
 print({n} / (time.perf_counter() - t0))
 """
 
+# a small vector env (what SB3 trains with): the Python around each batch step shows here
+_VECTOR_ENV = """
+import time
+import gymnasium as gym, numpy as np, nes_env
+venv = gym.make_vec({env_id!r}, num_envs={num_envs}); venv.reset(seed=0)
+acts = np.random.default_rng(0).uniform(-1, 1, (8, *venv.action_space.shape)).astype("f4")
+for k in range(200): venv.step(acts[k % 8])
+t0 = time.perf_counter()
+for k in range({n}): venv.step(acts[k % 8])
+print({num_envs} * {n} / (time.perf_counter() - t0))
+"""
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -171,10 +183,13 @@ def main() -> None:
           f"{quiet['reset, Dryden [us]'] / quiet['reset, calm [us]']:.2f}, von Karman "
           f"{quiet['reset, von Karman [us]'] / quiet['reset, calm [us]']:.2f}")
     if args.baseline_tree:
-        for label, env_id, kwargs in ((V1, V1, {}), (V0, V0, {}),
-                                      (f"{V1} out of lab", V1, OUT_OF_LAB)):
-            here, there = alternating(args.baseline_tree, _SINGLE_ENV.format(
-                env_id=env_id, kwargs=kwargs, n=20_000), 3 if args.quick else 5)
+        snippets = [(label, _SINGLE_ENV.format(env_id=env_id, kwargs=kwargs, n=20_000))
+                    for label, env_id, kwargs in ((V1, V1, {}), (V0, V0, {}),
+                                                  (f"{V1} out of lab", V1, OUT_OF_LAB))]
+        snippets.append((f"{V1} vector env, 8 envs", _VECTOR_ENV.format(
+            env_id=V1, num_envs=8, n=5_000)))
+        for label, snippet in snippets:
+            here, there = alternating(args.baseline_tree, snippet, 3 if args.quick else 5)
             print(f"{label}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
                   f"(median of alternating rounds): ratio {here / there:.3f}")
 

@@ -10,7 +10,8 @@ slower than on one. So:
   :data:`STEPS_PER_THREAD` RK4 steps of work a thread, ~0.3 ms), never more threads than
   rows, at most the configured number;
 - the number is the user's to set: :func:`set_num_threads` (or the environment variable
-  ``NES_ENV_NUM_THREADS``), by default all of numba's (``NUMBA_NUM_THREADS``, the cores);
+  ``NES_ENV_NUM_THREADS``, read once, when a kernel first asks), by default all of
+  numba's (``NUMBA_NUM_THREADS``, the cores);
 - waiting threads sleep instead of spinning: ``OMP_WAIT_POLICY=PASSIVE`` is set for
   numba's OpenMP layer unless the user set it (importing ``nes_env`` sets it before numba
   starts its threads).
@@ -19,6 +20,7 @@ slower than on one. So:
 from __future__ import annotations
 
 import os
+import threading
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba loads its OpenMP layer
 
@@ -34,17 +36,31 @@ __all__ = ["STEPS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_fo
 STEPS_PER_THREAD = 1280
 
 _num_threads: int | None = None
+# the count this module last gave numba, per Python thread (numba's is thread-local): asking
+# numba (``numba.get_num_threads``) costs ~4 µs a call from Python, a step of a small batch
+# a few more; the count is only ever nes_env's to set before its own kernels
+_numba_count = threading.local()
+_UNREAD = -1
+_environment: int | None = _UNREAD  # NES_ENV_NUM_THREADS, once read (None: not set)
 
 
 def _from_environment() -> int | None:
+    """``NES_ENV_NUM_THREADS``, read on the first call only: a lookup of a missing key in
+    ``os.environ`` costs microseconds, and every batch step asks (as numba reads its own
+    ``NUMBA_NUM_THREADS`` once, at start)."""
+    global _environment
+    if _environment != _UNREAD:
+        return _environment
     text = os.environ.get("NES_ENV_NUM_THREADS")
     if not text:
+        _environment = None
         return None
     try:
         n = int(text)
     except ValueError:
         raise ParameterError("NES_ENV_NUM_THREADS", text, "an integer ≥ 1") from None
-    return max(1, min(n, numba.config.NUMBA_NUM_THREADS))
+    _environment = max(1, min(n, numba.config.NUMBA_NUM_THREADS))
+    return _environment
 
 
 def set_num_threads(n: int | None) -> None:
@@ -68,6 +84,8 @@ def threads_for(rows: int, steps_per_row: int) -> int:
     """Threads for a batch of ``rows`` of ``steps_per_row`` RK4 steps each (and sets
     numba's count for the next parallel call)."""
     n = max(1, min(get_num_threads(), rows, rows * steps_per_row // STEPS_PER_THREAD))
-    if numba.get_num_threads() != n:
+    if getattr(_numba_count, "n", None) != n:
         numba.set_num_threads(n)
+        _numba_count.n = n
     return n
+

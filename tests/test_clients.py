@@ -249,3 +249,38 @@ def test_the_thread_count_is_the_users_to_set():
         ne.set_num_threads(None)
     with pytest.raises(ValueError, match="num_threads"):
         ne.set_num_threads(0)
+
+
+def test_each_batch_sets_numbas_count_in_the_thread_that_runs_it():
+    """threads_for remembers what it gave numba per Python thread (numba's count is
+    thread-local) and sets it again only when a batch needs another count."""
+    import threading
+
+    import numba
+
+    import nes_env as ne
+    from nes_env.threads import threads_for
+
+    big = min(ne.get_num_threads(), 4096)
+    assert threads_for(1, 10) == 1 and numba.get_num_threads() == 1
+    assert threads_for(4096, 1000) == big and numba.get_num_threads() == big
+    seen = []
+    worker = threading.Thread(target=lambda: seen.append(
+        (threads_for(1, 10), numba.get_num_threads())))
+    worker.start()
+    worker.join()
+    assert seen == [(1, 1)] and numba.get_num_threads() == big  # this thread's is untouched
+    assert threads_for(2, 10) == 1 and numba.get_num_threads() == 1
+
+
+@pytest.mark.parametrize("value, expect", [("1", "1"), ("x", "NES_ENV_NUM_THREADS = 'x'")])
+def test_the_thread_count_from_the_environment(value, expect):
+    import os
+    import subprocess
+    import sys
+
+    code = ("import nes_env\ntry:\n    print(nes_env.get_num_threads())\n"
+            "except ValueError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "NES_ENV_NUM_THREADS": value}, check=True)
+    assert out.stdout.strip().splitlines()[-1].startswith(expect)
