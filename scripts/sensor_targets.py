@@ -12,8 +12,10 @@ sets it beside two references:
 - the full-state agent of the same recipe (``--full-state``, default the MPC-taught
   default run's five seeds), as the device's limits files scored it
   (``scripts/device_limits.py``: ``results/device-limits.json`` for test and stress,
-  ``results/device-limits-large.json`` for test-large): the sensor agent's IQM RMS θ
-  should be within 15 % of its IQM, with no higher failure rate;
+  ``results/device-limits-large.json`` for test-large), or, given a results file of a
+  full-state agent's ``train.py --seeds`` (e.g. ``results/ppo-mpc-imitation-long-3seeds.json``,
+  the longer recipe's), as its report scored it on the suites it has: the sensor agent's
+  IQM RMS θ should be within 15 % of its IQM, with no higher failure rate;
 - clipped-optimal control on the same sensors (a Kalman filter of the accelerometers and
   the NES transducer, an LQR force clipped to the device), flown here on the same
   scenarios: the sensor agent's IQM RMS θ should be at least 20 % lower. A run trained
@@ -100,6 +102,31 @@ def full_state_row(suite: str, full_state: str) -> dict:
             "failure_rate": row["failure_rate"], "suite_version": doc["suite_version"]}
 
 
+def full_state_reference(suite: str, full_state: str) -> dict:
+    """The full-state agent on ``suite``: its row of the device-limits file, or, for a
+    results file of ``train.py --seeds`` (``results/*.json``), its seeds as that run's
+    report scored them (the same evaluation, the same scenarios)."""
+    if not full_state.endswith(".json"):
+        return full_state_row(suite, full_state)
+    valid = ("a learned row of the device-limits files, or a results file of train.py "
+             "--seeds of a full-state agent of the semi-active task")
+    try:
+        agg = json.loads(Path(full_state).read_text())["aggregate"]
+        cfg = agg["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ParameterError("full_state", full_state, valid) from None
+    if cfg.get("env") != "semi-active" or (cfg.get("env_kwargs") or {}).get(
+            "observation", "state") != "state":
+        raise ParameterError("full_state", full_state, valid)
+    if suite not in agg["suites"]:
+        raise ParameterError("suite", suite, f"a suite of {Path(full_state).name}: "
+                             + ", ".join(agg["suites"]))
+    s = agg["suites"][suite]
+    rl = s["policies"]["rl"]
+    return {"runs": rl["runs"], "rms_theta": rl["rms_theta"],
+            "failure_rate": rl["failure_rate"], "suite_version": s["suite_version"]}
+
+
 def summary(m: dict) -> dict:
     """Runs, IQM RMS θ (interval) and failure rate (Clopper–Pearson) of score matrices."""
     fails = np.asarray(m["failed"], dtype=bool)
@@ -129,7 +156,8 @@ def main() -> int:
     p.add_argument("--experiments", nargs="+", required=True,
                    help="train.py --seeds experiment folders of sensor agents")
     p.add_argument("--full-state", default=FULL_STATE,
-                   help="the full-state agent's row in the device-limits files")
+                   help="the full-state agent: its row in the device-limits files, or a "
+                   "results file of its train.py --seeds (results/*.json)")
     p.add_argument("--suites", default="test,stress,test-large")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
@@ -140,7 +168,7 @@ def main() -> int:
             raise ParameterError("suites", suite, "a comma-separated list of "
                                  + ", ".join(LIMITS))
         load_suite(suite)
-        full_state_row(suite, args.full_state)
+        full_state_reference(suite, args.full_state)
     experiments = {folder: sensor_experiment(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("sensor_targets.py", out)
     doc = {**head, "full_state": args.full_state, "within_full_state": WITHIN_FULL,
@@ -148,10 +176,11 @@ def main() -> int:
     for suite in suites:
         scenarios, version = load_suite(suite)
         names = [sc.name for sc in scenarios]
-        full = full_state_row(suite, args.full_state)
+        full = full_state_reference(suite, args.full_state)
         if full["suite_version"] != version:
+            source = args.full_state if args.full_state.endswith(".json") else LIMITS[suite]
             raise ParameterError("suite", suite, f"version {full['suite_version']} in "
-                                 f"{LIMITS[suite].name}, as the shipped suites (v{version})")
+                                 f"{Path(source).name}, as the shipped suites (v{version})")
         # the laws on the same sensors, flown in the conditions the device's limits fly them
         laws = {False: ("clipped-optimal-sensors",
                         evaluate(resolve_policy("clipped-optimal-sensors"), suite)),

@@ -120,11 +120,20 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--experiments", "no-such-folder"], "experiments"),
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
-    ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments")])
+    ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
+    # a results file as the full-state reference: a seeds report of a full-state agent,
+    # with the suites asked for (a seeds report has test-large and stress, not test)
+    ("sensor_targets.py", ["--full-state", "results/device-limits.json", "--experiments",
+                           "x"], "full_state"),
+    ("sensor_targets.py", ["--full-state", "results/ppo-sensors-memory-imitation-3seeds.json",
+                           "--experiments", "x"], "full_state"),
+    ("sensor_targets.py", ["--full-state", "results/ppo-mpc-imitation-long-3seeds.json",
+                           "--experiments", "x"], "suite = 'test'")])
 def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
     import subprocess
     import sys
 
+    argv = [str(ROOT / a) if a.startswith("results/") else a for a in argv]
     out = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
