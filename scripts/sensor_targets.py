@@ -167,8 +167,11 @@ def main() -> int:
         if suite not in LIMITS:
             raise ParameterError("suites", suite, "a comma-separated list of "
                                  + ", ".join(LIMITS))
-        load_suite(suite)
-        full_state_reference(suite, args.full_state)
+        version = load_suite(suite)[1]
+        if full_state_reference(suite, args.full_state)["suite_version"] != version:
+            source = args.full_state if args.full_state.endswith(".json") else LIMITS[suite]
+            raise ParameterError("suite", suite, f"a suite scored at version {version} in "
+                                 f"{Path(source).name}, as the shipped suites")
     experiments = {folder: sensor_experiment(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("sensor_targets.py", out)
     doc = {**head, "full_state": args.full_state, "within_full_state": WITHIN_FULL,
@@ -176,11 +179,7 @@ def main() -> int:
     for suite in suites:
         scenarios, version = load_suite(suite)
         names = [sc.name for sc in scenarios]
-        full = full_state_reference(suite, args.full_state)
-        if full["suite_version"] != version:
-            source = args.full_state if args.full_state.endswith(".json") else LIMITS[suite]
-            raise ParameterError("suite", suite, f"version {full['suite_version']} in "
-                                 f"{Path(source).name}, as the shipped suites (v{version})")
+        full = full_state_reference(suite, args.full_state)  # its version checked above
         # the laws on the same sensors, flown in the conditions the device's limits fly them
         laws = {False: ("clipped-optimal-sensors",
                         evaluate(resolve_policy("clipped-optimal-sensors"), suite)),

@@ -128,12 +128,18 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("sensor_targets.py", ["--full-state", "results/ppo-sensors-memory-imitation-3seeds.json",
                            "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--full-state", "results/ppo-mpc-imitation-long-3seeds.json",
-                           "--experiments", "x"], "suite = 'test'")])
+                           "--experiments", "x"], "suite = 'test'"),
+    ("sensor_targets.py", ["--full-state", "{old}", "--suites", "stress", "--experiments",
+                           "x"], "suite = 'stress'")])  # scored on another suite version
 def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
     import subprocess
     import sys
 
-    argv = [str(ROOT / a) if a.startswith("results/") else a for a in argv]
+    doc = json.loads((ROOT / "results" / "ppo-mpc-imitation-long-3seeds.json").read_text())
+    doc["aggregate"]["suites"]["stress"]["suite_version"] = 0
+    (tmp_path / "old.json").write_text(json.dumps(doc))
+    argv = [str(ROOT / a) if a.startswith("results/") else a.format(old=tmp_path / "old.json")
+            for a in argv]
     out = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
