@@ -19,6 +19,7 @@ slower than on one. So:
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 
@@ -40,27 +41,21 @@ _num_threads: int | None = None
 # numba (``numba.get_num_threads``) costs ~4 µs a call from Python, a step of a small batch
 # a few more; the count is only ever nes_env's to set before its own kernels
 _numba_count = threading.local()
-_UNREAD = -1
-_environment: int | None = _UNREAD  # NES_ENV_NUM_THREADS, once read (None: not set)
 
 
+@functools.cache
 def _from_environment() -> int | None:
     """``NES_ENV_NUM_THREADS``, read on the first call only: a lookup of a missing key in
     ``os.environ`` costs microseconds, and every batch step asks (as numba reads its own
-    ``NUMBA_NUM_THREADS`` once, at start)."""
-    global _environment
-    if _environment != _UNREAD:
-        return _environment
+    ``NUMBA_NUM_THREADS`` once, at start). A bad value raises on every call."""
     text = os.environ.get("NES_ENV_NUM_THREADS")
     if not text:
-        _environment = None
         return None
     try:
         n = int(text)
     except ValueError:
         raise ParameterError("NES_ENV_NUM_THREADS", text, "an integer ≥ 1") from None
-    _environment = max(1, min(n, numba.config.NUMBA_NUM_THREADS))
-    return _environment
+    return max(1, min(n, numba.config.NUMBA_NUM_THREADS))
 
 
 def set_num_threads(n: int | None) -> None:

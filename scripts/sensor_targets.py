@@ -107,7 +107,7 @@ def full_state_reference(suite: str, full_state: str) -> dict:
     results file of ``train.py --seeds`` (``results/*.json``), its seeds as that run's
     report scored them (the same evaluation, the same scenarios)."""
     if not full_state.endswith(".json"):
-        return full_state_row(suite, full_state)
+        return {**full_state_row(suite, full_state), "source": LIMITS[suite].name}
     valid = ("a learned row of the device-limits files, or a results file of train.py "
              "--seeds of a full-state agent of the semi-active task")
     try:
@@ -124,7 +124,8 @@ def full_state_reference(suite: str, full_state: str) -> dict:
     s = agg["suites"][suite]
     rl = s["policies"]["rl"]
     return {"runs": rl["runs"], "rms_theta": rl["rms_theta"],
-            "failure_rate": rl["failure_rate"], "suite_version": s["suite_version"]}
+            "failure_rate": rl["failure_rate"], "suite_version": s["suite_version"],
+            "source": Path(full_state).name}
 
 
 def summary(m: dict) -> dict:
@@ -168,10 +169,10 @@ def main() -> int:
             raise ParameterError("suites", suite, "a comma-separated list of "
                                  + ", ".join(LIMITS))
         version = load_suite(suite)[1]
-        if full_state_reference(suite, args.full_state)["suite_version"] != version:
-            source = args.full_state if args.full_state.endswith(".json") else LIMITS[suite]
+        full = full_state_reference(suite, args.full_state)
+        if full["suite_version"] != version:
             raise ParameterError("suite", suite, f"a suite scored at version {version} in "
-                                 f"{Path(source).name}, as the shipped suites")
+                                 f"{full['source']}, as the shipped suites")
     experiments = {folder: sensor_experiment(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("sensor_targets.py", out)
     doc = {**head, "full_state": args.full_state, "within_full_state": WITHIN_FULL,
