@@ -1,6 +1,8 @@
 """Imitation of the MPC before RL: the student's fixed input scaling, the DAgger rounds
 (reproducible, the student flying from round 1), and train.py's checks of the variant."""
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -211,6 +213,14 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
         assert (cfg.env_kwargs.get("sensor_noise", 0.0), cfg.env_kwargs.get(
             "observation_delay", 0)) == ((0.01, 1) if noisy else (0.0, 0))
     assert rounds == {"mpc-imitation": 3, "mpc-imitation-long": 6}
+    # the network-size ablation: mpc-imitation-long but for the actor's width
+    long, wide = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                               timesteps=None, n_envs=None, quick=False, variant=v)
+                  for v in ("mpc-imitation-long", "mpc-imitation-long-wide"))
+    wide_kwargs, long_kwargs = (c.algo_kwargs.pop("policy_kwargs") for c in (wide, long))
+    assert wide_kwargs == {**long_kwargs, "net_arch": {"pi": [256, 256], "vf": [64, 64]}}
+    assert long_kwargs["net_arch"]["pi"] == [64, 64]
+    assert replace(wide, variant=long.variant) == long
 
 
 @pytest.mark.slow

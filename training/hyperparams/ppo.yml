@@ -118,6 +118,10 @@ train.py:
       mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
         imitation: &taught-long {rounds: 6, envs: 32, steps: 1000}
         n_timesteps: 0
+      mpc-imitation-long-wide:  # mpc-imitation-long, the actor 256 x 256 (network size alone)
+        imitation: *taught-long
+        n_timesteps: 0
+        policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
