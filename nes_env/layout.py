@@ -13,7 +13,7 @@ freezes as compile-time constants (``info[INFO.at.reward_pitch]``).
 from __future__ import annotations
 
 from collections import namedtuple
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +89,22 @@ class Layout:
             rows = rows[index]
         return {f.name: rows[:, self._slices[f.name]].copy() if f.size > 1
                 else rows[:, self._slices[f.name].start].copy() for f in self.fields}
+
+    def dict_writer(self) -> Callable[[dict, Sequence[float]], None]:
+        """``write(d, values)``: ``d[name] = values[i]`` for every field, as one unpacking
+        assignment (``values``: a vector's ``tolist()``; every field of size 1).
+
+        Generated once, as ``namedtuple`` generates its class: a hot path that writes a
+        vector's values into a dict (the single env's ``info``, every step) does no Python
+        loop and builds no pairs, ~2x faster than ``d.update(zip(names, values))``."""
+        if any(f.size != 1 for f in self.fields):
+            raise ValueError(f"layout {self.name}: dict_writer needs fields of size 1")
+        targets = "".join(f"d[{name!r}], " for name in self.names)
+        namespace: dict = {}
+        exec(f"def write(d, values):\n    {targets}= values\n", namespace)  # noqa: S102
+        write = namespace["write"]
+        write.__qualname__ = write.__name__ = f"write_{self.name}"
+        return write
 
     def pack(self, out: np.ndarray | None = None, **values) -> np.ndarray:
         """A vector with the named fields set (others zero, or left as in ``out``)."""

@@ -326,3 +326,19 @@ def test_step_info_holds_every_value_once_in_its_order():
     assert list(info) == [*INFO.names, "time", "speed", "flutter_speed", "terminated_by"]
     assert info["time"] == pytest.approx(0.01) and info["terminated_by"] == ""
     assert info["energy_wing"] == env.unwrapped._info[INFO.slice("energy_wing")][0]
+    # every key from its own slot of the kernel's vector
+    assert [info[name] for name in INFO.names] == env.unwrapped._info.tolist()
+
+
+def test_layout_dict_writer_stores_each_value_under_its_name():
+    from nes_env.layout import Field, Layout
+
+    layout = Layout("probe", [Field("a"), Field("b"), Field("c")])
+    d = {"c": None, "first": 1, "a": None, "b": None}
+    layout.dict_writer()(d, [0.5, -1.0, 2.0])
+    assert d == {"c": 2.0, "first": 1, "a": 0.5, "b": -1.0}
+    assert list(d) == ["c", "first", "a", "b"]  # keys in place: the template's order kept
+    with pytest.raises(ValueError, match="too many values|not enough values"):
+        layout.dict_writer()(d, [0.5, -1.0])
+    with pytest.raises(ValueError, match="fields of size 1"):
+        Layout("vector", [Field("x", size=2)]).dict_writer()

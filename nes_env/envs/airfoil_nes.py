@@ -40,6 +40,9 @@ from .common import (
 
 __all__ = ["AirfoilNESEnv", "semi_active_spaces"]
 
+_WRITE_INFO = INFO.dict_writer()  # a step's kernel values into its info dict
+_FLOAT32 = np.dtype(np.float32)
+
 
 def semi_active_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
     """(action space, observation space) of one semi-active env."""
@@ -251,7 +254,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         if type(action) is not np.ndarray or action.dtype.char not in "fd" \
                 or action.shape != self._shape:
             action = checked_action(action, self._shape)
-        obs = np.empty(self._obs_shape, dtype=np.float32)
+        obs = np.empty(self._obs_shape, _FLOAT32)  # (positional: no keyword parsing)
         gust = self._disturbance.samples(self._steps) if self._windy else self._no_gust
         self._steps += 1
         if self._sensing:  # noise and delay in the same compiled call
@@ -271,9 +274,9 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
 
     def _step_info(self, status: int) -> dict[str, Any]:
         # a copy of the episode's template (every key in place: no resizing), the kernel's
-        # values in one C-level update
+        # values stored by one unpacking assignment
         info = self._info_template.copy()
-        info.update(zip(INFO.names, self._info.tolist(), strict=False))  # both INFO's
+        _WRITE_INFO(info, self._info.tolist())
         info["time"] = self._steps * self._control_dt
         info["terminated_by"] = STATUS[status]
         return info
