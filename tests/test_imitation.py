@@ -213,6 +213,13 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
         assert (cfg.env_kwargs.get("sensor_noise", 0.0), cfg.env_kwargs.get(
             "observation_delay", 0)) == ((0.01, 1) if noisy else (0.0, 0))
     assert rounds == {"mpc-imitation": 3, "mpc-imitation-long": 6}
+    # the memory-depth ablation: sensors-memory-imitation-long but for the stack's length
+    eight, sixteen = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                   timesteps=None, n_envs=None, quick=False, variant=v)
+                      for v in ("sensors-memory-imitation-long",
+                                "sensors-memory16-imitation-long"))
+    assert (eight.frame_stack, sixteen.frame_stack) == (8, 16)
+    assert replace(sixteen, variant=eight.variant, frame_stack=8) == eight
     # the network-size ablation: mpc-imitation-long but for the actor's width
     long, wide = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                timesteps=None, n_envs=None, quick=False, variant=v)

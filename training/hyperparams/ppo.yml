@@ -125,6 +125,10 @@ train.py:
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
+      sensors-memory16-imitation-long:  # sensors-memory-imitation-long, the last 16 (160 ms)
+        <<: *sensor-taught
+        frame_stack: 16
+        imitation: *taught-long
       noisy-memory-imitation-long:    # noisy-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
