@@ -101,7 +101,7 @@ class Layout:
             raise ValueError(f"layout {self.name}: dict_writer needs fields of size 1")
         targets = "".join(f"d[{name!r}], " for name in self.names)
         namespace: dict = {}
-        exec(f"def write(d, values):\n    {targets}= values\n", namespace)  # noqa: S102
+        exec(f"def write(d, values):\n    {targets}= values\n", namespace)
         write = namespace["write"]
         write.__qualname__ = write.__name__ = f"write_{self.name}"
         return write

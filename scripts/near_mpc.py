@@ -13,6 +13,13 @@ the episode) with the MPC's on the same scenario: the ratio, how many scenarios 
 2× of it, the median and the worst ratio, per seed. ``--mpc-from
 results/device-limits-large.json`` takes the MPC's scores from a ``device_limits.py`` run
 of the same suite instead of flying it again (half an hour of MPC on ``test-large``).
+``--rows-from results/near-mpc-large.json`` sets the learned rows of an earlier run of this
+script (same suite and version, same MPC scores) beside the new ones without flying them
+again (their MPC is then this run's, unless ``--mpc-from`` is given). With more than one
+experiment, each is summarised over its seeds × scenarios (IQM RMS θ with its stratified
+bootstrap interval) and set against the first one (the first ``--rows-from`` file's, else
+the first named; P(lower RMS θ), rliable's probability of improvement, with its interval):
+what one ingredient of a recipe bought.
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -38,6 +45,7 @@ from baselines import resolve_policy
 from baselines.mpc import MPCController
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
+from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output
 from nes_env.params import ParameterError
@@ -69,6 +77,41 @@ def mpc_from(path: Path, suite: str, version: str) -> dict:
                              f"{version}") from None
 
 
+def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
+    """(the MPC's scores, the learned rows) of an earlier near_mpc.py file of this suite."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        if doc["suite"] != suite or doc["suite_version"] != version:
+            raise KeyError("suite")
+        mpc = next(r for r in doc["rows"] if r["label"] == "mpc")
+        return ({key: mpc[key] for key in ("rms_theta", "return", "failed")},
+                [r for r in doc["rows"] if "experiment" in r])
+    except (OSError, ValueError, KeyError, StopIteration, TypeError):
+        raise ParameterError("rows_from", str(path), f"a near_mpc.py results file of {suite} "
+                             f"version {version}") from None
+
+
+def experiment_summaries(rows: list[dict]) -> list[dict]:
+    """Each experiment over its seeds × scenarios, and against the first experiment."""
+    groups: dict[str, list[dict]] = {}
+    for row in rows:
+        if "experiment" in row:
+            groups.setdefault(row["experiment"], []).append(row)
+    out, first = [], None
+    for name, seeds in groups.items():
+        rms = np.array([r["rms_theta"] for r in seeds])  # (seeds, scenarios)
+        entry = {"experiment": name, "seeds": [r["seed"] for r in seeds],
+                 "within": [r["within"] for r in seeds], "n": seeds[0]["n"],
+                 "rms_theta": iqm_interval(rms)}
+        if first is None:
+            first = (name, rms)
+        else:
+            entry["vs_first"] = {"experiment": first[0],
+                                 **improvement_probability(rms, first[1])}
+        out.append(entry)
+    return out if len(out) > 1 else []
+
+
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
     """One flown policy (one seed, one law) against the MPC, scenario by scenario."""
     ratio = np.asarray(m["rms_theta"]) / np.maximum(np.asarray(mpc["rms_theta"]), 1e-12)
@@ -89,24 +132,38 @@ def main() -> int:
     p.add_argument("--mpc-from", type=Path, default=None,
                    help="a device_limits.py results file with this suite: its MPC's scores "
                         "per scenario, instead of flying the MPC again")
+    p.add_argument("--rows-from", type=Path, nargs="+", default=[],
+                   help="earlier near_mpc.py results files of this suite: their learned rows "
+                        "set beside the new ones, not flown again")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
-    if args.mpc_from is not None:
-        mpc_from(args.mpc_from, args.suite, version)
+    known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
+    earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
+    if known is None and earlier:
+        known = earlier[0][0]
+    flown = {Path(folder).name for folder in args.experiments}
+    for path, (their_mpc, learned) in zip(args.rows_from, earlier, strict=True):
+        if their_mpc != known:  # their ratios are to another MPC's scores
+            raise ParameterError("rows_from", str(path), "a file whose MPC scores are "
+                                 "those of --mpc-from (or of the first --rows-from file)")
+        if flown & {row["experiment"] for row in learned}:
+            raise ParameterError("rows_from", str(path), "a file without the experiments "
+                                 "flown now (--experiments)")
     seeds = {folder: experiment_seeds(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("near_mpc.py", out)
     t_mpc = time.perf_counter()
-    if args.mpc_from is None:
+    if known is None:
         mpc = _metrics(evaluate(MPCController(), args.suite))
     else:
-        mpc = mpc_from(args.mpc_from, args.suite, version)
-        head["mpc_from"] = str(args.mpc_from)
+        mpc = known
+        head["mpc_from"] = str(args.mpc_from or args.rows_from[0])
     t_mpc = time.perf_counter() - t_mpc
     rows = [summary("mpc", KNOWS["mpc"], mpc, mpc)]
     rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
                      mpc) for name in REFERENCES]
+    rows += [row for _, learned in earlier for row in learned]  # first: the reference
     for folder, ss in seeds.items():
         for s in ss:
             ev = evaluate(resolve_policy(seed_dir(Path(folder), s)), args.suite)
@@ -115,7 +172,7 @@ def main() -> int:
                          "experiment": Path(folder).name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
-           "rows": rows}
+           "rows": rows, "experiments": experiment_summaries(rows)}
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

@@ -250,6 +250,17 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
         lines.append(f"| {row['label']} | {row['knows']} | {row['rms_theta_iqm']:.4f} | "
                      f"{row['failures']}/{row['n']} | {row['within']}/{row['n']} | "
                      f"{row['median_ratio']:.2f} | {row['worst_ratio']:.2f} ({worst}) |")
+    experiments = result.get("experiments") or []
+    if experiments:  # each recipe over its seeds × scenarios, against the first one
+        first = experiments[0]["experiment"]
+        lines += ["", f"| experiment | seeds | IQM RMS θ [rad], seeds × scenarios | scenarios "
+                  f"within {k}× of MPC's RMS θ, per seed | P(lower RMS θ than {first}) |",
+                  "| --- | --- | --- | --- | --- |"]
+        for e in experiments:
+            vs = probability_text(e.get("vs_first"))
+            lines.append(f"| {e['experiment']} | {len(e['seeds'])} | "
+                         f"{interval_text(e['rms_theta'], '{:.4f}')} | "
+                         f"{', '.join(str(w) for w in e['within'])} of {e['n']} | {vs} |")
     mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
            else f"MPC {result['mpc_seconds']:g} s")
     return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "

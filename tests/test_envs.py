@@ -338,7 +338,7 @@ def test_layout_dict_writer_stores_each_value_under_its_name():
     layout.dict_writer()(d, [0.5, -1.0, 2.0])
     assert d == {"c": 2.0, "first": 1, "a": 0.5, "b": -1.0}
     assert list(d) == ["c", "first", "a", "b"]  # keys in place: the template's order kept
-    with pytest.raises(ValueError, match="too many values|not enough values"):
+    with pytest.raises(ValueError, match=r"too many values|not enough values"):
         layout.dict_writer()(d, [0.5, -1.0])
     with pytest.raises(ValueError, match="fields of size 1"):
         Layout("vector", [Field("x", size=2)]).dict_writer()

@@ -118,6 +118,14 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--suite", "nope", "--experiments", "x"], "nope"),
     ("near_mpc.py", ["--mpc-from", "no-such-file.json", "--experiments", "x"], "mpc-from"),
     ("near_mpc.py", ["--experiments", "no-such-folder"], "experiments"),
+    # earlier rows of another suite, or ratios to another MPC's scores
+    ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc.json",
+                     "--experiments", "x"], "rows_from"),
+    ("near_mpc.py", ["--suite", "test-large", "--mpc-from", "results/device-limits-large.json",
+                     "--rows-from", "{other_mpc}", "--experiments", "x"], "rows_from"),
+    ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
+                     "--experiments", "runs/ppo-semi-active-mpc-imitation-seeds0-4"],
+     "rows_from"),  # rows of an experiment flown again
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
@@ -138,8 +146,11 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
     doc = json.loads((ROOT / "results" / "ppo-mpc-imitation-long-3seeds.json").read_text())
     doc["aggregate"]["suites"]["stress"]["suite_version"] = 0
     (tmp_path / "old.json").write_text(json.dumps(doc))
-    argv = [str(ROOT / a) if a.startswith("results/") else a.format(old=tmp_path / "old.json")
-            for a in argv]
+    near = json.loads((ROOT / "results" / "near-mpc-large.json").read_text())
+    near["rows"][0]["rms_theta"][0] *= 2.0  # the MPC's scores of another run
+    (tmp_path / "other_mpc.json").write_text(json.dumps(near))
+    argv = [str(ROOT / a) if a.startswith("results/") else a.format(
+        old=tmp_path / "old.json", other_mpc=tmp_path / "other_mpc.json") for a in argv]
     out = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
@@ -180,6 +191,29 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     for suite, version in (("test", "v2"), ("stress", "v1")):
         with pytest.raises(ValueError, match="mpc_from"):
             near.mpc_from(tmp_path / "limits.json", suite, version)
+    # two experiments: each over its seeds × scenarios, the second against the first
+    learned = [{**near.summary(f"{e} seed {s}", "k", {**student, "rms_theta": [
+        f * x for x in mpc["rms_theta"]]}, mpc), "experiment": e, "seed": s}
+        for e, f in (("long", 2.0), ("wide", 1.0)) for s in (0, 1)]
+    summaries = near.experiment_summaries(learned)
+    assert [e["experiment"] for e in summaries] == ["long", "wide"]
+    assert summaries[0]["within"] == [3, 3] and "vs_first" not in summaries[0]
+    assert summaries[1]["vs_first"]["probability"] == 1.0  # lower on every scenario
+    assert summaries[1]["rms_theta"]["iqm"] == pytest.approx(0.5 * summaries[0][
+        "rms_theta"]["iqm"])
+    assert near.experiment_summaries(learned[:2]) == []  # one experiment: nothing to set
+    (tmp_path / "n.json").write_text(json.dumps({**doc, "rows": doc["rows"] + learned,
+                                                 "experiments": summaries}))
+    table = tables.near_mpc_table("n", "test", tmp_path)
+    assert "| wide | 2 | " in table and "| 3, 3 of 3 | 1.00 [1.00, 1.00] |" in table
+    # earlier rows read back, refused for another suite or version
+    (tmp_path / "near.json").write_text(json.dumps({**doc, "suite_version": "v1",
+                                                    "rows": doc["rows"] + learned}))
+    their_mpc, rows = near.rows_from(tmp_path / "near.json", "test", "v1")
+    assert their_mpc == mpc and rows == learned
+    for suite, version in (("test", "v2"), ("stress", "v1")):
+        with pytest.raises(ValueError, match="rows_from"):
+            near.rows_from(tmp_path / "near.json", suite, version)
 
 
 def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, monkeypatch):
