@@ -3,7 +3,9 @@ vector env with the settings held), and the classical laws on test and stress.
 
 Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--laws]``. Both
 passive paths score the same episodes (the tests check they agree); the reference is
-measured in the same run. ``--laws`` times ``evaluate`` of each classical law per control
+measured in the same run, and so is the floor: the same episodes' RK4 steps alone, one
+compiled ``advance`` call an episode on one thread, divided by the evaluation's threads
+(what no passive fast path can go below without changing the numbers). ``--laws`` times ``evaluate`` of each classical law per control
 step of its suite, against the passive evaluation of the same suite. ``--baseline-tree``
 also times the batched passive evaluation (and, with ``--laws``, each law's) in another
 checkout, in alternating fresh interpreters.
@@ -20,8 +22,10 @@ from alternating import alternating, run_snippet
 from baselines.configs import passive_config
 from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
 from nes_env.evaluation.suites import load_suite
+from nes_env.integrate import advance
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
+from nes_env.threads import threads_for
 
 
 def best_of(fn, repeat=3):
@@ -31,6 +35,23 @@ def best_of(fn, repeat=3):
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def rk4_floor(rollouts) -> tuple:
+    """(a call that integrates each passive episode's RK4 steps alone, from its start with
+    its parameters, one ``advance`` call an episode on this thread; the number of RK4
+    steps): what the batched evaluation cannot go below on one thread."""
+    if any(r.config.turbulence is not None or r.config.gust_schedule for r in rollouts):
+        raise SystemExit("the RK4 floor is timed on suites flown in calm air only")
+    jobs = [(r.states[0].copy(), r.system.pack(r.start.speed), r.config.dt,
+             (len(r.states) - 1) * r.config.substeps) for r in rollouts]
+
+    def run():
+        for y, p, dt, n in jobs:
+            advance(y.copy(), p, dt, n)
+
+    run()
+    return run, sum(n for *_, n in jobs)
 
 
 # the batched evaluation [ms] in a checkout (for --baseline-tree)
@@ -86,11 +107,17 @@ def main() -> None:
     policy_rollouts(lambda obs: hold, scenarios[:1], env_kwargs)
     t_batch = best_of(lambda: passive_rollouts(nes, scenarios))
     t_loop = best_of(lambda: policy_rollouts(lambda obs: hold, scenarios, env_kwargs))
+    floor, rk4_steps = rk4_floor(passive_rollouts(nes, scenarios))
+    t_floor = best_of(floor)
+    threads = threads_for(len(scenarios), rk4_steps // len(scenarios))
     steps = sum(round(s.duration / 0.01) for s in scenarios)
     print(f"paper-5pct-front on the test suite ({len(scenarios)} episodes, {steps} control steps)")
     print(f"  batched kernel (passive_rollouts)      {t_batch * 1e3:8.1f} ms")
     print(f"  vector env, held (policy_rollouts)     {t_loop * 1e3:8.1f} ms")
     print(f"  ratio                                  {t_loop / t_batch:8.1f} x")
+    print(f"  its {rk4_steps} RK4 steps alone, 1 thread {t_floor * 1e3:8.1f} ms (advance: no "
+          f"device, reward, energy, info or Python around them)")
+    print(f"  batched / that floor on {threads} threads   {t_batch / (t_floor / threads):8.2f} x")
     if args.baseline_tree:
         here, there = alternating(args.baseline_tree, TIMING, 5)
         print(f"batched: {here:.1f} ms here, {there:.1f} ms in {args.baseline_tree} (median of "
