@@ -5,8 +5,9 @@ Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--law
 passive paths score the same episodes (the tests check they agree); the reference is
 measured in the same run, and so is the floor: the same episodes' RK4 steps alone, one
 compiled ``advance`` call an episode on one thread, divided by the evaluation's threads
-(what no passive fast path can go below without changing the numbers). ``--laws`` times ``evaluate`` of each classical law per control
-step of its suite, against the passive evaluation of the same suite. ``--baseline-tree``
+(what no passive fast path can go below without changing the numbers). ``--laws`` times
+``evaluate`` of each classical law per control step of its suite, against the passive
+evaluation of the same suite. ``--baseline-tree``
 also times the batched passive evaluation (and, with ``--laws``, each law's) in another
 checkout, in alternating fresh interpreters.
 """

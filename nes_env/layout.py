@@ -15,10 +15,11 @@ from __future__ import annotations
 from collections import namedtuple
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["Field", "Layout"]
+__all__ = ["Field", "Layout", "dict_writer"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,21 @@ class Field:
     @property
     def series_label(self) -> str:
         return self.label or self.name
+
+
+@lru_cache(maxsize=64)
+def dict_writer(names: tuple[str, ...]) -> Callable[[dict, Sequence], None]:
+    """``write(d, values)``: ``d[names[i]] = values[i]`` for every name, as one unpacking
+    assignment (a ValueError if the counts differ).
+
+    Generated once per tuple of names, as ``namedtuple`` generates its class: a hot path
+    that fills a copy of a template dict with a row of values (the single env's ``info``
+    every step, each sub-env's info dict for SB3) does no Python loop and builds no pairs,
+    ~2x faster than ``d.update(zip(names, values))`` or ``dict(zip(names, values))``."""
+    targets = "".join(f"d[{name!r}], " for name in names)
+    namespace: dict = {}
+    exec(f"def write(d, values):\n    ({targets}) = values\n", namespace)
+    return namespace["write"]
 
 
 class Layout:
@@ -91,20 +107,11 @@ class Layout:
                 else rows[:, self._slices[f.name].start].copy() for f in self.fields}
 
     def dict_writer(self) -> Callable[[dict, Sequence[float]], None]:
-        """``write(d, values)``: ``d[name] = values[i]`` for every field, as one unpacking
-        assignment (``values``: a vector's ``tolist()``; every field of size 1).
-
-        Generated once, as ``namedtuple`` generates its class: a hot path that writes a
-        vector's values into a dict (the single env's ``info``, every step) does no Python
-        loop and builds no pairs, ~2x faster than ``d.update(zip(names, values))``."""
+        """:func:`dict_writer` of the field names (``values``: a vector's ``tolist()``;
+        every field of size 1)."""
         if any(f.size != 1 for f in self.fields):
             raise ValueError(f"layout {self.name}: dict_writer needs fields of size 1")
-        targets = "".join(f"d[{name!r}], " for name in self.names)
-        namespace: dict = {}
-        exec(f"def write(d, values):\n    {targets}= values\n", namespace)
-        write = namespace["write"]
-        write.__qualname__ = write.__name__ = f"write_{self.name}"
-        return write
+        return dict_writer(self.names)
 
     def pack(self, out: np.ndarray | None = None, **values) -> np.ndarray:
         """A vector with the named fields set (others zero, or left as in ``out``)."""

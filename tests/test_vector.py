@@ -143,6 +143,29 @@ def test_sb3_adapter_conventions():
         SB3VecEnv(gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync"))
 
 
+def test_sb3_adapter_splits_infos_as_a_loop_over_sub_envs_would():
+    venv = SB3VecEnv(gym.make_vec("nes_env/AirfoilNES-v1", num_envs=3))
+    shared, some = np.ones(3, dtype=bool), np.array([False, True, False])
+    infos = {"a": np.array([1.0, 2.0, 3.0]), "_a": shared, "b": np.arange(6.0).reshape(3, 2),
+             "_b": shared, "c": np.array(["x", "", "z"], dtype=object), "_c": np.ones(3, bool),
+             "d": np.array([7, 8, 9]), "_d": some, "e": [np.float32(0.5)] * 3,
+             "final_obs": np.zeros((3, 2)), "_final_obs": some}
+    expected = [{} for _ in range(3)]  # each sub-env's keys, values as Python scalars
+    for key in ("a", "b", "c", "d", "e"):
+        mask = infos.get(f"_{key}", np.ones(3, bool))
+        for i in np.flatnonzero(mask):
+            value = infos[key][i]
+            expected[i][key] = value.item() if isinstance(value, np.generic) else value
+    split = venv._split(infos)
+    for got, want in zip(split, expected, strict=True):
+        assert got.keys() == want.keys()
+        for key, value in want.items():
+            np.testing.assert_array_equal(got[key], value)
+            assert type(got[key]) is type(value), key
+    assert split[1]["d"] == 8 and "d" not in split[0] and split[2]["c"] == "z"
+    assert venv._split({}) == [{}, {}, {}]
+
+
 def test_sb3_trains_on_the_native_vector_env():
     from stable_baselines3 import PPO
     from stable_baselines3.common.logger import Logger

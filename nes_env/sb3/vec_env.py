@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
+from ..layout import dict_writer
+
 try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as err:  # pragma: no cover - the train extra is missing
@@ -58,20 +60,38 @@ class SB3VecEnv(VecEnv):
 
     def _split(self, infos: dict[str, Any]) -> list[dict[str, Any]]:
         """One info dict per sub-env, numpy scalars as Python ones (``tolist`` converts a
-        whole column at once, as ``item`` would each value)."""
-        out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        whole column at once, as ``item`` would each value). The keys every sub-env has
+        (the native vector env's, every step) are written into a copy of one template by
+        one generated assignment (:func:`~nes_env.layout.dict_writer`; a loop over the
+        sub-envs per key cost more than the vector env's step); a key only some sub-envs
+        have is then set in theirs."""
+        n = self.num_envs
+        keys, columns, partial = [], [], []
+        full: dict[int, bool] = {}  # by mask: a vector env may share one among its keys
         for key, value in infos.items():
             if key.startswith("_") or key in _VECTOR_KEYS:
                 continue
-            column = value.tolist() if isinstance(value, np.ndarray) and value.ndim == 1 \
-                else [_python(value[i]) for i in range(self.num_envs)]
-            mask = infos.get(f"_{key}")
-            if mask is None:
-                for row, v in zip(out, column, strict=True):
-                    row[key] = v
+            if isinstance(value, np.ndarray):  # a column of scalars, or each sub-env's row
+                column = value.tolist() if value.ndim == 1 else list(value)
             else:
-                for i in np.flatnonzero(mask):
-                    out[i][key] = column[i]
+                column = [_python(value[i]) for i in range(n)]
+            mask = infos.get(f"_{key}")
+            if mask is not None and id(mask) not in full:
+                full[id(mask)] = bool(np.all(mask))
+            if mask is None or full[id(mask)]:
+                keys.append(key)
+                columns.append(column)
+            else:
+                partial.append((key, column, mask))
+        template, write = dict.fromkeys(keys), dict_writer(tuple(keys))
+        out = []
+        for row in zip(*columns, strict=True) if columns else [()] * n:
+            info = template.copy()
+            write(info, row)
+            out.append(info)
+        for key, column, mask in partial:
+            for i in np.flatnonzero(mask).tolist():
+                out[i][key] = column[i]
         return out
 
     def reset(self):
