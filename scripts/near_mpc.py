@@ -17,9 +17,9 @@ of the same suite instead of flying it again (half an hour of MPC on ``test-larg
 script (same suite and version, same MPC scores) beside the new ones without flying them
 again (their MPC is then this run's, unless ``--mpc-from`` is given). With more than one
 experiment, each is summarised over its seeds × scenarios (IQM RMS θ with its stratified
-bootstrap interval) and set against the first one (the first ``--rows-from`` file's, else
-the first named; P(lower RMS θ), rliable's probability of improvement, with its interval):
-what one ingredient of a recipe bought.
+bootstrap interval) and set against the ``--reference`` experiment (default: the first
+``--rows-from`` file's, else the first named; P(lower RMS θ), rliable's probability of
+improvement, with its interval): what one ingredient of a recipe bought.
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -91,25 +91,29 @@ def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
                              f"version {version}") from None
 
 
-def experiment_summaries(rows: list[dict]) -> list[dict]:
-    """Each experiment over its seeds × scenarios, and against the first experiment."""
+def experiment_summaries(rows: list[dict], reference: str | None = None) -> list[dict]:
+    """Each experiment over its seeds × scenarios, the reference first (default: the first
+    experiment), every other one set against it."""
     groups: dict[str, list[dict]] = {}
     for row in rows:
         if "experiment" in row:
             groups.setdefault(row["experiment"], []).append(row)
-    out, first = [], None
-    for name, seeds in groups.items():
-        rms = np.array([r["rms_theta"] for r in seeds])  # (seeds, scenarios)
+    if len(groups) < 2:
+        return []
+    reference = reference or next(iter(groups))
+    scores = {name: np.array([r["rms_theta"] for r in seeds])  # (seeds, scenarios)
+              for name, seeds in groups.items()}
+    out = []
+    for name in [reference, *(g for g in groups if g != reference)]:
+        seeds = groups[name]
         entry = {"experiment": name, "seeds": [r["seed"] for r in seeds],
                  "within": [r["within"] for r in seeds], "n": seeds[0]["n"],
-                 "rms_theta": iqm_interval(rms)}
-        if first is None:
-            first = (name, rms)
-        else:
-            entry["vs_first"] = {"experiment": first[0],
-                                 **improvement_probability(rms, first[1])}
+                 "rms_theta": iqm_interval(scores[name])}
+        if name != reference:
+            entry["vs_first"] = {"experiment": reference, **improvement_probability(
+                scores[name], scores[reference])}
         out.append(entry)
-    return out if len(out) > 1 else []
+    return out
 
 
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
@@ -135,6 +139,8 @@ def main() -> int:
     p.add_argument("--rows-from", type=Path, nargs="+", default=[],
                    help="earlier near_mpc.py results files of this suite: their learned rows "
                         "set beside the new ones, not flown again")
+    p.add_argument("--reference", default=None,
+                   help="the experiment the others are set against (default: the first)")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
@@ -151,6 +157,11 @@ def main() -> int:
         if flown & {row["experiment"] for row in learned}:
             raise ParameterError("rows_from", str(path), "a file without the experiments "
                                  "flown now (--experiments)")
+    named = [*(row["experiment"] for _, learned in earlier for row in learned), *(
+        Path(folder).name for folder in args.experiments)]
+    if args.reference is not None and args.reference not in named:
+        raise ParameterError("reference", args.reference, "one of the experiments: "
+                             + ", ".join(dict.fromkeys(named)))
     seeds = {folder: experiment_seeds(folder) for folder in args.experiments}
     head, t0, metadata = begin_results("near_mpc.py", out)
     t_mpc = time.perf_counter()
@@ -172,7 +183,7 @@ def main() -> int:
                          "experiment": Path(folder).name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
-           "rows": rows, "experiments": experiment_summaries(rows)}
+           "rows": rows, "experiments": experiment_summaries(rows, args.reference)}
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

@@ -126,6 +126,8 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
                      "--experiments", "runs/ppo-semi-active-mpc-imitation-seeds0-4"],
      "rows_from"),  # rows of an experiment flown again
+    ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
+                     "--reference", "nobody", "--experiments", "x"], "reference"),
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
@@ -202,6 +204,9 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     assert summaries[1]["rms_theta"]["iqm"] == pytest.approx(0.5 * summaries[0][
         "rms_theta"]["iqm"])
     assert near.experiment_summaries(learned[:2]) == []  # one experiment: nothing to set
+    against_wide = near.experiment_summaries(learned, "wide")
+    assert [e["experiment"] for e in against_wide] == ["wide", "long"]
+    assert against_wide[1]["vs_first"]["probability"] == 0.0
     (tmp_path / "n.json").write_text(json.dumps({**doc, "rows": doc["rows"] + learned,
                                                  "experiments": summaries}))
     table = tables.near_mpc_table("n", "test", tmp_path)
