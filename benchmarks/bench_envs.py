@@ -5,8 +5,9 @@ Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``
 
 - steps/s of ``gym.make`` single envs (v1: self-powered device with its first-order
   response; v0: the instantaneous ideal device) against ``CartPole-v1``;
-- env-steps/s of the native vector env at 8, 64 and 1024 envs, and at 1024 against its
-  compiled batch step alone (what the Python around the kernel costs);
+- env-steps/s of the native vector env at 8, 32, 64 and 1024 envs, at 1024 against its
+  compiled batch step alone (what the Python around the kernel costs), and at 32 through
+  SB3's VecEnv interface (``SB3VecEnv``: what PPO collects its rollouts from);
 - the same out of the lab (accelerometers, sensor noise, a two-step delay), single and
   1024 envs, against the state observation;
 - the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
@@ -70,6 +71,25 @@ def vector_env_rate(num_envs: int, n_steps: int, **kwargs) -> float:
     return num_envs * n_steps / (time.perf_counter() - t0)
 
 
+def sb3_adapter_rate(num_envs: int, n_steps: int) -> float:
+    """env-steps/s of the vector env seen through SB3's VecEnv interface (SB3VecEnv: dones,
+    one info dict per sub-env), what PPO collects its rollouts from."""
+    from nes_env.sb3.vec_env import SB3VecEnv
+
+    venv = SB3VecEnv(gym.make_vec(V1, num_envs=num_envs))
+    venv.seed(0)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(8, num_envs, *venv.action_space.shape)).astype(
+        np.float32)
+    for k in range(5):
+        venv.step(actions[k % 8])
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        venv.step(actions[k % 8])
+    return num_envs * n_steps / (time.perf_counter() - t0)
+
+
 def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
     """env-steps/s of the vector env's compiled step alone (TaskBatch.step: the same rows,
     no Python around them): the reference the vector env is measured against."""
@@ -117,9 +137,11 @@ def measure(quick: bool) -> dict[str, float]:
            f"{V1} (single)": single_env_rate(V1, n),
            f"{V0} (single)": single_env_rate(V0, n),
            f"{V1} out of lab (single)": single_env_rate(V1, n, **OUT_OF_LAB)}
-    for num_envs in (8, 64, 1024):
+    for num_envs in (8, 32, 64, 1024):
         steps = max(20, (20_000 if quick else 200_000) // num_envs)
         out[f"vector env, {num_envs} envs"] = vector_env_rate(num_envs, steps)
+        if num_envs == 32:  # PPO's default count
+            out["SB3 adapter, 32 envs"] = sb3_adapter_rate(num_envs, steps)
     out["vector env, 1024 out of lab"] = vector_env_rate(1024, steps, **OUT_OF_LAB)
     out["step kernel alone, 1024 rows"] = batch_kernel_rate(1024, steps)
     k = 50 if quick else 300
@@ -155,6 +177,19 @@ for k in range({n}): venv.step(acts[k % 8])
 print({num_envs} * {n} / (time.perf_counter() - t0))
 """
 
+# the same through SB3's VecEnv interface (what PPO collects from): its info split shows here
+_SB3_ADAPTER = """
+import time
+import gymnasium as gym, numpy as np, nes_env
+from nes_env.sb3.vec_env import SB3VecEnv
+venv = SB3VecEnv(gym.make_vec({env_id!r}, num_envs={num_envs})); venv.seed(0); venv.reset()
+acts = np.random.default_rng(0).uniform(-1, 1, (8, {num_envs}, 2)).astype("f4")
+for k in range(100): venv.step(acts[k % 8])
+t0 = time.perf_counter()
+for k in range({n}): venv.step(acts[k % 8])
+print({num_envs} * {n} / (time.perf_counter() - t0))
+"""
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -175,6 +210,9 @@ def main() -> None:
     print(f"out of the lab / state observation (quiet): single "
           f"{quiet[f'{V1} out of lab (single)'] / quiet[f'{V1} (single)']:.2f}, vector 1024 "
           f"{quiet['vector env, 1024 out of lab'] / quiet['vector env, 1024 envs']:.2f}")
+    print(f"SB3 adapter / vector env, 32 envs: quiet "
+          f"{quiet['SB3 adapter, 32 envs'] / quiet['vector env, 32 envs']:.2f}, busy "
+          f"{busy['SB3 adapter, 32 envs'] / busy['vector env, 32 envs']:.2f}")
     print(f"vector env, 1024 envs / its step kernel alone: quiet "
           f"{quiet['vector env, 1024 envs'] / quiet['step kernel alone, 1024 rows']:.2f}, busy "
           f"{busy['vector env, 1024 envs'] / busy['step kernel alone, 1024 rows']:.2f} "
@@ -188,6 +226,8 @@ def main() -> None:
                                                   (f"{V1} out of lab", V1, OUT_OF_LAB))]
         snippets.append((f"{V1} vector env, 8 envs", _VECTOR_ENV.format(
             env_id=V1, num_envs=8, n=5_000)))
+        snippets.append((f"{V1} SB3 adapter, 32 envs", _SB3_ADAPTER.format(
+            env_id=V1, num_envs=32, n=1_500)))
         for label, snippet in snippets:
             here, there = alternating(args.baseline_tree, snippet, 3 if args.quick else 5)
             print(f"{label}: {here:,.0f} steps/s here, {there:,.0f} in {args.baseline_tree} "
