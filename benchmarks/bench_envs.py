@@ -58,17 +58,25 @@ def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
 OUT_OF_LAB = {"observation": "sensors", "sensor_noise": 0.01, "observation_delay": 2}
 
 
+def _batch_rate(step, actions: np.ndarray, num_envs: int, n_steps: int) -> float:
+    """env-steps/s of ``step`` (one batch step of ``num_envs`` rows) over ``n_steps`` calls
+    cycling through ``actions``, after five warm-up calls."""
+    for k in range(5):
+        step(actions[k % len(actions)])
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        step(actions[k % len(actions)])
+    return num_envs * n_steps / (time.perf_counter() - t0)
+
+
+def _actions(shape: tuple, dtype=np.float32) -> np.ndarray:
+    return np.random.default_rng(0).uniform(-1, 1, size=(8, *shape)).astype(dtype)
+
+
 def vector_env_rate(num_envs: int, n_steps: int, **kwargs) -> float:
     venv = gym.make_vec(V1, num_envs=num_envs, **kwargs)
     venv.reset(seed=0)
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float32)
-    for k in range(5):
-        venv.step(actions[k % 8])
-    t0 = time.perf_counter()
-    for k in range(n_steps):
-        venv.step(actions[k % 8])
-    return num_envs * n_steps / (time.perf_counter() - t0)
+    return _batch_rate(venv.step, _actions(venv.action_space.shape), num_envs, n_steps)
 
 
 def sb3_adapter_rate(num_envs: int, n_steps: int) -> float:
@@ -79,15 +87,8 @@ def sb3_adapter_rate(num_envs: int, n_steps: int) -> float:
     venv = SB3VecEnv(gym.make_vec(V1, num_envs=num_envs))
     venv.seed(0)
     venv.reset()
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(8, num_envs, *venv.action_space.shape)).astype(
-        np.float32)
-    for k in range(5):
-        venv.step(actions[k % 8])
-    t0 = time.perf_counter()
-    for k in range(n_steps):
-        venv.step(actions[k % 8])
-    return num_envs * n_steps / (time.perf_counter() - t0)
+    return _batch_rate(venv.step, _actions((num_envs, *venv.action_space.shape)), num_envs,
+                       n_steps)
 
 
 def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
@@ -96,15 +97,9 @@ def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
     venv = gym.make_vec(V1, num_envs=num_envs, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     batch = venv.unwrapped.task_batch
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(8, *venv.action_space.shape)).astype(np.float64)
     stepping = np.ones(num_envs, dtype=bool)
-    for k in range(5):
-        batch.step(actions[k % 8], stepping)
-    t0 = time.perf_counter()
-    for k in range(n_steps):
-        batch.step(actions[k % 8], stepping)
-    return num_envs * n_steps / (time.perf_counter() - t0)
+    return _batch_rate(lambda a: batch.step(a, stepping),
+                       _actions(venv.action_space.shape, np.float64), num_envs, n_steps)
 
 
 def reset_cost(n: int, **kwargs) -> float:
