@@ -24,6 +24,7 @@ from baselines.configs import passive_config
 from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
 from nes_env.evaluation.suites import load_suite
 from nes_env.integrate import advance
+from nes_env.tasks import passive
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
 from nes_env.threads import threads_for
@@ -36,6 +37,32 @@ def best_of(fn, repeat=3):
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def kernel_share(evaluation) -> tuple[float, float]:
+    """(seconds of the fastest of three calls of ``evaluation``, of them in ``run_held``,
+    the batched episodes' compiled call): the rest is the Python around it (the resets,
+    the results)."""
+    original = passive.run_held
+    spent = []
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        out = original(*args)
+        spent.append(time.perf_counter() - t0)
+        return out
+
+    passive.run_held = timed
+    try:
+        totals = []
+        for _ in range(3):
+            spent.clear()
+            t0 = time.perf_counter()
+            evaluation()
+            totals.append((time.perf_counter() - t0, sum(spent)))
+    finally:
+        passive.run_held = original
+    return min(totals)
 
 
 def rk4_floor(rollouts) -> tuple:
@@ -108,6 +135,7 @@ def main() -> None:
     policy_rollouts(lambda obs: hold, scenarios[:1], env_kwargs)
     t_batch = best_of(lambda: passive_rollouts(nes, scenarios))
     t_loop = best_of(lambda: policy_rollouts(lambda obs: hold, scenarios, env_kwargs))
+    t_whole, t_kernel = kernel_share(lambda: passive_rollouts(nes, scenarios))
     floor, rk4_steps = rk4_floor(passive_rollouts(nes, scenarios))
     t_floor = best_of(floor)
     threads = threads_for(len(scenarios), rk4_steps // len(scenarios))
@@ -116,6 +144,8 @@ def main() -> None:
     print(f"  batched kernel (passive_rollouts)      {t_batch * 1e3:8.1f} ms")
     print(f"  vector env, held (policy_rollouts)     {t_loop * 1e3:8.1f} ms")
     print(f"  ratio                                  {t_loop / t_batch:8.1f} x")
+    print(f"    of which the kernel call (run_held)  {t_kernel * 1e3:8.1f} ms; the resets and the "
+          f"Python around it {(t_whole - t_kernel) * 1e3:.1f} ms")
     print(f"  its {rk4_steps} RK4 steps alone, 1 thread {t_floor * 1e3:8.1f} ms (advance: no "
           f"device, reward, energy, info or Python around them)")
     print(f"  batched / that floor on {threads} threads   {t_batch / (t_floor / threads):8.2f} x")
