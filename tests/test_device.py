@@ -7,11 +7,11 @@ import pytest
 
 import nes_env
 from nes_env.envs.vector import AirfoilNESVectorEnv
-from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.config import CONST, EnvConfig
 from nes_env.tasks.device import damping_of, stiffness_of
 from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
 from nes_env.tasks.observation import observation_layout
-from nes_env.tasks.step import INFO, WORKSPACE, step_one
+from nes_env.tasks.step import INFO, INFO_BLOCKS, WORKSPACE, step_one, step_reward
 
 CALM = FlightCondition(speed=18.0, gust_amplitude=0.0, gust_length=1.0, nes_mass_ratio=0.05,
                        nes_location=-0.3, unit_start=(0.0, 0.0))
@@ -165,6 +165,50 @@ def test_self_powered_store_never_goes_negative_nor_pays_more_than_it_stored(win
             s_obs, _ = single.reset()
             assert np.array_equal(s_obs, obs[0])
     assert n_envs * n_steps >= 3.6e4 and absorbed > 0.0 and injected > 0.0
+
+
+@pytest.mark.parametrize("kwargs,windy", [
+    ({"actuation": "self-powered", "storage_efficiency": 0.6}, False),  # lagged, self-powered
+    ({"actuation": "self-powered", "actuator_time_constant": 0.0}, False),
+    ({"actuation": "ideal", "actuator_time_constant": 0.02, "work_weight": 1e3}, True),
+    ({"actuation": "self-powered", "tunable": ["damping"]}, False),
+])
+def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
+    """step_reward (what the planner flies) = step_one in reward and status, and in the
+    workspace's state, parameters, settings, command, store, reward terms and device work,
+    over 300 random and held commands; self-powered, the store empties on a stiffening (its
+    limit binds) and fills again."""
+    cfg = EnvConfig(**kwargs)
+    ws = start_workspace(cfg, start_episode(cfg, CALM))
+    ws[WORKSPACE.slice("state")] = [0.01, 0.05, 0.03, 0.0, 0.0, 0.0]  # wing and NES moving
+    const = cfg.const_array(1000)
+    mirror = ws.copy()
+    obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
+    n = 2 * int(const[CONST.at.substeps]) + 1
+    info0 = WORKSPACE.slice("info").start
+    dev = INFO.slice("actuator_work").start
+    compared = np.r_[np.arange(info0), info0 + np.arange(*INFO_BLOCKS["reward"].indices(
+        INFO.size)), info0 + np.arange(dev, dev + 3)]
+    rng = np.random.default_rng(4)
+    k = len(cfg.tunable)
+    emptied = 0
+    for t in range(300):
+        action = rng.uniform(-1, 1, k) if t % 5 else np.ones(k)
+        if t % 7 == 6:  # held: the device settles, the interval is one RK4 call
+            action = ws[WORKSPACE.slice("command")][-k:].copy() if k == 1 else \
+                ws[WORKSPACE.slice("command")].copy()
+        gust = 0.5 * np.sin(0.01 * (t * n + np.arange(n))) if windy else np.empty(0)
+        store_before = ws[WORKSPACE.at.store]
+        r1, s1 = step_one(ws, action, t + 1, const, gust, obs)
+        r2, s2 = step_reward(mirror, action, t + 1, const, gust)
+        assert (r1, s1) == (r2, s2)
+        np.testing.assert_array_equal(ws[compared], mirror[compared])
+        emptied += int(store_before > 0.0 and ws[WORKSPACE.at.store] == 0.0)
+        if s1 != 0:
+            break
+    assert t == 299
+    if cfg.actuation == "self-powered" and "stiffness" in cfg.tunable:
+        assert emptied > 0
 
 
 def test_v0_is_the_ideal_instantaneous_device_and_v1_the_self_powered_one():

@@ -32,8 +32,8 @@ from ..params import P, ParameterError, check_value
 from .config import CONST, EnvConfig
 
 __all__ = ["DEVICE_INFO", "check_tunable_start", "command", "damping_of", "initial_settings",
-           "move", "physical_settings", "report", "setting_of_damping", "setting_of_stiffness",
-           "settings_of", "settle", "stiffness_of", "targets"]
+           "move", "paid_stiffness", "physical_settings", "report", "setting_of_damping",
+           "setting_of_stiffness", "settings_of", "settle", "stiffness_of", "targets"]
 
 # The device's values in a step's info (see nes_env.tasks.step.INFO).
 DEVICE_INFO = Layout("device_info", [
@@ -106,6 +106,30 @@ def targets(p, cmd, const):
     return k, c
 
 
+@kernel(inline=True)
+def paid_stiffness(k_old, store, k_new, y2, const):
+    """The stiffness change k_old → k_new at deflection y2 [m] and its payment, on values:
+    (stiffness reached, store after [J/m], work [J/m] (> 0 injected), whether it is k_new).
+    Self-powered, a stiffening beyond what the store holds is reduced to what it can pay
+    for. The one statement of the device's energy rule: :func:`move` and the lagged control
+    interval (which keeps the settings in registers over its RK4 steps) both call it."""
+    y4 = y2 * y2 * y2 * y2
+    work = 0.25 * (k_new - k_old) * y4
+    reached = True
+    if const[_C.self_powered] != 0.0:
+        if work > 0.0:
+            if work > store:  # stiffen only as far as the store can pay
+                k_new = k_old + 4.0 * store / y4
+                work = 0.25 * (k_new - k_old) * y4
+                store = 0.0
+                reached = False
+            else:
+                store -= work
+        elif work < 0.0:
+            store = min(const[_C.storage_capacity], store - const[_C.storage_efficiency] * work)
+    return k_new, store, work, reached
+
+
 @kernel
 def move(p, store, k_new, c_new, y2, const, info):
     """Set the NES to (k_new, c_new) at deflection y2 [m], paying for the work; returns
@@ -113,23 +137,8 @@ def move(p, store, k_new, c_new, y2, const, info):
 
     ``store`` (1,) is the device's energy store [J/m]; ``info``: the DEVICE_INFO block,
     whose work entries accumulate."""
-    k_old = p[_KN2]
-    y4 = y2 * y2 * y2 * y2
-    work = 0.25 * (k_new - k_old) * y4
-    reached = True
-    if const[_C.self_powered] != 0.0:
-        if work > 0.0:
-            if work > store[0]:  # stiffen only as far as the store can pay
-                k_new = k_old + 4.0 * store[0] / y4
-                work = 0.25 * (k_new - k_old) * y4
-                store[0] = 0.0
-                reached = False
-            else:
-                store[0] -= work
-        elif work < 0.0:
-            store[0] = min(const[_C.storage_capacity],
-                           store[0] - const[_C.storage_efficiency] * work)
-    p[_KN2] = k_new
+    k, store[0], work, reached = paid_stiffness(p[_KN2], store[0], k_new, y2, const)
+    p[_KN2] = k
     p[_CY2] = c_new
     info[_D.actuator_work] += work
     if work > 0.0:

@@ -6,8 +6,9 @@ come from the task's own dynamics — the self-powered store, the actuator lag, 
 ledger, the reward and its terminal cost — or the controller would be judged on a model the
 env does not fly. :func:`sequence_returns` therefore copies each row's packed workspace
 (:data:`~nes_env.tasks.step.WORKSPACE`, exactly what the env holds) and runs the same
-compiled :func:`~nes_env.tasks.step.step_one` every env runs, all candidates of all rows in
-one parallel call.
+compiled control interval and reward every env runs (:func:`~nes_env.tasks.step.
+step_reward`: :func:`~nes_env.tasks.step.step_one` without the observation and the energy
+terms, which a return does not read), all candidates of all rows in one parallel call.
 
 What a causal planner does not know is the future disturbance: it passes the gust velocity
 w_g now, held over the horizon (persistence; zero in calm air, where the prediction is
@@ -23,7 +24,7 @@ from numba import prange
 from ..compiled import kernel
 from ..threads import threads_for
 from .config import CONST
-from .step import WORKSPACE, step_one
+from .step import WORKSPACE, step_one, step_reward
 
 __all__ = ["fly_sequences", "sequence_returns"]
 
@@ -31,7 +32,7 @@ _SUB = CONST.at.substeps
 
 
 @kernel(parallel=True)
-def _returns(WS, steps, const, gusts, n_obs, actions, returns, ended):
+def _returns(WS, steps, const, gusts, actions, returns, ended):
     """gusts (n, G): G = 0 calm air, G = 1 the value held, else the half-step samples."""
     n, K, H = actions.shape[0], actions.shape[1], actions.shape[2]
     per_step = 2 * int(const[_SUB])
@@ -39,14 +40,13 @@ def _returns(WS, steps, const, gusts, n_obs, actions, returns, ended):
     for idx in prange(n * K):
         i, k = idx // K, idx % K
         ws = WS[i].copy()
-        obs = np.empty(n_obs)
         gust = np.full(per_step + 1, gusts[i, 0]) if G == 1 else gusts[i, :0]
         total = 0.0
         stop = H
         for t in range(H):
             if G > 1:
                 gust = gusts[i, t * per_step:(t + 1) * per_step + 1]
-            r, status = step_one(ws, actions[i, k, t], steps[i] + t + 1, const, gust, obs)
+            r, status = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const, gust)
             total += r
             if status != 0:
                 stop = t + 1
@@ -79,7 +79,8 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
     task's constants; ``actions`` (n, K, H, k): K candidate sequences of H normalised
     actions in [-1, 1] per row; ``gust_now`` (n,) [m/s]: w_g now, held over the horizon
     (None: calm air) — or ``gusts`` (n, 2 n_sub H + 1): the disturbance's own half-step
-    samples from now on (clairvoyant); ``n_obs``: the task's observation size. Returns
+    samples from now on (clairvoyant); ``n_obs``: the task's observation size (a return
+    does not read it: the one signature of :func:`fly_sequences`'s callers). Returns
     (returns (n, K): the summed rewards, a failure's terminal cost included; ended (n, K):
     the step at which a candidate ended, H if it did not).
     """
@@ -97,7 +98,7 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
     returns = np.zeros((n, K))
     ended = np.zeros((n, K), dtype=np.int64)
     threads_for(n * K, H * int(const[_SUB]))
-    _returns(WS, np.asarray(steps, dtype=np.int64), const, w, n_obs, actions, returns, ended)
+    _returns(WS, np.asarray(steps, dtype=np.int64), const, w, actions, returns, ended)
     return returns, ended
 
 

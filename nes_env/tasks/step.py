@@ -36,9 +36,9 @@ from .reward import REWARD_INFO, reward_terms
 from .sensing import draws_used, sense_row
 
 __all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
-           "WORKSPACE", "env_start", "env_step", "env_step_batch", "env_step_sensed",
-           "lagged_interval", "run_held", "status_code", "step_one", "termination_reason",
-           "valid_action"]
+           "WORKSPACE", "control_interval", "env_start", "env_step", "env_step_batch",
+           "env_step_sensed", "lagged_interval", "run_held", "status_code", "step_one",
+           "step_reward", "termination_reason", "valid_action"]
 
 ENERGY_INFO = Layout("energy_info", [
     Field("energy_wing", "J/m", "E_wing at the end of the step", label="wing"),
@@ -73,6 +73,7 @@ INVALID_ACTION = -1
 _W, _C, _I = WORKSPACE.at, CONST.at, INFO.at
 _R0, _R1 = INFO_BLOCKS["reward"].start, INFO_BLOCKS["reward"].stop
 _D0, _D1 = INFO_BLOCKS["device"].start, INFO_BLOCKS["device"].stop
+_D = device.DEVICE_INFO.at  # offsets within the device block
 _LEDGER0 = _I.aero_work  # aero_work, structural_dissipation, nes_dissipation: the ledger
 _Y0, _P0, _S0, _M0 = _W.state, _W.params, _W.settings, _W.command
 _KN2, _CY2 = P["k_n2"], P["C_y2"]
@@ -106,12 +107,16 @@ def energy_terms(y, p, w_gust, info):
 
 
 @kernel
-def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd):
+def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_ledger):
     """One control interval of a device with a first-order response toward (k_cmd, c_cmd):
-    at every RK4 step it moves by its decay and is paid (:func:`device.move`), then the
-    state takes the step. Returns (steps taken, status). A kernel of its own (its argument
-    types are always the workspace's), so the inlined RK4 step compiles once, not once
-    per action type of :func:`step_one`."""
+    at every RK4 step it moves by its decay and is paid (:func:`device.paid_stiffness`),
+    then the state takes the step (its work added to ``ledger`` if ``with_ledger``).
+    Returns (steps taken, status). The settings, the store and the device's work are kept
+    in registers over the interval and written back at its end: the same operations in the
+    same order as moving ``p`` at every step, without a parameter tuple reloaded from
+    memory at each RK4 step (~20 % of a lagged interval). A kernel of its own (its argument
+    types are always the workspace's), so the inlined RK4 step compiles once, not once per
+    action type of :func:`step_one`."""
     decay = const[_C.actuator_decay]
     dt, n_sub = const[_C.dt], int(const[_C.substeps])
     bnd = bounds_tuple(const[_C.bounds:_C.bounds + 6])
@@ -119,25 +124,43 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd):
     w0 = wm = w1 = 0.0
     done, status = 0, 0
     state = (y[0], y[1], y[2], y[3], y[4], y[5])
+    q = frozen(p)
+    k, c, s = p[_KN2], p[_CY2], store[0]
+    net = dev[_D.actuator_work]
+    injected = dev[_D.actuator_work_injected]
+    absorbed = dev[_D.actuator_work_absorbed]
     for j in range(n_sub):
-        device.move(p, store, k_cmd + (p[_KN2] - k_cmd) * decay,
-                    c_cmd + (p[_CY2] - c_cmd) * decay, state[2], const, dev)
+        k, s, work, _ = device.paid_stiffness(k, s, k_cmd + (k - k_cmd) * decay, state[2],
+                                              const)
+        c = c_cmd + (c - c_cmd) * decay
+        net += work
+        if work > 0.0:
+            injected += work
+        else:
+            absorbed -= work
         if windy:
             w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-        state, status = rk4_step(state, frozen(p), dt, w0, wm, w1, bnd, ledger, True)
+        now = (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11],
+               q[12], q[13], q[14], q[15], q[16], q[17], q[18], q[19], k, c, q[22])
+        state, status = rk4_step(state, now, dt, w0, wm, w1, bnd, ledger, with_ledger)
         if status != 0:
             break
         done += 1
-    for k in range(6):
-        y[k] = state[k]
+    for m in range(6):
+        y[m] = state[m]
+    p[_KN2], p[_CY2], store[0] = k, c, s
+    dev[_D.actuator_work] = net
+    dev[_D.actuator_work_injected] = injected
+    dev[_D.actuator_work_absorbed] = absorbed
     return done, status
 
 
 @kernel
-def step_one(ws, action, steps_done, const, gust, obs):
-    """One control step of one env on its workspace, in place (``steps_done`` counts this
-    step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
-    Returns (reward, status)."""
+def control_interval(ws, action, const, gust, with_ledger):
+    """The action written into the device's command, the device moved and the control
+    interval integrated, in place on the workspace: the dynamics of :func:`step_one`.
+    The device's work entries of the info block are this step's; the energy ledger too if
+    ``with_ledger``. Returns (the command's change, RK4 steps taken, status)."""
     y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
     settings, cmd, store = ws[_S0:_S0 + 2], ws[_M0:_M0 + 2], ws[_W.store:_W.store + 1]
     info = ws[_W.info:_W.info + _N_INFO]
@@ -154,20 +177,49 @@ def step_one(ws, action, steps_done, const, gust, obs):
     if decay != 0.0 and not (k_cmd == p[_KN2] and c_cmd == p[_CY2]):
         # first-order response: the device moves, and is paid, at every RK4 step
         at_command = False
-        done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd)
+        done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd,
+                                       with_ledger)
     else:
         # at its command at once (no lag), or already there (a passive NES, a settled
         # device: each RK4 step's move would change nothing and cost nothing, so the
         # interval is one kernel call; the settings are read back as after a lagged move)
         at_command = decay == 0.0 and device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
-        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0, ledger)
+        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0,
+                                   ledger if with_ledger else ledger[:0])
     device.settle(p, settings, cmd, at_command, const)
+    return change, done, status
+
+
+@kernel
+def step_one(ws, action, steps_done, const, gust, obs):
+    """One control step of one env on its workspace, in place (``steps_done`` counts this
+    step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
+    Returns (reward, status)."""
+    y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
+    store = ws[_W.store:_W.store + 1]
+    info = ws[_W.info:_W.info + _N_INFO]
+    dev = info[_D0:_D1]
+    change, done, status = control_interval(ws, action, const, gust, True)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
-    observe(y, p, settings, store[0], ws[_W.speed_ratio], w_end, const, obs)
+    observe(y, p, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_end, const, obs)
     reward = reward_terms(y, change, dev[_I.actuator_work_injected - _D0], status != 0,
                           steps_done, const, info[_R0:_R1])
     energy_terms(y, p, w_end, info)
+    return reward, status
+
+
+@kernel
+def step_reward(ws, action, steps_done, const, gust):
+    """:func:`step_one`'s reward and status, and its workspace's state, device and store
+    after the step, bit for bit, without what a planner's prediction does not read: the
+    observation, the energy terms, the ledger and the device's report (those info entries
+    are left as they were). ~25 % less work a lagged step."""
+    info = ws[_W.info:_W.info + _N_INFO]
+    change, _, status = control_interval(ws, action, const, gust, False)
+    reward = reward_terms(ws[_Y0:_Y0 + 6], change,
+                          info[_I.actuator_work_injected], status != 0,
+                          steps_done, const, info[_R0:_R1])
     return reward, status
 
 
