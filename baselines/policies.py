@@ -9,8 +9,9 @@
   the accelerometers and the NES transducer): :mod:`baselines.clipped_optimal`;
 - a training run folder (``train.py``'s, with ``config.json``): its best model, its
   observation normalisation, its env id and keywords, its memory (a frame stack, an LSTM),
-  so it scores what ``results.md`` says; or an rl_zoo3 experiment folder
-  (``logs/<algo>/<env>_<n>``), read the same way;
+  so it scores what ``results.md`` says; a model saved in it or in its ``checkpoints/`` or
+  ``imitation/`` folder, with the normalisation it acted with; or an rl_zoo3 experiment
+  folder (``logs/<algo>/<env>_<n>``), read the same way;
 - a bare stable-baselines3 ``.zip`` (PPO, A2C, SAC, TD3, TQC, TRPO, CrossQ, RecurrentPPO:
   named from the zip's own metadata), assumed to act in the current semi-active task with
   its default keywords and without normalisation, fed a stack of observations if its input
@@ -62,6 +63,21 @@ def _run_folder(run_dir: Path, model_path: Path | None = None,
     model = load_model(model_path, algo)
     return policy_from_model(model, load_normaliser(stats), name, env_id, env_kwargs, "",
                              frame_stack)
+
+
+# a run folder's subfolders of models saved during training: SB3's checkpoints
+# (``model_<N>_steps.zip``) and the imitation's students (``round<r>.zip``)
+SAVED_MODELS = ("checkpoints", "imitation")
+
+
+def _saved_normaliser(path: Path) -> Path:
+    """The observation normalisation a model saved during training acted with: its
+    checkpoint's (``model_vecnormalize_<N>_steps.pkl``); an imitation round's, that of the
+    step-0 checkpoint (the teaching changes no statistics)."""
+    if path.parent.name == "imitation":
+        return path.parent.parent / "checkpoints" / "model_vecnormalize_0_steps.pkl"
+    return path.with_name(path.name.replace("model_", "model_vecnormalize_", 1)
+                          .replace(".zip", ".pkl"))
 
 
 def _stack_depth(model, path: Path) -> int:
@@ -196,6 +212,9 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
             raise ParameterError("policy", str(policy), "an existing model file")
         if (path.parent / "config.json").exists():  # a model inside its run folder
             return _run_folder(path.parent, path, norm_path)
+        run = path.parent.parent
+        if path.parent.name in SAVED_MODELS and (run / "config.json").exists():
+            return _run_folder(run, path, norm_path or _saved_normaliser(path))
         if _is_zoo_folder(path.parent):  # a model inside its rl_zoo3 experiment folder
             return _zoo_folder(path.parent, path, norm_path)
         beside = path.parent / "vecnormalize.pkl"

@@ -11,7 +11,11 @@ the test suite with the default settings: the issue's budget is ≤ 10 minutes o
 ``--oracle`` times the clairvoyant per-episode optimum (:mod:`baselines.oracle`, default
 settings) on each of the five scenarios alone, started from the held settings and the MPC's
 commands on it, as ``scripts/device_limits.py`` starts it: the budget is ≤ 2 minutes for
-one 10 s scenario on 2 cores.
+one 10 s scenario on 2 cores. ``--prediction [--baseline-tree DIR]`` times the planner's
+prediction alone (one ``sequence_returns`` call of the default MPC: 32 training rows × 128
+candidates × 0.3 s) on one thread, in ns per RK4 step, against its floor measured in the
+same run (the same rows' control intervals as bare RK4 calls of the same steps, one
+``advance`` per candidate), and against another checkout (alternating fresh interpreters).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import argparse
 import time
 
 import numpy as np
+from alternating import alternating
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController
@@ -51,7 +56,13 @@ def main() -> None:
     parser.add_argument("--only", default=None, help="comma-separated names of SETTINGS")
     parser.add_argument("--oracle", action="store_true", help="time the per-episode optimum "
                         "on each scenario alone instead")
+    parser.add_argument("--prediction", action="store_true", help="time the planner's "
+                        "prediction alone against its RK4 floor instead")
+    parser.add_argument("--baseline-tree", default=None, help="with --prediction: another "
+                        "checkout to time the prediction against")
     args = parser.parse_args()
+    if args.prediction:
+        return prediction_times(args.baseline_tree)
     scenarios, _ = load_suite(args.suite or "test")
     if not args.suite:
         scenarios = [s for s in scenarios if s.name in PROBE]
@@ -95,6 +106,72 @@ def oracle_times(scenarios, t_ref: float) -> None:
         seconds = time.perf_counter() - t0
         print(f"{sc.name:10s} {sc.duration:7.0f}s {seconds:8.1f}s {seconds / t_ref:16.0f} "
               f"{start.total_reward:10.3f} → {best.total_reward:9.3f}")
+
+
+# the default MPC's prediction from 32 training rows [ns per RK4 step, 1 thread], and (with
+# FLOOR) the floor: each candidate's 30 control intervals as bare RK4 calls from its row
+PREDICTION = """
+import time
+import numpy as np
+import gymnasium as gym
+import nes_env
+from nes_env.threads import set_num_threads
+from baselines.mpc import MPCController, mpc_placement
+from nes_env.tasks.planning import sequence_returns
+kw = mpc_placement()
+venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=32,
+                    vectorization_mode="vector_entry_point", **kw).unwrapped
+obs, _ = venv.reset(seed=0)
+mpc = MPCController(env_kwargs=kw, seed=0)
+for _ in range(20):  # into the flight, the device moving
+    obs, *_ = venv.step(mpc.act(obs, venv.task_batch))
+batch = venv.task_batch
+set_num_threads(1)
+K, H = mpc.samples, mpc.horizon_steps
+sub = venv.config.substeps
+candidates = np.random.default_rng(0).uniform(-1.0, 1.0, (batch.n, K, H, mpc.k))
+steps = batch.n * K * H * sub
+def best(fn):
+    fn()
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times) * 1e9 / steps
+t_pred = best(lambda: sequence_returns(batch.WS, batch.steps, batch.const, candidates,
+                                       mpc.n_obs))
+if FLOOR:
+    from nes_env.integrate import advance
+    from nes_env.tasks.step import WORKSPACE
+    rows = [(batch.WS[i, WORKSPACE.slice("state")].copy(),
+             batch.WS[i, WORKSPACE.slice("params")].copy()) for i in range(batch.n)]
+    dt = venv.config.dt
+    def floor():
+        for y, p in rows:
+            for _ in range(K):
+                advance(y.copy(), p, dt, H * sub)
+    print(t_pred, best(floor))
+print(t_pred)
+"""
+
+
+def prediction_times(baseline_tree: str | None) -> None:
+    """The prediction [ns per RK4 step, 1 thread] against its floor and another checkout."""
+    import os
+    import subprocess
+    import sys
+
+    code = "FLOOR = True\n" + PREDICTION
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=os.getcwd()).stdout.split()
+    t_pred, t_floor = float(out[0]), float(out[1])
+    print(f"prediction (32 rows x 128 candidates x 0.3 s, 1 thread): {t_pred:6.1f} ns per "
+          f"RK4 step; its RK4 floor {t_floor:6.1f} ns: {t_pred / t_floor:.2f} x")
+    if baseline_tree:
+        here, there = alternating(baseline_tree, "FLOOR = False\n" + PREDICTION, rounds=3)
+        print(f"prediction: {here:6.1f} ns per RK4 step here, {there:6.1f} in {baseline_tree} "
+              f"(median of alternating rounds): {there / here:.2f} x faster here")
 
 
 if __name__ == "__main__":

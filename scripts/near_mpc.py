@@ -19,7 +19,11 @@ again (their MPC is then this run's, unless ``--mpc-from`` is given). With more 
 experiment, each is summarised over its seeds × scenarios (IQM RMS θ with its stratified
 bootstrap interval) and set against the ``--reference`` experiment (default: the first
 ``--rows-from`` file's, else the first named; P(lower RMS θ), rliable's probability of
-improvement, with its interval): what one ingredient of a recipe bought.
+improvement, with its interval): what one ingredient of a recipe bought. ``--rounds
+3,6,10`` flies each seed's student after those imitation rounds (``seedN/imitation/
+round<K>.zip``, saved by every taught run) instead of its best model, each round an
+experiment of its own (``EXPERIMENT@roundK``): how much each DAgger round bought, from one
+run (a run of R rounds is every shorter one's prefix, bit for bit).
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -127,6 +131,42 @@ def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
             "rms_theta_iqm": float(trim_mean(m["rms_theta"], 0.25))}  # IQM, as rliable's
 
 
+def parse_rounds(text: str | None) -> list[int] | None:
+    """``--rounds``: distinct imitation rounds in [0, 49] (the imitation's largest count)."""
+    if text is None:
+        return None
+    try:
+        rounds = [int(part) for part in text.split(",")]
+    except ValueError:
+        rounds = []
+    if not rounds or len(set(rounds)) != len(rounds) or not all(0 <= r < 50 for r in rounds):
+        raise ParameterError("rounds", text, "distinct comma-separated integers in [0, 49]")
+    return rounds
+
+
+def experiment_name(folder, r: int | None) -> str:
+    """An experiment's name in the rows: its folder's, with ``@round<r>`` for a round."""
+    return Path(folder).name if r is None else f"{Path(folder).name}@round{r}"
+
+
+def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple[str, int, Path]]:
+    """(experiment name, seed, policy) of every learned flight, each checked to exist: a
+    seed's run folder, or with ``rounds`` its student after each round."""
+    flights = []
+    for folder, ss in seeds.items():
+        for r in rounds or [None]:
+            name = experiment_name(folder, r)
+            for s in ss:
+                policy = seed_dir(Path(folder), s)
+                if r is not None:
+                    policy = policy / "imitation" / f"round{r}.zip"
+                    if not policy.is_file():
+                        raise ParameterError("rounds", r, f"rounds whose students were saved "
+                                             f"({policy} is missing)")
+                flights.append((name, s, policy))
+    return flights
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="the results file (JSON)")
@@ -141,15 +181,19 @@ def main() -> int:
                         "set beside the new ones, not flown again")
     p.add_argument("--reference", default=None,
                    help="the experiment the others are set against (default: the first)")
+    p.add_argument("--rounds", default=None,
+                   help="comma-separated imitation rounds (0 = cloning): each seed's student "
+                        "after each of them instead of its best model")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
+    rounds = parse_rounds(args.rounds)
+    flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
     earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
     if known is None and earlier:
         known = earlier[0][0]
-    flown = {Path(folder).name for folder in args.experiments}
     for path, (their_mpc, learned) in zip(args.rows_from, earlier, strict=True):
         if their_mpc != known:  # their ratios are to another MPC's scores
             raise ParameterError("rows_from", str(path), "a file whose MPC scores are "
@@ -158,11 +202,12 @@ def main() -> int:
             raise ParameterError("rows_from", str(path), "a file without the experiments "
                                  "flown now (--experiments)")
     named = [*(row["experiment"] for _, learned in earlier for row in learned), *(
-        Path(folder).name for folder in args.experiments)]
+        experiment_name(folder, r) for folder in args.experiments for r in rounds or [None])]
     if args.reference is not None and args.reference not in named:
         raise ParameterError("reference", args.reference, "one of the experiments: "
                              + ", ".join(dict.fromkeys(named)))
-    seeds = {folder: experiment_seeds(folder) for folder in args.experiments}
+    flights = planned_flights({folder: experiment_seeds(folder)
+                               for folder in args.experiments}, rounds)
     head, t0, metadata = begin_results("near_mpc.py", out)
     t_mpc = time.perf_counter()
     if known is None:
@@ -175,12 +220,10 @@ def main() -> int:
     rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
                      mpc) for name in REFERENCES]
     rows += [row for _, learned in earlier for row in learned]  # first: the reference
-    for folder, ss in seeds.items():
-        for s in ss:
-            ev = evaluate(resolve_policy(seed_dir(Path(folder), s)), args.suite)
-            rows.append({**summary(f"{Path(folder).name} seed {s}", "what its run's env "
-                                   "observes (a learned agent)", _metrics(ev), mpc),
-                         "experiment": Path(folder).name, "seed": s})
+    for name, s, policy in flights:
+        ev = evaluate(resolve_policy(policy), args.suite)
+        rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
+                               "agent)", _metrics(ev), mpc), "experiment": name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}

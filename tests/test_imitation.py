@@ -213,6 +213,12 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
         assert (cfg.env_kwargs.get("sensor_noise", 0.0), cfg.env_kwargs.get(
             "observation_delay", 0)) == ((0.01, 1) if noisy else (0.0, 0))
     assert rounds == {"mpc-imitation": 3, "mpc-imitation-long": 6}
+    # the rounds' ablation: mpc-imitation-long but for the number of rounds
+    long, ten = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                              timesteps=None, n_envs=None, quick=False, variant=v)
+                 for v in ("mpc-imitation-long", "mpc-imitation-rounds10"))
+    assert ten.imitation == {**long.imitation, "rounds": 10}
+    assert replace(ten, variant=long.variant, imitation=long.imitation) == long
     # the memory-depth ablation: sensors-memory-imitation-long but for the stack's length
     eight, sixteen = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                    timesteps=None, n_envs=None, quick=False, variant=v)

@@ -128,6 +128,9 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
      "rows_from"),  # rows of an experiment flown again
     ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
                      "--reference", "nobody", "--experiments", "x"], "reference"),
+    ("near_mpc.py", ["--rounds", "3,x", "--experiments", "x"], "rounds"),
+    ("near_mpc.py", ["--rounds", "2,2", "--experiments", "x"], "rounds"),
+    ("near_mpc.py", ["--rounds", "50", "--experiments", "x"], "rounds"),
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
@@ -159,6 +162,27 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
+                                                                      monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    exp = tmp_path / "exp"
+    for seed in (0, 1):
+        (exp / f"seed{seed}" / "imitation").mkdir(parents=True)
+        for r in (2, 5):
+            (exp / f"seed{seed}" / "imitation" / f"round{r}.zip").write_bytes(b"")
+    assert near.planned_flights({exp: [0, 1]}, None) == [
+        ("exp", 0, exp / "seed0"), ("exp", 1, exp / "seed1")]
+    flights = near.planned_flights({exp: [0, 1]}, near.parse_rounds("5,2"))
+    assert [(name, seed) for name, seed, _ in flights] == [
+        ("exp@round5", 0), ("exp@round5", 1), ("exp@round2", 0), ("exp@round2", 1)]
+    assert flights[0][2] == exp / "seed0" / "imitation" / "round5.zip"
+    with pytest.raises(near.ParameterError, match=r"rounds = 3 .*round3.zip is missing"):
+        near.planned_flights({exp: [0, 1]}, [2, 3])
 
 
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,

@@ -13,7 +13,8 @@ OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "mod
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
            "evaluations_test.json", "evaluations_stress.json",
            "learning_curve.png", "comparison.png", "timeseries.png", "rollouts.rrd",
-           "imitation.csv")  # the default recipe is taught by the MPC first
+           "imitation.csv", "imitation/round0.zip", "imitation/round1.zip")  # the default
+# recipe is taught by the MPC first (--quick: cloning and one DAgger round)
 
 
 pytestmark = pytest.mark.slow  # every test here trains (still run in CI)
@@ -73,6 +74,25 @@ def test_saved_model_reloads_with_the_same_deterministic_actions(quick_run):
     ev = evaluate(resolve_policy(str(quick_run / "best_model.zip")), "test", env_kwargs=env_kwargs)
     assert ev.aggregate["return"]["mean"] == pytest.approx(results["rl"]["return"]["mean"],
                                                            rel=1e-12)
+
+
+def test_a_saved_model_flies_with_its_run_folders_task(quick_run):
+    """A student saved after an imitation round, or a checkpoint, resolves through its run
+    folder (the run's env keywords, no note of assumptions), not as a bare zip: the last
+    round is the taught model of the step-0 checkpoint, action for action and score for
+    score; the round before is another model."""
+    from nes_env.evaluation.evaluate import evaluate
+
+    last = resolve_policy(str(quick_run / "imitation" / "round1.zip"))
+    first = resolve_policy(str(quick_run / "imitation" / "round0.zip"))
+    taught = resolve_policy(str(quick_run / "checkpoints" / "model_0_steps.zip"))
+    run = resolve_policy(str(quick_run))
+    assert not last.note and not taught.note and last.env_kwargs == run.env_kwargs
+    obs = np.random.default_rng(1).uniform(-1, 1, size=(32, 10)).astype(np.float32)
+    np.testing.assert_array_equal(last.policy(obs), taught.policy(obs))
+    assert not np.array_equal(first.policy(obs), last.policy(obs))
+    scores = [evaluate(p, "test").aggregate["return"]["mean"] for p in (last, taught)]
+    assert scores[0] == scores[1]
 
 
 def test_second_run_into_the_same_folder_is_refused(quick_run, capsys):

@@ -260,11 +260,14 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
 
 def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
     """Teach the new model its teacher's actions (:mod:`training.imitation`), write
-    ``imitation.csv`` (a row per round) and a checkpoint at step 0, so that an interrupted
-    run resumes with the taught model, not a new one."""
+    ``imitation.csv`` (a row per round), the student after each round
+    (``imitation/round<r>.zip``: the rounds' ablation from one run, since a run of R rounds
+    is every shorter one's prefix bit for bit) and a checkpoint at step 0, so that an
+    interrupted run resumes with the taught model, not a new one."""
     from .imitation import Imitation, imitate
 
     rows = []
+    (run_dir / "imitation").mkdir(exist_ok=True)
 
     def log(row: dict) -> None:
         rows.append(row)
@@ -272,6 +275,9 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
         lines = [",".join("" if v is None else str(v) for v in r.values()) for r in rows]
         write_text(run_dir / "imitation.csv", "\n".join([header, *lines]) + "\n",
                    overwrite=True)
+        with atomic_output(run_dir / "imitation" / f"round{row['round']}.zip",
+                           overwrite=True) as tmp:
+            model.save(tmp)
         if progress:
             print(f"imitation round {row['round']} ({row['flown_by']} flew): "
                   f"{row['pairs']:,} pairs, loss {row['loss']:.4g}, {row['seconds']} s",

@@ -25,6 +25,8 @@ OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "mod
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
            "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
            "timeseries.png", "rollouts.rrd", "imitation.csv",
+           # the imitation's student after each round (training.run._imitate)
+           "imitation/round[0-9]*.zip",
            # an experiment over seeds (training.seeds): its file and the report over seeds
            "experiment.json", "aggregate.json", "aggregate.md", "performance_profile.png")
 _SEED_FOLDER = re.compile(r"seed\d+")
@@ -65,8 +67,9 @@ def clear_run(run_dir: Path) -> None:
         for p in ckpt.iterdir():
             if is_checkpoint(p):
                 p.unlink()
-        if not any(ckpt.iterdir()):
-            ckpt.rmdir()
+    for sub in (ckpt, run_dir / "imitation"):  # emptied of what train.py wrote
+        if sub.is_dir() and not any(sub.iterdir()):
+            sub.rmdir()
 
 
 def prepare_run_folder(run_dir: Path, overwrite: bool) -> None:

@@ -118,6 +118,10 @@ train.py:
       mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
         imitation: &taught-long {rounds: 6, envs: 32, steps: 1000}
         n_timesteps: 0
+      mpc-imitation-rounds10:  # mpc-imitation-long, 9 DAgger rounds (320,000 labels); as
+        # every taught run, it saves each round's student: the rounds' ablation from one run
+        imitation: {rounds: 10, envs: 32, steps: 1000}
+        n_timesteps: 0
       mpc-imitation-long-wide:  # mpc-imitation-long, the actor 256 x 256 (network size alone)
         imitation: *taught-long
         n_timesteps: 0
