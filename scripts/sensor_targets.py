@@ -9,12 +9,12 @@ Flies every seed of each ``train.py --seeds`` experiment whose agent acts on the
 (``observation: sensors``) on the ``test`` and ``stress`` suites and on ``test-large``, and
 sets it beside two references:
 
-- the full-state agent of the same recipe (``--full-state``, default the MPC-taught
-  default run's five seeds), as the device's limits files scored it
+- the full-state agent of the same recipe (``--full-state``, default the five seeds of
+  ``mpc-imitation``, two DAgger rounds), as the device's limits files scored it
   (``scripts/device_limits.py``: ``results/device-limits.json`` for test and stress,
   ``results/device-limits-large.json`` for test-large), or, given a results file of a
   full-state agent's ``train.py --seeds`` (e.g. ``results/ppo-mpc-imitation-long-3seeds.json``,
-  the longer recipe's), as its report scored it on the suites it has: the sensor agent's
+  the default recipe's), as its report scored it on the suites it has: the sensor agent's
   IQM RMS θ should be within 15 % of its IQM, with no higher failure rate;
 - clipped-optimal control on the same sensors (a Kalman filter of the accelerometers and
   the NES transducer, an LQR force clipped to the device), flown here on the same

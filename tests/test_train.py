@@ -41,7 +41,7 @@ def test_quick_run_writes_every_output(quick_run):
                                                         "evaluations_stress.json"}
     results = json.loads((quick_run / "results.json").read_text())
     assert results["config"]["algo"] == "ppo" and results["config"]["quick"] is True
-    assert results["config"]["variant"] == "mpc-imitation"  # the default recipe
+    assert results["config"]["variant"] == "mpc-imitation-long"  # the default recipe
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",
                                          "optimized-passive"}
     assert results["improvement_over_best_passive"]["n"] == 24
@@ -51,7 +51,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
-    assert "| rl-ppo-mpc-imitation |" in table and "best passive baseline" in table
+    assert "| rl-ppo-mpc-imitation-long |" in table and "best passive baseline" in table
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
