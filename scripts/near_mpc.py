@@ -112,7 +112,11 @@ def experiment_summaries(rows: list[dict], reference: str | None = None) -> list
         seeds = groups[name]
         entry = {"experiment": name, "seeds": [r["seed"] for r in seeds],
                  "within": [r["within"] for r in seeds], "n": seeds[0]["n"],
+                 "failures": sum(r["failures"] for r in seeds),
                  "rms_theta": iqm_interval(scores[name])}
+        if "round" in seeds[0]:  # a round's students: what the teaching had cost by then
+            entry.update(round=seeds[0]["round"], pairs=seeds[0]["pairs"],
+                         teaching_seconds=[r["teaching_seconds"] for r in seeds])
         if name != reference:
             entry["vs_first"] = {"experiment": reference, **improvement_probability(
                 scores[name], scores[reference])}
@@ -149,9 +153,11 @@ def experiment_name(folder, r: int | None) -> str:
     return Path(folder).name if r is None else f"{Path(folder).name}@round{r}"
 
 
-def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple[str, int, Path]]:
-    """(experiment name, seed, policy) of every learned flight, each checked to exist: a
-    seed's run folder, or with ``rounds`` its student after each round."""
+def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple]:
+    """(experiment name, seed, policy, round or None) of every learned flight, each checked
+    to exist: a
+    seed's run folder, or with ``rounds`` its student after each round (and the round's
+    row in its ``imitation.csv``)."""
     flights = []
     for folder, ss in seeds.items():
         for r in rounds or [None]:
@@ -163,8 +169,26 @@ def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple[str, in
                     if not policy.is_file():
                         raise ParameterError("rounds", r, f"rounds whose students were saved "
                                              f"({policy} is missing)")
-                flights.append((name, s, policy))
+                    teaching(policy.parent.parent, r)
+                flights.append((name, s, policy, r))
     return flights
+
+
+def teaching(run: Path, r: int) -> dict:
+    """What a run's imitation had done by the end of round ``r`` (its ``imitation.csv``):
+    the labels so far and the seconds of all rounds up to it (as that run ran them)."""
+    import csv
+
+    try:
+        rows = list(csv.DictReader((run / "imitation.csv").open()))
+        done = [row for row in rows if int(row["round"]) <= r]
+        if len(done) != r + 1:
+            raise KeyError("round")
+        return {"round": r, "pairs": int(done[-1]["pairs"]),
+                "teaching_seconds": round(sum(float(row["seconds"]) for row in done), 1)}
+    except (OSError, KeyError, ValueError) as err:
+        raise ParameterError("rounds", r, f"rounds in {run}/imitation.csv "
+                             f"({type(err).__name__})") from None
 
 
 def main() -> int:
@@ -220,10 +244,12 @@ def main() -> int:
     rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
                      mpc) for name in REFERENCES]
     rows += [row for _, learned in earlier for row in learned]  # first: the reference
-    for name, s, policy in flights:
+    for name, s, policy, r in flights:
         ev = evaluate(resolve_policy(policy), args.suite)
+        taught = {} if r is None else teaching(policy.parent.parent, r)  # seedN/imitation/
         rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
-                               "agent)", _metrics(ev), mpc), "experiment": name, "seed": s})
+                               "agent)", _metrics(ev), mpc), "experiment": name, "seed": s,
+                     **taught})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}

@@ -30,6 +30,13 @@ where learned policies are set beside model-predictive control scenario by scena
     ...
     <!-- /results -->
 
+where the students of one taught experiment are set beside the MPC after each imitation
+round (``scripts/near_mpc.py --rounds``: the ablation of the number of rounds)::
+
+    <!-- results-rounds NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where sensor agents are judged against their targets (``scripts/sensor_targets.py``: each
 one's IQM RMS θ and failures against the full-state agent's and clipped-optimal control's
 on the same sensors, suite by suite)::
@@ -85,7 +92,8 @@ from training.aggregate import (  # noqa: E402
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
-                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<targets>-targets)? "
+                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?"
+                   r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
@@ -267,6 +275,36 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
                         "episodes")
 
 
+def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file of imitation rounds (``near_mpc.py --rounds``): after each round, the
+    students over seeds × scenarios against the MPC, and against the reference round."""
+    result = load_result(name, folder)
+    if result["suite"] != suite:
+        raise ParameterError("suite", suite, f"the suite of results/{name}.json: "
+                             f"{result['suite']}")
+    rounds = sorted((e for e in result.get("experiments") or [] if "round" in e),
+                    key=lambda e: e["round"])
+    if not rounds:
+        raise ParameterError("name", name, "a near_mpc.py --rounds results file")
+    k = f"{result['within']:g}"
+    reference = next(e for e in result["experiments"] if "vs_first" not in e)
+    lines = [f"| DAgger rounds (0: cloning alone) | labels | teaching, as run [min] per seed | "
+             f"IQM RMS θ [rad], seeds × scenarios | failures | scenarios within {k}× of MPC's "
+             f"RMS θ, per seed | P(lower RMS θ than after {reference['round']} rounds) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for e in rounds:
+        minutes = ", ".join(f"{t / 60:.0f}" for t in e["teaching_seconds"])
+        lines.append(f"| {e['round']} | {e['pairs']:,} | {minutes} | "
+                     f"{interval_text(e['rms_theta'], '{:.4f}')} | "
+                     f"{e['failures']}/{len(e['seeds']) * e['n']} | "
+                     f"{', '.join(str(w) for w in e['within'])} of {e['n']} | "
+                     f"{probability_text(e.get('vs_first'))} |")
+    mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
+           else f"MPC {result['mpc_seconds']:g} s")
+    return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "
+                        "episodes")
+
+
 def _met(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
@@ -303,6 +341,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return targets_table(match["name"], folder)
     if match["near"]:
         return near_mpc_table(match["name"], match["suite"], folder)
+    if match["rounds"]:
+        return rounds_table(match["name"], match["suite"], folder)
     if match["envelope"]:
         return envelope_table(match["name"], folder)
     if match["limits"]:

@@ -171,18 +171,28 @@ def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
     near = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(near)
     exp = tmp_path / "exp"
+    csv = "round,flown_by,pairs,loss,disagreement,failures,seconds\n" + "".join(
+        f"{r},x,{1000 * (r + 1)},0.1,,0,{10.0 + r}\n" for r in range(6))
     for seed in (0, 1):
         (exp / f"seed{seed}" / "imitation").mkdir(parents=True)
+        (exp / f"seed{seed}" / "imitation.csv").write_text(csv)
         for r in (2, 5):
             (exp / f"seed{seed}" / "imitation" / f"round{r}.zip").write_bytes(b"")
     assert near.planned_flights({exp: [0, 1]}, None) == [
-        ("exp", 0, exp / "seed0"), ("exp", 1, exp / "seed1")]
+        ("exp", 0, exp / "seed0", None), ("exp", 1, exp / "seed1", None)]
     flights = near.planned_flights({exp: [0, 1]}, near.parse_rounds("5,2"))
-    assert [(name, seed) for name, seed, _ in flights] == [
-        ("exp@round5", 0), ("exp@round5", 1), ("exp@round2", 0), ("exp@round2", 1)]
+    assert [(name, seed, r) for name, seed, _, r in flights] == [
+        ("exp@round5", 0, 5), ("exp@round5", 1, 5), ("exp@round2", 0, 2), ("exp@round2", 1, 2)]
     assert flights[0][2] == exp / "seed0" / "imitation" / "round5.zip"
+    # what the teaching had done by then: labels so far, the seconds of rounds 0..r
+    assert near.teaching(exp / "seed0", 2) == {"round": 2, "pairs": 3000,
+                                               "teaching_seconds": 33.0}
     with pytest.raises(near.ParameterError, match=r"rounds = 3 .*round3.zip is missing"):
         near.planned_flights({exp: [0, 1]}, [2, 3])
+    (exp / "seed1" / "imitation.csv").write_text(csv.split("3,x")[0])  # rounds 0-2 only
+    (exp / "seed1" / "imitation" / "round3.zip").write_bytes(b"")
+    with pytest.raises(near.ParameterError, match=r"rounds = 5 .*imitation.csv"):
+        near.planned_flights({exp: [0, 1]}, [5])
 
 
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
@@ -243,6 +253,22 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     for suite, version in (("test", "v2"), ("stress", "v1")):
         with pytest.raises(ValueError, match="rows_from"):
             near.rows_from(tmp_path / "near.json", suite, version)
+    # a round's students: the summary keeps what the teaching had cost, the table sorts
+    # the rounds and sets each against the reference round
+    taught = [{**row, "experiment": f"x@round{r}", "round": r, "pairs": 1000 * (r + 1),
+               "teaching_seconds": 60.0 * (r + 1) + row["seed"]}
+              for r, row in ((5, learned[0]), (5, learned[1]), (2, learned[2]), (2, learned[3]))]
+    per_round = near.experiment_summaries(taught, "x@round5")
+    assert per_round[1]["round"] == 2 and per_round[1]["teaching_seconds"] == [180.0, 181.0]
+    assert per_round[0]["failures"] == 2 and per_round[1]["pairs"] == 3000
+    (tmp_path / "r.json").write_text(json.dumps({**doc, "rows": doc["rows"] + taught,
+                                                 "experiments": per_round}))
+    table = tables.rounds_table("r", "test", tmp_path).splitlines()
+    assert "P(lower RMS θ than after 5 rounds)" in table[0]
+    assert table[2].startswith("| 2 | 3,000 | 3, 3 | ") and table[3].startswith("| 5 | 6,000 |")
+    assert table[2].endswith("| 1.00 [1.00, 1.00] |") and table[3].endswith("| — |")
+    with pytest.raises(ValueError, match="rounds"):
+        tables.rounds_table("n", "test", tmp_path)  # no rounds in it
 
 
 def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, monkeypatch):
