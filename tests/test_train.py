@@ -1,6 +1,7 @@
 """train.py end to end (--quick), reload, resume and run-folder safety."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +9,8 @@ import pytest
 from baselines import resolve_policy
 from nes_env.cli.train import main
 from training.rundir import latest_checkpoint
+
+ROOT = Path(__file__).resolve().parents[1]
 
 OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "model.zip",
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
@@ -246,7 +249,7 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
 
     experiment = tmp_path / "seeds"
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
-                       n_envs=None, quick=True, variant="mpc-imitation")  # the CLI's default
+                       n_envs=None, quick=True, variant="mpc-imitation-long")  # the CLI's default
     prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
     assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
         ["test"]
@@ -292,12 +295,16 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
 
 def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
     from nes_env.cli.train import _default_folder
-    from training.config import build_config
+    from training.config import build_config, command_line_variant
 
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
-                       n_envs=None, quick=False, variant="mpc-imitation")
+                       n_envs=None, quick=False, variant=command_line_variant(
+                           None, None, "semi-active"))  # what `python train.py` trains
+    folder = _default_folder(cfg, "seed0", False)
+    assert folder == "runs/ppo-semi-active-mpc-imitation-long-seed0"
+    assert f"`{folder}/`" in (ROOT / "README.md").read_text()
     assert _default_folder(cfg, "seeds0-4", False) == \
-        "runs/ppo-semi-active-mpc-imitation-seeds0-4"
+        "runs/ppo-semi-active-mpc-imitation-long-seeds0-4"
     plain = build_config(algo="sac", env="semi-active", seed=3, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant=None)
     assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"
