@@ -242,13 +242,27 @@ def envelope_plot(result: dict, path: Path) -> Path:
     return save_figure(fig, path, overwrite=True)
 
 
-def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
-    """A near-MPC file (scripts/near_mpc.py): each policy's RMS θ against the MPC's on the
-    same scenarios."""
+def _near_mpc_result(name: str, suite: str, folder: Path) -> dict:
+    """A near_mpc.py results file, refused (one line) if it is of another suite."""
     result = load_result(name, folder)
     if result["suite"] != suite:
         raise ParameterError("suite", suite, f"the suite of results/{name}.json: "
                              f"{result['suite']}")
+    return result
+
+
+def _near_mpc_source(lines: list[str], name: str, result: dict) -> str:
+    """The table and its source line: the file, and where its MPC's scores came from."""
+    mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
+           else f"MPC {result['mpc_seconds']:g} s")
+    return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "
+                        "episodes")
+
+
+def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file (scripts/near_mpc.py): each policy's RMS θ against the MPC's on the
+    same scenarios."""
+    result = _near_mpc_result(name, suite, folder)
     k = f"{result['within']:g}"
     lines = [f"| policy | knows when it acts | IQM RMS θ [rad] | failures | scenarios within "
              f"{k}× of MPC's RMS θ | median ratio to MPC | worst ratio (scenario) |",
@@ -269,19 +283,13 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
             lines.append(f"| {e['experiment']} | {len(e['seeds'])} | "
                          f"{interval_text(e['rms_theta'], '{:.4f}')} | "
                          f"{', '.join(str(w) for w in e['within'])} of {e['n']} | {vs} |")
-    mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
-           else f"MPC {result['mpc_seconds']:g} s")
-    return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "
-                        "episodes")
+    return _near_mpc_source(lines, name, result)
 
 
 def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     """A near-MPC file of imitation rounds (``near_mpc.py --rounds``): after each round, the
     students over seeds × scenarios against the MPC, and against the reference round."""
-    result = load_result(name, folder)
-    if result["suite"] != suite:
-        raise ParameterError("suite", suite, f"the suite of results/{name}.json: "
-                             f"{result['suite']}")
+    result = _near_mpc_result(name, suite, folder)
     rounds = sorted((e for e in result.get("experiments") or [] if "round" in e),
                     key=lambda e: e["round"])
     if not rounds:
@@ -299,10 +307,7 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
                      f"{e['failures']}/{len(e['seeds']) * e['n']} | "
                      f"{', '.join(str(w) for w in e['within'])} of {e['n']} | "
                      f"{probability_text(e.get('vs_first'))} |")
-    mpc = (f"the MPC's scores from `{result['mpc_from']}`" if result.get("mpc_from")
-           else f"MPC {result['mpc_seconds']:g} s")
-    return _with_source(lines, name, result, f"{mpc} for the {len(result['scenarios'])} "
-                        "episodes")
+    return _near_mpc_source(lines, name, result)
 
 
 def _met(ok: bool) -> str:
