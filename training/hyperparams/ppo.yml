@@ -55,7 +55,7 @@ nes_env/AirfoilNESDesign-v1: *design
 train.py:
   nes_env/AirfoilNES-v1:
     # what `python train.py` trains: the best recipe measured (docs/results.md) that fits
-    # the default run's 15 minutes on 2 cores (14.0 measured); the entry above as it is,
+    # the default run's 15 minutes on 2 cores (12.3 measured); the entry above as it is,
     # PPO from scratch (what the zoo trains): `--variant none`
     default_variant: mpc-imitation-long
     eval_freq: 500000
