@@ -33,7 +33,6 @@ import numpy as np
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
 from nes_env.params import ParameterError, check_count, check_value
 from nes_env.tasks.config import EnvConfig
-from nes_env.tasks.observation import observation_layout
 from nes_env.tasks.planning import sequence_returns
 from nes_env.tasks.step import INFO, WORKSPACE
 
@@ -97,7 +96,6 @@ class MPCController:
         self.temperature = check_value("temperature", temperature, low=1e-4, high=10.0)
         self.elite = check_value("elite", elite, low=0.01, high=0.5)
         self.seed = check_count("seed", seed, 0, 2**32 - 1)
-        self.n_obs = len(observation_layout(self.config))
         # the command's entries the action writes (the workspace holds both settings)
         self._tuned = [("stiffness", "damping").index(t) for t in self.config.tunable]
         self.__name__ = name
@@ -128,7 +126,7 @@ class MPCController:
 
     def _objectives(self, batch, candidates: np.ndarray, gust) -> np.ndarray:
         returns, ended = sequence_returns(batch.WS, batch.steps, batch.const, candidates,
-                                          self.n_obs, gust)
+                                          gust)
         # a failure costs at least a full horizon at the failure cost, whatever the step
         # count (the task's terminal cost ends at its horizon; a closed-loop sweep goes on)
         failed = ended < self.horizon_steps

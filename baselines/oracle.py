@@ -121,7 +121,7 @@ def episode_optimum(scenarios: Sequence[Scenario],
         names = list(named)
         cand = np.stack([np.stack(named[m]) for m in names], axis=1)  # (n, S, N, k)
         flat = cand.astype(np.float64)
-        start_J, _ = sequence_returns(WS0, batch.steps, const, flat, n_obs, gusts=gusts)
+        start_J, _ = sequence_returns(WS0, batch.steps, const, flat, gusts=gusts)
         best_start = np.argmax(start_J, axis=1)
         best = cand[np.arange(n), best_start].copy()  # (n, N, k) float32
         per = 2 * cfg.substeps
@@ -140,7 +140,7 @@ def episode_optimum(scenarios: Sequence[Scenario],
                 rest = rest.astype(np.float32)
                 g = None if gusts is None else gusts[:, t0_ * per:]
                 J, _ = sequence_returns(trail[:, t0_], batch.steps + t0_, const,
-                                        rest.astype(np.float64), n_obs, gusts=g)
+                                        rest.astype(np.float64), gusts=g)
                 pick = np.argmax(J, axis=1)
                 better = J[np.arange(n), pick] > tail_J
                 best[better, t0_:] = rest[better, pick[better]]

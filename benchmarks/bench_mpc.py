@@ -139,8 +139,13 @@ def best(fn):
         fn()
         times.append(time.perf_counter() - t0)
     return min(times) * 1e9 / steps
+# a checkout before the prediction dropped its unused observation size takes it too
+import inspect
+from nes_env.tasks.observation import observation_layout
+extra = ([len(observation_layout(venv.config))]
+         if "n_obs" in inspect.signature(sequence_returns).parameters else [])
 t_pred = best(lambda: sequence_returns(batch.WS, batch.steps, batch.const, candidates,
-                                       mpc.n_obs))
+                                       *extra))
 if FLOOR:
     from nes_env.integrate import advance
     from nes_env.tasks.step import WORKSPACE

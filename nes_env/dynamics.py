@@ -62,8 +62,19 @@ def frozen(p):
             p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22])
 
 
+@kernel(inline=True)
+def with_nes_settings(q, k_n2, c_y2):
+    """The frozen parameters ``q`` with the NES's k_n2 and C_y2 replaced: a device that
+    moves at every RK4 step keeps its settings in registers, not in the parameter array."""
+    return (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12],
+            q[13], q[14], q[15], q[16], q[17], q[18], q[19], k_n2, c_y2, q[22])
+
+
 if N_PARAMS != 23:  # frozen lists every entry
     raise ImportError(f"dynamics.frozen reads 23 parameters, System.pack has {N_PARAMS}")
+if (_KN2, _CY2) != (20, 21):  # with_nes_settings replaces these two
+    raise ImportError(f"dynamics.with_nes_settings replaces entries 20 and 21, k_n2 and C_y2 "
+                      f"are at {_KN2} and {_CY2}")
 
 
 @kernel(inline=True)

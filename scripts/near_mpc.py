@@ -154,23 +154,23 @@ def experiment_name(folder, r: int | None) -> str:
 
 
 def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple]:
-    """(experiment name, seed, policy, round or None) of every learned flight, each checked
-    to exist: a
-    seed's run folder, or with ``rounds`` its student after each round (and the round's
-    row in its ``imitation.csv``)."""
+    """(experiment name, seed, policy, what its teaching had done by then) of every learned
+    flight, each checked to exist: a seed's run folder ({}), or with ``rounds`` its student
+    after each round and that round's row of its ``imitation.csv`` (:func:`teaching`)."""
     flights = []
     for folder, ss in seeds.items():
         for r in rounds or [None]:
             name = experiment_name(folder, r)
             for s in ss:
-                policy = seed_dir(Path(folder), s)
-                if r is not None:
-                    policy = policy / "imitation" / f"round{r}.zip"
-                    if not policy.is_file():
-                        raise ParameterError("rounds", r, f"rounds whose students were saved "
-                                             f"({policy} is missing)")
-                    teaching(policy.parent.parent, r)
-                flights.append((name, s, policy, r))
+                run = seed_dir(Path(folder), s)
+                if r is None:
+                    flights.append((name, s, run, {}))
+                    continue
+                policy = run / "imitation" / f"round{r}.zip"
+                if not policy.is_file():
+                    raise ParameterError("rounds", r, f"rounds whose students were saved "
+                                         f"({policy} is missing)")
+                flights.append((name, s, policy, teaching(run, r)))
     return flights
 
 
@@ -244,9 +244,8 @@ def main() -> int:
     rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
                      mpc) for name in REFERENCES]
     rows += [row for _, learned in earlier for row in learned]  # first: the reference
-    for name, s, policy, r in flights:
+    for name, s, policy, taught in flights:
         ev = evaluate(resolve_policy(policy), args.suite)
-        taught = {} if r is None else teaching(policy.parent.parent, r)  # seedN/imitation/
         rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
                                "agent)", _metrics(ev), mpc), "experiment": name, "seed": s,
                      **taught})

@@ -14,7 +14,6 @@ from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollo
 from nes_env.evaluation.metrics import episode_metrics
 from nes_env.evaluation.suites import load_suite
 from nes_env.params import ParameterError
-from nes_env.tasks.observation import observation_layout
 from nes_env.tasks.planning import sequence_returns
 from nes_env.tasks.step import WORKSPACE
 
@@ -36,10 +35,9 @@ def test_a_prediction_is_the_env_flying_that_sequence_bit_for_bit():
     rng = np.random.default_rng(0)
     seqs = rng.uniform(-1, 1, size=(3, 4, 7, 2)).astype(np.float32).astype(np.float64)
     before = batch.WS.copy()
-    n_obs = len(observation_layout(venv.config))
     # the env's own gust is not the persistence forecast: predict in calm air and fly a
     # copy of the rows with the gust switched off
-    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, seqs, n_obs)
+    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, seqs)
     np.testing.assert_array_equal(batch.WS, before)
     assert (ended == 7).all()
     for k in range(4):
@@ -60,8 +58,7 @@ def test_a_prediction_ends_at_a_failure_and_charges_it():
     batch = venv.task_batch
     batch.states[0, 1] = 0.99 * venv.config.pitch_limit
     batch.states[0, 4] = 50.0  # pitching out of its limit within a step
-    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, np.zeros((1, 1, 5, 2)),
-                                  len(observation_layout(venv.config)))
+    ret, ended = sequence_returns(batch.WS, batch.steps, batch.const, np.zeros((1, 1, 5, 2)))
     assert ended[0, 0] == 1
     assert ret[0, 0] < -venv.config.failure_step_cost * 900
 
@@ -72,7 +69,7 @@ def test_a_prediction_refuses_actions_outside_the_box(bad):
     venv.reset(seed=0)
     b = venv.task_batch
     with pytest.raises(ValueError, match="actions"):
-        sequence_returns(b.WS, b.steps, b.const, bad, 16)
+        sequence_returns(b.WS, b.steps, b.const, bad)
 
 
 @pytest.mark.parametrize(("key", "value"), [("horizon", 0.0), ("samples", 3), ("samples", 2.5),

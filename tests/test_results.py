@@ -179,10 +179,11 @@ def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
         for r in (2, 5):
             (exp / f"seed{seed}" / "imitation" / f"round{r}.zip").write_bytes(b"")
     assert near.planned_flights({exp: [0, 1]}, None) == [
-        ("exp", 0, exp / "seed0", None), ("exp", 1, exp / "seed1", None)]
+        ("exp", 0, exp / "seed0", {}), ("exp", 1, exp / "seed1", {})]
     flights = near.planned_flights({exp: [0, 1]}, near.parse_rounds("5,2"))
-    assert [(name, seed, r) for name, seed, _, r in flights] == [
+    assert [(name, seed, t["round"]) for name, seed, _, t in flights] == [
         ("exp@round5", 0, 5), ("exp@round5", 1, 5), ("exp@round2", 0, 2), ("exp@round2", 1, 2)]
+    assert flights[2][3] == near.teaching(exp / "seed0", 2)
     assert flights[0][2] == exp / "seed0" / "imitation" / "round5.zip"
     # what the teaching had done by then: labels so far, the seconds of rounds 0..r
     assert near.teaching(exp / "seed0", 2) == {"round": 2, "pairs": 3000,

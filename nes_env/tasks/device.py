@@ -33,7 +33,8 @@ from .config import CONST, EnvConfig
 
 __all__ = ["DEVICE_INFO", "check_tunable_start", "command", "damping_of", "initial_settings",
            "move", "paid_stiffness", "physical_settings", "report", "setting_of_damping",
-           "setting_of_stiffness", "settings_of", "settle", "stiffness_of", "targets"]
+           "setting_of_stiffness", "settings_of", "settle", "stiffness_of", "tallied",
+           "targets"]
 
 # The device's values in a step's info (see nes_env.tasks.step.INFO).
 DEVICE_INFO = Layout("device_info", [
@@ -130,6 +131,15 @@ def paid_stiffness(k_old, store, k_new, y2, const):
     return k_new, store, work, reached
 
 
+@kernel(inline=True)
+def tallied(net, injected, absorbed, work):
+    """The device's work tallies [J/m] (net, injected, absorbed ≥ 0) after a change that
+    took ``work`` (> 0: injected into the structure)."""
+    if work > 0.0:
+        return net + work, injected + work, absorbed
+    return net + work, injected, absorbed - work
+
+
 @kernel
 def move(p, store, k_new, c_new, y2, const, info):
     """Set the NES to (k_new, c_new) at deflection y2 [m], paying for the work; returns
@@ -140,11 +150,9 @@ def move(p, store, k_new, c_new, y2, const, info):
     k, store[0], work, reached = paid_stiffness(p[_KN2], store[0], k_new, y2, const)
     p[_KN2] = k
     p[_CY2] = c_new
-    info[_D.actuator_work] += work
-    if work > 0.0:
-        info[_D.actuator_work_injected] += work
-    else:
-        info[_D.actuator_work_absorbed] -= work
+    info[_D.actuator_work], info[_D.actuator_work_injected], info[_D.actuator_work_absorbed] = \
+        tallied(info[_D.actuator_work], info[_D.actuator_work_injected],
+                info[_D.actuator_work_absorbed], work)
     return reached
 
 

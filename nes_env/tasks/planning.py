@@ -70,7 +70,7 @@ def _checked(WS, actions, dims: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
-                     actions: np.ndarray, n_obs: int, gust_now: np.ndarray | None = None,
+                     actions: np.ndarray, gust_now: np.ndarray | None = None,
                      gusts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The return of each candidate command sequence from each row, flown by the task's step.
 
@@ -79,8 +79,7 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
     task's constants; ``actions`` (n, K, H, k): K candidate sequences of H normalised
     actions in [-1, 1] per row; ``gust_now`` (n,) [m/s]: w_g now, held over the horizon
     (None: calm air) — or ``gusts`` (n, 2 n_sub H + 1): the disturbance's own half-step
-    samples from now on (clairvoyant); ``n_obs``: the task's observation size (a return
-    does not read it: the one signature of :func:`fly_sequences`'s callers). Returns
+    samples from now on (clairvoyant). Returns
     (returns (n, K): the summed rewards, a failure's terminal cost included; ended (n, K):
     the step at which a candidate ended, H if it did not).
     """

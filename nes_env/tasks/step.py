@@ -25,7 +25,7 @@ import numpy as np
 from numba import prange
 
 from ..compiled import kernel
-from ..dynamics import energies_one, frozen, nes_power_one
+from ..dynamics import energies_one, frozen, nes_power_one, with_nes_settings
 from ..integrate import NON_FINITE, OUT_OF_BOUNDS, bounds_tuple, rk4_advance, rk4_step
 from ..layout import Field, Layout
 from ..params import N_PARAMS, P
@@ -133,16 +133,11 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
         k, s, work, _ = device.paid_stiffness(k, s, k_cmd + (k - k_cmd) * decay, state[2],
                                               const)
         c = c_cmd + (c - c_cmd) * decay
-        net += work
-        if work > 0.0:
-            injected += work
-        else:
-            absorbed -= work
+        net, injected, absorbed = device.tallied(net, injected, absorbed, work)
         if windy:
             w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-        now = (q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11],
-               q[12], q[13], q[14], q[15], q[16], q[17], q[18], q[19], k, c, q[22])
-        state, status = rk4_step(state, now, dt, w0, wm, w1, bnd, ledger, with_ledger)
+        state, status = rk4_step(state, with_nes_settings(q, k, c), dt, w0, wm, w1, bnd,
+                                 ledger, with_ledger)
         if status != 0:
             break
         done += 1
@@ -214,7 +209,7 @@ def step_reward(ws, action, steps_done, const, gust):
     """:func:`step_one`'s reward and status, and its workspace's state, device and store
     after the step, bit for bit, without what a planner's prediction does not read: the
     observation, the energy terms, the ledger and the device's report (those info entries
-    are left as they were). ~25 % less work a lagged step."""
+    are left as they were): ~6 % less work a lagged step (docs/benchmarks.md)."""
     info = ws[_W.info:_W.info + _N_INFO]
     change, _, status = control_interval(ws, action, const, gust, False)
     reward = reward_terms(ws[_Y0:_Y0 + 6], change,
