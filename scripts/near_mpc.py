@@ -23,7 +23,10 @@ improvement, with its interval): what one ingredient of a recipe bought. ``--rou
 3,6,10`` flies each seed's student after those imitation rounds (``seedN/imitation/
 round<K>.zip``, saved by every taught run) instead of its best model, each round an
 experiment of its own (``EXPERIMENT@roundK``): how much each DAgger round bought, from one
-run (a run of R rounds is every shorter one's prefix, bit for bit).
+run (a run of R rounds is every shorter one's prefix, bit for bit). ``--mpc-seeds 1,2,3``
+flies the MPC again with those sampling seeds (its plans are random draws: 128 candidates a
+step), each against the yardstick's seed 0 as a learned row is, together an experiment
+(``mpc-reseeded``): how near the yardstick comes to itself, the noise floor of the 2× bar.
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -57,6 +60,7 @@ from training.seeds import seed_dir
 
 WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same scenario
 REFERENCES = ("optimized-passive", "clipped-optimal")
+RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 
 
 def _metrics(ev) -> dict:
@@ -135,6 +139,19 @@ def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
             "rms_theta_iqm": float(trim_mean(m["rms_theta"], 0.25))}  # IQM, as rliable's
 
 
+def parse_seeds(text: str | None) -> list[int]:
+    """``--mpc-seeds``: distinct sampling seeds in [1, 999] (0 is the yardstick's own)."""
+    if text is None:
+        return []
+    try:
+        seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        seeds = []
+    if not seeds or len(set(seeds)) != len(seeds) or not all(1 <= s < 1000 for s in seeds):
+        raise ParameterError("mpc_seeds", text, "distinct comma-separated integers in [1, 999]")
+    return seeds
+
+
 def parse_rounds(text: str | None) -> list[int] | None:
     """``--rounds``: distinct imitation rounds in [0, 49] (the imitation's largest count)."""
     if text is None:
@@ -195,7 +212,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="the results file (JSON)")
     p.add_argument("--suite", default="test")
-    p.add_argument("--experiments", nargs="+", required=True,
+    p.add_argument("--experiments", nargs="*", default=[],
                    help="train.py --seeds experiment folders of the semi-active task")
     p.add_argument("--mpc-from", type=Path, default=None,
                    help="a device_limits.py results file with this suite: its MPC's scores "
@@ -208,11 +225,18 @@ def main() -> int:
     p.add_argument("--rounds", default=None,
                    help="comma-separated imitation rounds (0 = cloning): each seed's student "
                         "after each of them instead of its best model")
+    p.add_argument("--mpc-seeds", default=None,
+                   help="comma-separated sampling seeds (1-999): the MPC flown again with "
+                        "each, against its seed 0 (the yardstick's own spread)")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
     rounds = parse_rounds(args.rounds)
+    reseeded = parse_seeds(args.mpc_seeds)
+    if not args.experiments and not reseeded:
+        raise ParameterError("experiments", "none", "at least one experiment folder (or "
+                             "--mpc-seeds)")
     flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
     earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
@@ -226,7 +250,8 @@ def main() -> int:
             raise ParameterError("rows_from", str(path), "a file without the experiments "
                                  "flown now (--experiments)")
     named = [*(row["experiment"] for _, learned in earlier for row in learned), *(
-        experiment_name(folder, r) for folder in args.experiments for r in rounds or [None])]
+        experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]),
+        *([RESEEDED] if reseeded else [])]
     if args.reference is not None and args.reference not in named:
         raise ParameterError("reference", args.reference, "one of the experiments: "
                              + ", ".join(dict.fromkeys(named)))
@@ -249,6 +274,10 @@ def main() -> int:
         rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
                                "agent)", _metrics(ev), mpc), "experiment": name, "seed": s,
                      **taught})
+    for s in reseeded:  # after the learned rows: the default reference stays theirs
+        ev = evaluate(MPCController(seed=s), args.suite)
+        rows.append({**summary(f"{RESEEDED} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
+                     "experiment": RESEEDED, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}
