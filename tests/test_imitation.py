@@ -9,7 +9,7 @@ import pytest
 
 import nes_env  # noqa: F401  (registers the ids)
 from nes_env.params import ParameterError
-from nes_env.sb3.features import Standardized, set_statistics
+from nes_env.sb3.features import Standardized, SymlogStandardized, set_statistics
 from nes_env.sb3.vec_env import SB3VecEnv
 from training.config import build_config
 from training.imitation import MAX_PAIRS, Imitation, imitate
@@ -157,6 +157,44 @@ def test_the_raw_inputs_ablation_needs_no_scaling():
     rows = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "raw"}), ENV,
                    {}, seed=1)
     assert rows[0]["pairs"] == 36 and np.isfinite(rows[0]["loss"])
+
+
+def test_the_symlog_inputs_resolve_small_motions_and_are_set_and_saved(tmp_path):
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from nes_env.sb3.acting import deterministic_actor
+
+    model = PPO("MlpPolicy", SB3VecEnv(gym.make_vec(ENV, num_envs=2)), n_steps=16,
+                batch_size=16, seed=0, device="cpu",
+                policy_kwargs={"features_extractor_class": SymlogStandardized})
+    ext = model.policy.features_extractor
+    assert ext.features_dim == 20  # the 10 standardised entries and their logarithms
+    rows = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "symlog"}),
+                   ENV, {}, seed=1)
+    assert rows[0]["pairs"] == 36 and np.isfinite(rows[0]["loss"])
+    assert ext.scale.numpy().min() > 0.0 and not np.all(ext.scale.numpy() == 1.0)
+    # 1e-3 of the scale either side of the centre: inputs of ±1e-3, logarithms of ±log 2
+    centre, scale = ext.centre.numpy(), ext.scale.numpy()
+    obs = th.as_tensor(np.stack([centre + 1e-3 * scale, centre - 1e-3 * scale]))
+    f = ext(obs).detach().numpy()
+    assert np.allclose(f[:, :10], [[1e-3] * 10, [-1e-3] * 10], atol=1e-5)
+    assert np.allclose(f[:, 10:], [[np.log(2.0)] * 10, [-np.log(2.0)] * 10], atol=1e-3)
+    model.save(tmp_path / "m.zip")
+    back = PPO.load(tmp_path / "m.zip", device="cpu")
+    assert isinstance(back.policy.features_extractor, SymlogStandardized)
+    probe = obs.numpy().astype(np.float32)
+    assert np.array_equal(deterministic_actor(back)(probe), deterministic_actor(model)(probe))
+    with pytest.raises(ValueError, match="resolution"):
+        SymlogStandardized(model.observation_space, resolution=0.0)
+
+
+def test_the_symlog_variant_is_the_long_recipe_but_for_its_inputs():
+    long, symlog = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                 timesteps=None, n_envs=None, quick=False, variant=v)
+                    for v in ("mpc-imitation-long", "mpc-imitation-long-symlog"))
+    assert symlog.imitation == {**long.imitation, "inputs": "symlog"}
+    assert replace(symlog, variant=long.variant, imitation=long.imitation) == long
 
 
 @pytest.mark.parametrize("bad, name", [

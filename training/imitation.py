@@ -15,7 +15,10 @@ agent's own network, which then acts on what the env observes in one forward pas
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
   of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
   (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
-  (``inputs: raw`` feeds the env's observation as it is: an ablation).
+  (``inputs: raw`` feeds the env's observation as it is: an ablation; ``inputs: symlog``
+  feeds the standardised entries and their signed logarithm,
+  :class:`~nes_env.sb3.features.SymlogStandardized`, so that the small residual motions
+  are inputs of order one).
 
 The teacher knows more than the student (the state of its own plan; the gust velocity now
 where there is one) and is used only in training: the student is a plain policy of the run's
@@ -36,7 +39,9 @@ from nes_env.params import ParameterError, check_count, check_value
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "imitate"]
 
 TEACHERS = ("mpc",)
-INPUTS = ("standardized", "raw")  # raw: the env's observation as it is (an ablation)
+# raw: the env's observation as it is (an ablation); symlog: the standardised entries and
+# their signed logarithm (nes_env.sb3.features.SymlogStandardized)
+INPUTS = ("standardized", "symlog", "raw")
 # the counts' ranges bound the data a run holds (rounds × envs × steps pairs)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536)}
@@ -145,8 +150,8 @@ def _stacked(stack, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
 
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             log=None, torch_threads: int = 1, frame_stack: int = 1) -> list[dict]:
-    """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor
-    unless ``spec.inputs`` is "raw")
+    """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor,
+    or a SymlogStandardized one for ``spec.inputs`` "symlog", unless it is "raw")
     the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). The
     student is fed what the model is fed in training: with ``frame_stack`` > 1 its last
     ``frame_stack`` observations, stacked by SB3's own ``StackedObservations`` (what
@@ -202,7 +207,7 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             disagreement = float(np.mean((student(flat) - A_r.reshape(len(flat), -1)) ** 2))
         O.append(O_r.reshape(-1, O_r.shape[-1]))
         A.append(A_r.reshape(len(O[-1]), -1))
-        if r == 0 and spec.inputs == "standardized":
+        if r == 0 and spec.inputs != "raw":
             set_statistics(model.policy, O[0])
         th.set_num_threads(torch_threads)
         loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator)

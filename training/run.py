@@ -147,12 +147,14 @@ def _new_model(cfg: RunConfig, venv):
     if cfg.algo in ("ppo", "ppo_lstm") and "n_steps" in kwargs:
         kwargs["n_steps"] = int(kwargs["n_steps"])
     policy = cfg.policy
-    if cfg.imitation and cfg.imitation["inputs"] == "standardized":
+    if cfg.imitation and cfg.imitation["inputs"] != "raw":
         # the student's input scaling, fixed from the teacher's data
-        from nes_env.sb3.features import Standardized
+        from nes_env.sb3.features import Standardized, SymlogStandardized
 
+        extractor = {"standardized": Standardized,
+                     "symlog": SymlogStandardized}[cfg.imitation["inputs"]]
         kwargs["policy_kwargs"] = {**(kwargs.get("policy_kwargs") or {}),
-                                   "features_extractor_class": Standardized}
+                                   "features_extractor_class": extractor}
     if cfg.privileged_critic:  # the actor reads what the env observes, the critic all
         from nes_env.sb3.asymmetric import N_PRIVILEGED, AsymmetricPolicy
 

@@ -7,6 +7,12 @@ each entry by a scale after subtracting a centre, both buffers of the module: sa
 model zip, loaded with it, not trained, and not moved by later training (unlike a
 VecNormalize, whose running statistics follow the data). :func:`set_statistics` sets them,
 e.g. from a teacher's data before imitation.
+
+:class:`SymlogStandardized` feeds the network each standardised entry *and* its signed
+logarithm at a resolution (``sign(z) log(1 + |z| / resolution)``, the symlog of DreamerV3,
+Hafner et al. 2023): with the scale set by a gust's transient, a residual oscillation of
+1e-3 of it is an input of 1e-3 to a tanh network, which is affine there and cannot switch
+the device with the motion's phase; its logarithm is of order one.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-__all__ = ["Standardized", "set_statistics"]
+__all__ = ["Standardized", "SymlogStandardized", "set_statistics"]
 
 
 class Standardized(BaseFeaturesExtractor):
@@ -31,6 +37,23 @@ class Standardized(BaseFeaturesExtractor):
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return (th.flatten(observations, start_dim=1) - self.centre) / self.scale
+
+
+class SymlogStandardized(Standardized):
+    """Features [z, sign(z) log(1 + |z| / resolution)] of z = (obs − centre) / scale: the
+    standardised entries and their signed logarithm (module doc), 2 n features."""
+
+    def __init__(self, observation_space: spaces.Box, resolution: float = 1e-3):
+        if not 0.0 < resolution <= 1.0:
+            raise ValueError(f"resolution = {resolution!r} is invalid: expected a value "
+                             "in (0, 1]")
+        super().__init__(observation_space)
+        self._features_dim = 2 * int(np.prod(observation_space.shape))
+        self.resolution = float(resolution)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        z = super().forward(observations)
+        return th.cat([z, th.sign(z) * th.log1p(z.abs() / self.resolution)], dim=1)
 
 
 def set_statistics(policy, observations: np.ndarray, floor: float = 1e-6) -> None:

@@ -127,6 +127,10 @@ train.py:
         imitation: *taught-long
         n_timesteps: 0
         policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
+      mpc-imitation-long-symlog:  # mpc-imitation-long, the actor also fed the signed
+        # logarithm of its standardised inputs (small residual motions of order one)
+        imitation: {<<: *taught-long, inputs: symlog}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
