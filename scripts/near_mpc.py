@@ -128,6 +128,42 @@ def experiment_summaries(rows: list[dict], reference: str | None = None) -> list
     return out
 
 
+def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
+    """How far the yardstick is from itself (``--mpc-seeds``), and each flown seed against
+    the MPC's median over its sampling seeds rather than its seed 0 alone: per seed, the
+    scenarios within 2× of that median (a re-seeded MPC's row against the median of the
+    *other* seeds), the worst ratio and its scenario; and the scenarios on which the MPC's
+    seeds are more than 2× apart (max / min). None without re-seeded rows."""
+    mpc = [r for r in rows if r["label"] == "mpc"]
+    again = [r for r in rows if r.get("experiment") == RESEEDED]
+    if not again:
+        return None
+    M = np.array([r["rms_theta"] for r in mpc + again])  # (MPC seeds, scenarios)
+    M = np.maximum(M, 1e-12)
+    spread = M.max(axis=0) / M.min(axis=0)
+    groups: dict[str, list] = {}
+    for row in rows:
+        if "experiment" not in row:
+            continue
+        if row["experiment"] == RESEEDED:
+            k = 1 + again.index(row)
+            median = np.median(np.delete(M, k, axis=0), axis=0)
+        else:
+            median = np.median(M, axis=0)
+        ratio = np.asarray(row["rms_theta"]) / median
+        worst = int(np.argmax(ratio))
+        groups.setdefault(row["experiment"], []).append(
+            {"seed": row["seed"], "within_seed0": row["within"],
+             "within_median": int(np.sum(ratio <= WITHIN)),
+             "worst_ratio": float(ratio[worst]), "worst": scenarios[worst]})
+    return {"mpc_seeds": [0, *(r["seed"] for r in again)],
+            "spread_over_2": int(np.sum(spread > WITHIN)),
+            "worst_spread": float(spread.max()), "worst_spread_at": scenarios[
+                int(np.argmax(spread))],
+            "experiments": [{"experiment": name, "seeds": seeds}
+                            for name, seeds in groups.items()]}
+
+
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
     """One flown policy (one seed, one law) against the MPC, scenario by scenario."""
     ratio = np.asarray(m["rms_theta"]) / np.maximum(np.asarray(mpc["rms_theta"]), 1e-12)
@@ -281,6 +317,8 @@ def main() -> int:
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}
+    if reseeded:
+        doc["reseeded"] = reseeded_summary(rows, doc["scenarios"])
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

@@ -37,6 +37,14 @@ round (``scripts/near_mpc.py --rounds``: the ablation of the number of rounds)::
     ...
     <!-- /results -->
 
+where the yardstick is set against itself (``scripts/near_mpc.py --mpc-seeds``: the MPC
+flown with other sampling seeds; every seed's scenarios within 2× of the MPC's seed 0 and
+of the median of its seeds)::
+
+    <!-- results-reseeded NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where sensor agents are judged against their targets (``scripts/sensor_targets.py``: each
 one's IQM RMS θ and failures against the full-state agent's and clipped-optimal control's
 on the same sensors, suite by suite)::
@@ -92,7 +100,7 @@ from training.aggregate import (  # noqa: E402
 RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
-                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?"
+                   r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
@@ -310,6 +318,35 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def reseeded_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file with the MPC re-seeded (``near_mpc.py --mpc-seeds``): how far apart
+    the MPC's own seeds are, and every experiment's seeds against its seed 0 and against
+    the median of its seeds."""
+    result = _near_mpc_result(name, suite, folder)
+    floor = result.get("reseeded")
+    if not floor:
+        raise ParameterError("name", name, "a near_mpc.py --mpc-seeds results file")
+    k, n = f"{result['within']:g}", len(result["scenarios"])
+    versus = {e["experiment"]: e for e in result.get("experiments") or []}
+    reference = next((e["experiment"] for e in versus.values() if "vs_first" not in e), None)
+    seeds = ", ".join(str(s) for s in floor["mpc_seeds"])
+    lines = [f"_The MPC's sampling seeds {seeds} are more than {k}× apart on "
+             f"{floor['spread_over_2']} of {n} scenarios, at most "
+             f"{floor['worst_spread']:.1f}× ({floor['worst_spread_at']})._", "",
+             f"| experiment | scenarios within {k}× of the MPC (seed 0), per seed | within "
+             f"{k}× of the median of the MPC's seeds, per seed | worst ratio to that median "
+             f"(scenario), per seed | P(lower RMS θ than {reference}) |",
+             "| --- | --- | --- | --- | --- |"]
+    for e in floor["experiments"]:
+        rows = e["seeds"]
+        lines.append(
+            f"| {e['experiment']} | {', '.join(str(r['within_seed0']) for r in rows)} of {n} "
+            f"| {', '.join(str(r['within_median']) for r in rows)} of {n} | "
+            + ", ".join(f"{r['worst_ratio']:.1f} ({r['worst']})" for r in rows)
+            + f" | {probability_text(versus.get(e['experiment'], {}).get('vs_first'))} |")
+    return _near_mpc_source(lines, name, result)
+
+
 def _met(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
@@ -346,6 +383,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return targets_table(match["name"], folder)
     if match["near"]:
         return near_mpc_table(match["name"], match["suite"], folder)
+    if match["floor"]:
+        return reseeded_table(match["name"], match["suite"], folder)
     if match["rounds"]:
         return rounds_table(match["name"], match["suite"], folder)
     if match["envelope"]:

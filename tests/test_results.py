@@ -273,6 +273,32 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     assert table[2].endswith("| 1.00 [1.00, 1.00] |") and table[3].endswith("| — |")
     with pytest.raises(ValueError, match="rounds"):
         tables.rounds_table("n", "test", tmp_path)  # no rounds in it
+    # the MPC re-seeded: its seeds' spread, and every seed against the median of the MPC's
+    # seeds (a re-seeded row against the median of the others)
+    assert near.reseeded_summary(doc["rows"] + learned, doc["scenarios"]) is None
+    again = [{**near.summary(f"mpc-reseeded seed {s}", "k", {**mpc, "rms_theta": [
+        f * x for x in mpc["rms_theta"]]}, mpc), "experiment": near.RESEEDED, "seed": s}
+        for s, f in ((1, 3.0), (2, 1.0))]  # 3x the first on every scenario, then the same
+    floor = near.reseeded_summary(doc["rows"] + learned + again, doc["scenarios"])
+    assert floor["mpc_seeds"] == [0, 1, 2] and floor["spread_over_2"] == 3
+    assert floor["worst_spread"] == pytest.approx(3.0)
+    by_name = {e["experiment"]: e["seeds"] for e in floor["experiments"]}
+    # the median of the MPC's seeds is 1x the first: long (2x) is within, as against seed 0
+    assert [r["within_median"] for r in by_name["long"]] == [3, 3]
+    assert by_name["long"][0]["worst_ratio"] == pytest.approx(2.0)
+    # seed 1 against the median of seeds 0 and 2 (1x): 3x, outside on every scenario
+    assert [r["within_median"] for r in by_name[near.RESEEDED]] == [0, 3]
+    assert [r["within_seed0"] for r in by_name[near.RESEEDED]] == [0, 3]
+    (tmp_path / "f.json").write_text(json.dumps({
+        **doc, "rows": doc["rows"] + learned + again, "reseeded": floor,
+        "experiments": near.experiment_summaries(learned + again)}))
+    table = tables.reseeded_table("f", "test", tmp_path).splitlines()
+    assert table[0].startswith("_The MPC's sampling seeds 0, 1, 2 are more than 2× apart on "
+                               "3 of 3 scenarios, at most 3.0×")
+    # seed 2 against the median of seeds 0 and 1 (1x and 3x: 2x): half of it
+    assert "| mpc-reseeded | 0, 3 of 3 | 0, 3 of 3 | 3.0 (a), 0.5 (a) | " in table[-3]
+    with pytest.raises(ValueError, match="mpc-seeds"):
+        tables.reseeded_table("n", "test", tmp_path)  # not re-seeded
 
 
 def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, monkeypatch):
