@@ -26,7 +26,9 @@ experiment of its own (``EXPERIMENT@roundK``): how much each DAgger round bought
 run (a run of R rounds is every shorter one's prefix, bit for bit). ``--mpc-seeds 1,2,3``
 flies the MPC again with those sampling seeds (its plans are random draws: 128 candidates a
 step), each against the yardstick's seed 0 as a learned row is, together an experiment
-(``mpc-reseeded``): how near the yardstick comes to itself, the noise floor of the 2× bar.
+(``mpc-reseeded``): how near the yardstick comes to itself, the noise floor of the 2× bar;
+with re-seeded rows, flown or read back by ``--rows-from``, the file also sets every seed
+against the median of the MPC's seeds (``reseeded``).
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -274,6 +276,7 @@ def main() -> int:
         raise ParameterError("experiments", "none", "at least one experiment folder (or "
                              "--mpc-seeds)")
     flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
+    flown |= {RESEEDED} if reseeded else set()
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
     earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
     if known is None and earlier:
@@ -317,8 +320,9 @@ def main() -> int:
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}
-    if reseeded:
-        doc["reseeded"] = reseeded_summary(rows, doc["scenarios"])
+    floor = reseeded_summary(rows, doc["scenarios"])  # re-seeded now or read back
+    if floor is not None:
+        doc["reseeded"] = floor
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

@@ -134,6 +134,8 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--mpc-seeds", "0"], "mpc_seeds"),  # seed 0 is the yardstick itself
     ("near_mpc.py", ["--mpc-seeds", "1,1"], "mpc_seeds"),
     ("near_mpc.py", [], "experiments"),  # nothing to fly
+    ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
+     "rows_from"),  # the re-seeded MPC read back and flown again
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
