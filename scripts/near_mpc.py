@@ -177,30 +177,27 @@ def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
             "rms_theta_iqm": float(trim_mean(m["rms_theta"], 0.25))}  # IQM, as rliable's
 
 
+def distinct_integers(name: str, text: str, low: int, high: int) -> list[int]:
+    """Distinct comma-separated integers in [low, high], or one line naming ``name``."""
+    try:
+        values = [int(part) for part in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or len(set(values)) != len(values) or not all(
+            low <= v <= high for v in values):
+        raise ParameterError(name, text, f"distinct comma-separated integers in "
+                             f"[{low}, {high}]")
+    return values
+
+
 def parse_seeds(text: str | None) -> list[int]:
     """``--mpc-seeds``: distinct sampling seeds in [1, 999] (0 is the yardstick's own)."""
-    if text is None:
-        return []
-    try:
-        seeds = [int(part) for part in text.split(",")]
-    except ValueError:
-        seeds = []
-    if not seeds or len(set(seeds)) != len(seeds) or not all(1 <= s < 1000 for s in seeds):
-        raise ParameterError("mpc_seeds", text, "distinct comma-separated integers in [1, 999]")
-    return seeds
+    return [] if text is None else distinct_integers("mpc_seeds", text, 1, 999)
 
 
 def parse_rounds(text: str | None) -> list[int] | None:
     """``--rounds``: distinct imitation rounds in [0, 49] (the imitation's largest count)."""
-    if text is None:
-        return None
-    try:
-        rounds = [int(part) for part in text.split(",")]
-    except ValueError:
-        rounds = []
-    if not rounds or len(set(rounds)) != len(rounds) or not all(0 <= r < 50 for r in rounds):
-        raise ParameterError("rounds", text, "distinct comma-separated integers in [0, 49]")
-    return rounds
+    return None if text is None else distinct_integers("rounds", text, 0, 49)
 
 
 def experiment_name(folder, r: int | None) -> str:
