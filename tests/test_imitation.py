@@ -197,6 +197,16 @@ def test_the_symlog_variant_is_the_long_recipe_but_for_its_inputs():
     assert replace(symlog, variant=long.variant, imitation=long.imitation) == long
 
 
+def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
+    long, wider = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                timesteps=None, n_envs=None, quick=False, variant=v)
+                   for v in ("mpc-imitation-long", "mpc-imitation-long-envelope"))
+    assert wider.env_kwargs == {**long.env_kwargs, "speed_range": [16.5, 20.0],
+                                "turbulence": "dryden"}
+    assert long.env_kwargs["speed_range"] == [17.0, 19.5] and "turbulence" not in long.env_kwargs
+    assert replace(wider, variant=long.variant, env_kwargs=long.env_kwargs) == long
+
+
 @pytest.mark.parametrize("bad, name", [
     ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
     ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),

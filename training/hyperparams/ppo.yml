@@ -131,6 +131,11 @@ train.py:
         # logarithm of its standardised inputs (small residual motions of order one)
         imitation: {<<: *taught-long, inputs: symlog}
         n_timesteps: 0
+      mpc-imitation-long-envelope:  # mpc-imitation-long, taught over the stress suite's
+        # conditions: speeds 16.5-20 m/s (not 17-19.5) and light Dryden turbulence
+        imitation: *taught-long
+        n_timesteps: 0
+        env_kwargs: {speed_range: [16.5, 20.0], turbulence: dryden}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
