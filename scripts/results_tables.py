@@ -296,21 +296,29 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
 
 def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     """A near-MPC file of imitation rounds (``near_mpc.py --rounds``): after each round, the
-    students over seeds × scenarios against the MPC, and against the reference round."""
+    students over seeds × scenarios against the MPC, and against the reference round. With
+    the rounds of several recipes, each row names its recipe and rows of a round sit
+    together."""
     result = _near_mpc_result(name, suite, folder)
-    rounds = sorted((e for e in result.get("experiments") or [] if "round" in e),
-                    key=lambda e: e["round"])
+    rounds = [e for e in result.get("experiments") or [] if "round" in e]
     if not rounds:
         raise ParameterError("name", name, "a near_mpc.py --rounds results file")
+    recipe = {id(e): e["experiment"].split("@")[0] for e in rounds}
+    several = len(set(recipe.values())) > 1
+    rounds.sort(key=lambda e: (e["round"], recipe[id(e)]))
     k = f"{result['within']:g}"
     reference = next(e for e in result["experiments"] if "vs_first" not in e)
-    lines = [f"| DAgger rounds (0: cloning alone) | labels | teaching, as run [min] per seed | "
+    against = (f"{reference['experiment']}" if several
+               else f"after {reference['round']} rounds")
+    lines = [f"| {'recipe | ' if several else ''}DAgger rounds (0: cloning alone) | labels | "
+             f"teaching, as run [min] per seed | "
              f"IQM RMS θ [rad], seeds × scenarios | failures | scenarios within {k}× of MPC's "
-             f"RMS θ, per seed | P(lower RMS θ than after {reference['round']} rounds) |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             f"RMS θ, per seed | P(lower RMS θ than {against}) |",
+             "| --- " * (8 if several else 7) + "|"]
     for e in rounds:
         minutes = ", ".join(f"{t / 60:.0f}" for t in e["teaching_seconds"])
-        lines.append(f"| {e['round']} | {e['pairs']:,} | {minutes} | "
+        lines.append(f"| {recipe[id(e)] + ' | ' if several else ''}{e['round']} | "
+                     f"{e['pairs']:,} | {minutes} | "
                      f"{interval_text(e['rms_theta'], '{:.4f}')} | "
                      f"{e['failures']}/{len(e['seeds']) * e['n']} | "
                      f"{', '.join(str(w) for w in e['within'])} of {e['n']} | "

@@ -275,6 +275,14 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     assert table[2].endswith("| 1.00 [1.00, 1.00] |") and table[3].endswith("| — |")
     with pytest.raises(ValueError, match="rounds"):
         tables.rounds_table("n", "test", tmp_path)  # no rounds in it
+    # the rounds of two recipes: each row names its recipe, a round's rows side by side
+    other = [{**row, "experiment": "y@round2"} for row in taught[2:]]
+    (tmp_path / "r2.json").write_text(json.dumps({**doc, "experiments": near.experiment_summaries(
+        taught + other, "x@round5")}))
+    table = tables.rounds_table("r2", "test", tmp_path).splitlines()
+    assert table[0].startswith("| recipe | DAgger rounds") and "than x@round5) |" in table[0]
+    assert [line.split(" | ")[0:2] for line in table[2:5]] == [["| x", "2"], ["| y", "2"],
+                                                                 ["| x", "5"]]
     # the MPC re-seeded: its seeds' spread, and every seed against the median of the MPC's
     # seeds (a re-seeded row against the median of the others)
     assert near.reseeded_summary(doc["rows"] + learned, doc["scenarios"]) is None
