@@ -11,9 +11,12 @@ Each case flies a fixed, seeded sequence (random actions from their own generato
 with fixed seeds) and records every observation, reward, flag and info value. A case's
 fingerprint is the SHA-256 of those arrays as float64 bytes: equal fingerprints are equal
 numbers, bit for bit. Bit-for-bit equality holds on the machine kind that wrote the file;
-numpy and libm choose SIMD code paths by CPU (e.g. AVX-512 variants of ``cos``), so on a CPU
-with other features the check falls back to comparing each array's sum to 1e-9 relative,
-and says so.
+numpy and libm choose SIMD code paths by CPU (e.g. AVX-512 variants of ``cos``), so the file
+also keeps the fingerprints of other CPU kinds (``cpu_kinds``, by their features), each
+added by ``python scripts/golden_rollouts.py add-cpu`` on such a machine only when every
+array's sum agrees with the writer's to 1e-7 relative (a rollout from a random state in
+von Kármán turbulence differs by 7e-9 on AVX-512: SIMD rounding grows over 300 steps).
+On a kind the file does not know the check falls back to those sums, and says so.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 GOLDEN = ROOT / "tests" / "golden_rollouts.json"
 # CPU features that select numerical code paths (numpy's dispatch; glibc's FMA variants)
 _FEATURES = ("FMA3", "AVX2", "AVX512F", "AVX512_SKX")
-RELATIVE_TOLERANCE = 1e-9
+RELATIVE_TOLERANCE = 1e-7  # sums on another CPU kind (7.3e-9 measured on AVX-512)
 LAB = {"observation": "sensors", "sensor_noise": 0.01, "observation_delay": 2}
 
 
@@ -203,19 +206,32 @@ def compute(names: list[str] | None = None) -> dict:
             if names is None or name in names}
 
 
-def compare(golden: dict, now: dict, exact: bool) -> list[str]:
-    """The cases that differ (a line each): by fingerprint if ``exact``, else by sums."""
+def cpu_key(features: list[str]) -> str:
+    return ",".join(features)
+
+
+def fingerprints_for(golden: dict, features: list[str]) -> dict | None:
+    """The cases' fingerprints on a CPU with these features: the writer's, or those added
+    for its kind (``cpu_kinds``); None for a kind the file does not know."""
+    if golden["cpu_features"] == features:
+        return {name: case["sha256"] for name, case in golden["cases"].items()}
+    return golden.get("cpu_kinds", {}).get(cpu_key(features))
+
+
+def compare(golden: dict, now: dict, fingerprints: dict | None) -> list[str]:
+    """The cases that differ (a line each): by ``fingerprints`` (case → SHA-256, see
+    :func:`fingerprints_for`) where given, else by sums to ``RELATIVE_TOLERANCE``."""
     problems = []
     for name, want in golden["cases"].items():
         got = now.get(name)
         if got is None:
             problems.append(f"{name}: not computed")
-        elif exact and got["sha256"] != want["sha256"]:
+        elif fingerprints is not None and got["sha256"] != fingerprints[name]:
             worst = max((abs(got["sums"][k][0] - v[0]) / max(abs(v[0]), 1e-300), k)
                         for k, v in want["sums"].items())
             problems.append(f"{name}: not bit for bit (largest relative change of a sum "
                             f"{worst[0]:.1e}, in {worst[1]})")
-        elif not exact:
+        elif fingerprints is None:
             for k, (value, size) in want["sums"].items():
                 g, n = got["sums"][k]
                 if n != size or abs(g - value) > RELATIVE_TOLERANCE * max(abs(value), 1e-300):
@@ -223,9 +239,21 @@ def compare(golden: dict, now: dict, exact: bool) -> list[str]:
     return problems
 
 
+def add_cpu(golden: dict, now: dict, features: list[str]) -> list[str]:
+    """Add this CPU kind's fingerprints to ``golden`` (in place) if every sum agrees with the
+    writer's to the tolerance; the problems otherwise (nothing added)."""
+    if golden["cpu_features"] == features:
+        return [f"this CPU's features {features} are the writer's: nothing to add"]
+    problems = compare(golden, now, None)
+    if not problems:
+        golden.setdefault("cpu_kinds", {})[cpu_key(features)] = {
+            name: now[name]["sha256"] for name in golden["cases"]}
+    return problems
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("command", choices=("check", "write"))
+    parser.add_argument("command", choices=("check", "write", "add-cpu"))
     parser.add_argument("--overwrite", action="store_true", help="replace the shipped file")
     args = parser.parse_args(argv)
     if args.command == "write":
@@ -238,10 +266,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {len(data['cases'])} cases to {GOLDEN.relative_to(ROOT)}")
         return 0
     golden = json.loads(GOLDEN.read_text())
-    exact = golden["cpu_features"] == cpu_features()
-    problems = compare(golden, compute(), exact)
-    how = "bit for bit" if exact else (f"to {RELATIVE_TOLERANCE:g} (this CPU's features "
-                                       f"{cpu_features()} differ from {golden['cpu_features']})")
+    if args.command == "add-cpu":  # this CPU kind's fingerprints, if its sums agree
+        from nes_env.files import write_text
+
+        problems = add_cpu(golden, compute(), cpu_features())
+        for line in problems:
+            print(line)
+        if problems:
+            return 1
+        write_text(GOLDEN, json.dumps(golden, indent=1) + "\n", overwrite=True)
+        print(f"added the fingerprints of {cpu_features()} to {GOLDEN.relative_to(ROOT)}")
+        return 0
+    fingerprints = fingerprints_for(golden, cpu_features())
+    problems = compare(golden, compute(), fingerprints)
+    how = "bit for bit" if fingerprints is not None else (
+        f"to {RELATIVE_TOLERANCE:g} (this CPU's features {cpu_features()} are not among the "
+        f"file's: {golden['cpu_features']}, {sorted(golden.get('cpu_kinds', {}))})")
     for line in problems:
         print(line)
     print(f"{len(golden['cases']) - len(problems)} of {len(golden['cases'])} cases agree {how}")

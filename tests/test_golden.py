@@ -15,8 +15,8 @@ import golden_rollouts  # noqa: E402
 def test_every_case_reproduces_its_golden_numbers():
     golden = json.loads(golden_rollouts.GOLDEN.read_text())
     assert set(golden["cases"]) == set(golden_rollouts.cases()), "a case was added or removed"
-    exact = golden["cpu_features"] == golden_rollouts.cpu_features()
-    assert golden_rollouts.compare(golden, golden_rollouts.compute(), exact) == []
+    fingerprints = golden_rollouts.fingerprints_for(golden, golden_rollouts.cpu_features())
+    assert golden_rollouts.compare(golden, golden_rollouts.compute(), fingerprints) == []
 
 
 def test_a_changed_number_is_caught():
@@ -25,6 +25,18 @@ def test_a_changed_number_is_caught():
     name = "passive evaluation"
     now[name] = {"sha256": "0" * 64, "sums": {k: (v[0] * (1 + 1e-6), v[1])
                                               for k, v in golden["cases"][name]["sums"].items()}}
-    for exact in (True, False):
-        problems = golden_rollouts.compare(golden, now, exact)
+    writer = golden_rollouts.fingerprints_for(golden, golden["cpu_features"])
+    for fingerprints in (writer, None):
+        problems = golden_rollouts.compare(golden, now, fingerprints)
         assert len(problems) >= 1 and all(p.startswith(name) for p in problems)
+    # another CPU kind's fingerprints are added only when its sums agree with the writer's
+    other = ["SSE3"]
+    assert golden_rollouts.add_cpu(golden, now, other) != []
+    assert golden_rollouts.fingerprints_for(golden, other) is None
+    same = {name: dict(case) for name, case in golden["cases"].items()}
+    same[name] = {**same[name], "sha256": "1" * 64}  # other bits, the same sums
+    assert golden_rollouts.add_cpu(golden, same, other) == []
+    assert golden_rollouts.fingerprints_for(golden, other)[name] == "1" * 64
+    assert golden_rollouts.compare(golden, same, golden_rollouts.fingerprints_for(
+        golden, other)) == []
+    assert golden_rollouts.add_cpu(golden, same, golden["cpu_features"]) != []
