@@ -143,15 +143,13 @@ def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
     M = np.array([r["rms_theta"] for r in mpc + again])  # (MPC seeds, scenarios)
     M = np.maximum(M, 1e-12)
     spread = M.max(axis=0) / M.min(axis=0)
+    own = {id(row): 1 + i for i, row in enumerate(again)}  # a re-seeded row's line of M
     groups: dict[str, list] = {}
     for row in rows:
         if "experiment" not in row:
             continue
-        if row["experiment"] == RESEEDED:
-            k = 1 + again.index(row)
-            median = np.median(np.delete(M, k, axis=0), axis=0)
-        else:
-            median = np.median(M, axis=0)
+        others = np.delete(M, own[id(row)], axis=0) if id(row) in own else M
+        median = np.median(others, axis=0)
         ratio = np.asarray(row["rms_theta"]) / median
         worst = int(np.argmax(ratio))
         groups.setdefault(row["experiment"], []).append(

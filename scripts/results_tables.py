@@ -303,9 +303,11 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     rounds = [e for e in result.get("experiments") or [] if "round" in e]
     if not rounds:
         raise ParameterError("name", name, "a near_mpc.py --rounds results file")
-    recipe = {id(e): e["experiment"].split("@")[0] for e in rounds}
-    several = len(set(recipe.values())) > 1
-    rounds.sort(key=lambda e: (e["round"], recipe[id(e)]))
+    def recipe(e: dict) -> str:  # the experiment a round's students come from
+        return e["experiment"].split("@")[0]
+
+    several = len({recipe(e) for e in rounds}) > 1
+    rounds.sort(key=lambda e: (e["round"], recipe(e)))
     k = f"{result['within']:g}"
     reference = next(e for e in result["experiments"] if "vs_first" not in e)
     against = (f"{reference['experiment']}" if several
@@ -317,7 +319,7 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
              "| --- " * (8 if several else 7) + "|"]
     for e in rounds:
         minutes = ", ".join(f"{t / 60:.0f}" for t in e["teaching_seconds"])
-        lines.append(f"| {recipe[id(e)] + ' | ' if several else ''}{e['round']} | "
+        lines.append(f"| {recipe(e) + ' | ' if several else ''}{e['round']} | "
                      f"{e['pairs']:,} | {minutes} | "
                      f"{interval_text(e['rms_theta'], '{:.4f}')} | "
                      f"{e['failures']}/{len(e['seeds']) * e['n']} | "
