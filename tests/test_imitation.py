@@ -75,7 +75,7 @@ def test_dagger_rounds_teach_the_student_and_reproduce_bit_for_bit():
     first = _model()
     before = _weights(first)
     out = imitate(first, spec, ENV, {}, seed=5, log=rows.append)
-    assert out == rows and [r["flown_by"] for r in rows] == ["teacher", "student"]
+    assert out.rows == rows and [r["flown_by"] for r in rows] == ["teacher", "student"]
     assert [r["pairs"] for r in rows] == [36, 72]
     assert rows[0]["disagreement"] is None and rows[1]["disagreement"] >= 0.0
     assert all(np.isfinite(r["loss"]) for r in rows)
@@ -154,7 +154,7 @@ def test_the_raw_inputs_ablation_needs_no_scaling():
 
     model = PPO("MlpPolicy", SB3VecEnv(gym.make_vec(ENV, num_envs=2)), n_steps=16,
                 batch_size=16, seed=0, device="cpu")
-    rows = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "raw"}), ENV,
+    rows, *_ = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "raw"}), ENV,
                    {}, seed=1)
     assert rows[0]["pairs"] == 36 and np.isfinite(rows[0]["loss"])
 
@@ -170,7 +170,7 @@ def test_the_symlog_inputs_resolve_small_motions_and_are_set_and_saved(tmp_path)
                 policy_kwargs={"features_extractor_class": SymlogStandardized})
     ext = model.policy.features_extractor
     assert ext.features_dim == 20  # the 10 standardised entries and their logarithms
-    rows = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "symlog"}),
+    rows, *_ = imitate(model, Imitation.from_dict({**SMALL, "rounds": 1, "inputs": "symlog"}),
                    ENV, {}, seed=1)
     assert rows[0]["pairs"] == 36 and np.isfinite(rows[0]["loss"])
     assert ext.scale.numpy().min() > 0.0 and not np.all(ext.scale.numpy() == 1.0)

@@ -14,7 +14,7 @@ from stable_baselines3.common.logger import CSVOutputFormat
 from nes_env.tasks.step import INFO
 
 __all__ = ["AppendingCSVOutputFormat", "EnvTermsLogger", "PinnedTorchThreads",
-           "SuiteEvalCallback", "appending_monitor"]
+           "SuiteEvalCallback", "TaughtFineTuning", "appending_monitor"]
 
 # Every value of a step's info (reward terms, device, energy flows), averaged per rollout.
 _TERMS = (*INFO.names, "nes_mass_ratio", "nes_location")
@@ -149,3 +149,89 @@ class SuiteEvalCallback(BaseCallback):
             if self.save_extra is not None:
                 self.save_extra(self.run_dir / "best_vecnormalize.pkl")
         return mean
+
+
+class TaughtFineTuning(BaseCallback):
+    """PPO fine-tuning of a taught actor that keeps what it was taught (training.imitation).
+
+    - **Critic warm-up**: for the first ``critic_warmup`` rollouts of the run (counted from
+      step 0, so a resumed run goes on where it was) the actor's parameters and the
+      exploration noise are frozen and PPO's updates fit the critic alone. PPO's critic
+      starts untrained; its advantages in the first updates are noise that pulls a taught
+      actor away from its teacher (measured: the train-suite return fell on every seed).
+    - **Cloning steps**: after each update that moved the actor, ``cloning_steps``
+      minibatches of ``batch_size`` teacher pairs, Adam at PPO's current learning rate on
+      :func:`~training.imitation.cloning_loss` (an auxiliary phase, as phasic policy
+      gradient's), the minibatches drawn by a generator seeded from ``seed``.
+
+    PPO's own loss and optimiser are SB3's, untouched; the mean cloning loss of each phase
+    is logged as ``train/cloning_loss``.
+    """
+
+    def __init__(self, critic_warmup: int, cloning_steps: int, observations: np.ndarray,
+                 actions: np.ndarray, batch_size: int, seed: int):
+        super().__init__()
+        self.critic_warmup = int(critic_warmup)
+        self.cloning_steps = int(cloning_steps)
+        self.observations, self.actions = observations, actions
+        self.batch_size = int(batch_size)
+        self.seed = int(seed)
+
+    def _on_training_start(self) -> None:
+        import torch as th
+
+        from .imitation import actor_parameters
+
+        policy = self.model.policy
+        self._actor = [*actor_parameters(policy), policy.log_std]
+        self._cloned_at = self.model._n_updates  # a resumed run: its last update was cloned
+        self._X = th.as_tensor(self.observations)
+        self._Y = th.as_tensor(self.actions)
+        self._generator = th.Generator().manual_seed(self.seed)
+        self._optimizer = th.optim.Adam(actor_parameters(policy),
+                                        lr=self.model.lr_schedule(1.0))
+
+    def _rollouts(self) -> int:
+        return self.model.num_timesteps // (self.model.n_steps * self.model.n_envs)
+
+    def _on_rollout_start(self) -> None:
+        self._clone()
+
+    def _on_rollout_end(self) -> None:  # just before PPO's update of this rollout
+        frozen = self._rollouts() <= self.critic_warmup
+        for p in self._actor:
+            p.requires_grad_(not frozen)
+
+    def _on_training_end(self) -> None:
+        self._clone()
+        for p in self._actor:
+            p.requires_grad_(True)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _clone(self) -> None:
+        """The cloning phase, once after each update that moved the actor."""
+        if (self.cloning_steps == 0 or self.model._n_updates == self._cloned_at
+                or self._rollouts() <= self.critic_warmup):
+            return
+        import torch as th
+
+        from .imitation import cloning_loss
+
+        self._cloned_at = self.model._n_updates
+        policy = self.model.policy
+        for group in self._optimizer.param_groups:
+            group["lr"] = policy.optimizer.param_groups[0]["lr"]
+        policy.set_training_mode(True)
+        total = 0.0
+        for _ in range(self.cloning_steps):
+            idx = th.randint(len(self._X), (self.batch_size,), generator=self._generator)
+            loss = cloning_loss(policy, self._X[idx], self._Y[idx])
+            self._optimizer.zero_grad()
+            loss.backward()
+            self._optimizer.step()
+            total += float(loss.detach())
+        policy.set_training_mode(False)
+        self.logger.record("train/cloning_loss", total / self.cloning_steps)
+

@@ -23,6 +23,11 @@ agent's own network, which then acts on what the env observes in one forward pas
 The teacher knows more than the student (the state of its own plan; the gust velocity now
 where there is one) and is used only in training: the student is a plain policy of the run's
 env and is evaluated, recorded and fine-tuned (PPO, the run's remaining steps) as any other.
+Fine-tuning may keep the teacher near (:class:`training.callbacks.TaughtFineTuning`): PPO
+first fits its critic alone for ``critic_warmup`` rollouts, the taught actor frozen (an
+untrained critic's advantages otherwise pull the actor off what it was taught), and after
+each of its updates takes ``cloning_steps`` minibatch steps of the same cloning loss on
+the teacher's pairs (the auxiliary phase of phasic policy gradient, Cobbe et al. 2021).
 Every draw is seeded by the run's seed, torch runs on the run's fixed thread count: the same
 command gives the same student.
 """
@@ -31,12 +36,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
 from nes_env.params import ParameterError, check_count, check_value
 
-__all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "imitate"]
+__all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
+           "cloning_loss", "imitate"]
 
 TEACHERS = ("mpc",)
 # raw: the env's observation as it is (an ablation); symlog: the standardised entries and
@@ -44,17 +51,23 @@ TEACHERS = ("mpc",)
 INPUTS = ("standardized", "symlog", "raw")
 # the counts' ranges bound the data a run holds (rounds × envs × steps pairs)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
-           "epochs": (1, 1000), "batch_size": (1, 65_536)}
+           "epochs": (1, 1000), "batch_size": (1, 65_536), "critic_warmup": (0, 100_000),
+           "cloning_steps": (0, 10_000)}
 # what --quick flies instead (an end-to-end smoke run of seconds)
 QUICK_IMITATION = {"rounds": 2, "envs": 4, "steps": 25, "epochs": 2,
                    "teacher_kwargs": {"samples": 16, "horizon": 0.1}}
+# and the fine-tuning's caps in a smoke run (a warm-up of 2 rollouts, 4 cloning steps)
+QUICK_FINE_TUNING = {"critic_warmup": 2, "cloning_steps": 4}
 MAX_PAIRS = 4_000_000  # rounds × envs × steps at most (~200 MB of float32 observations)
 
 
 @dataclass(frozen=True)
 class Imitation:
     """What :func:`imitate` does (the ``imitation`` key of a train.py variant; module doc).
-    ``teacher_kwargs``: keywords of the teacher (MPCController: samples, horizon, …)."""
+    ``teacher_kwargs``: keywords of the teacher (MPCController: samples, horizon, …).
+    ``critic_warmup`` (PPO rollouts with the actor frozen) and ``cloning_steps``
+    (minibatches of ``batch_size`` pairs after each PPO update, at PPO's learning rate)
+    shape the fine-tuning that follows, if the run has RL steps; 0 and 0: plain PPO."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -64,6 +77,8 @@ class Imitation:
     batch_size: int = 256
     learning_rate: float = 1e-3
     inputs: str = "standardized"
+    critic_warmup: int = 0
+    cloning_steps: int = 0
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -110,17 +125,36 @@ def _teacher(spec: Imitation, env_id: str, env_kwargs: dict, seed: int):
                          **dict(spec.teacher_kwargs))
 
 
+class Teaching(NamedTuple):
+    """What :func:`imitate` leaves: a row per round and every (input, label) pair taught."""
+
+    rows: list
+    observations: np.ndarray  # (pairs, n_inputs) float32, as the student is fed them
+    actions: np.ndarray       # (pairs, n_actions) float32, the teacher's labels
+
+
+def actor_parameters(policy) -> list:
+    """The parameters of an SB3 ActorCriticPolicy's Gaussian mean: what is taught (the
+    critic and the exploration noise are left to RL)."""
+    return [*policy.pi_features_extractor.parameters(),
+            *policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
+
+
+def cloning_loss(policy, observations, labels):
+    """The squared error of the policy's clipped Gaussian mean against the labels (tensors)."""
+    features = policy.extract_features(observations, policy.pi_features_extractor)
+    mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+    return ((mean.clamp(-1.0, 1.0) - labels) ** 2).mean()
+
+
 def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
-    """``epochs`` passes of Adam on the squared error of the policy's clipped Gaussian
-    mean against the labels; the mean loss of the last pass."""
+    """``epochs`` passes of Adam on :func:`cloning_loss` in shuffled minibatches; the mean
+    loss of the last pass."""
     import torch as th
 
     X = th.as_tensor(obs)
     Y = th.as_tensor(labels)
-    # the actor only: the critic and the exploration noise are left to RL
-    params = [*policy.pi_features_extractor.parameters(),
-              *policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
-    opt = th.optim.Adam(params, lr=spec.learning_rate)
+    opt = th.optim.Adam(actor_parameters(policy), lr=spec.learning_rate)
     policy.set_training_mode(True)
     n = len(X)
     last = 0.0
@@ -129,9 +163,7 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
         total = 0.0
         for i in range(0, n, spec.batch_size):
             idx = order[i:i + spec.batch_size]
-            features = policy.extract_features(X[idx], policy.pi_features_extractor)
-            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
-            loss = ((mean.clamp(-1.0, 1.0) - Y[idx]) ** 2).mean()
+            loss = cloning_loss(policy, X[idx], Y[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -149,7 +181,7 @@ def _stacked(stack, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
 
 
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
-            log=None, torch_threads: int = 1, frame_stack: int = 1) -> list[dict]:
+            log=None, torch_threads: int = 1, frame_stack: int = 1) -> Teaching:
     """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor,
     or a SymlogStandardized one for ``spec.inputs`` "symlog", unless it is "raw")
     the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). The
@@ -157,9 +189,9 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     ``frame_stack`` observations, stacked by SB3's own ``StackedObservations`` (what
     ``VecFrameStack`` uses: oldest first, zeros before an episode's first). The teacher
     plans from the rows' exact state whatever the student observes. Returns
-    one row per round: pairs so far, the fit's loss, the student's disagreement with the
-    teacher on the round's states, the episodes that ended by a structural limit and the
-    seconds it took; ``log(row)`` is called after each round. torch runs on
+    the pairs taught and one row per round: pairs so far, the fit's loss, the student's
+    disagreement with the teacher on the round's states, the episodes that ended by a
+    structural limit and the seconds it took; ``log(row)`` is called after each round. torch runs on
     ``torch_threads`` threads throughout (set again after every teacher call: the
     planner's parallel kernels reset the OpenMP count torch shares), so the student does
     not depend on the machine's cores."""
@@ -220,4 +252,4 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
         if log is not None:
             log(row)
     venv.close()
-    return rows
+    return Teaching(rows, np.concatenate(O), np.concatenate(A))

@@ -208,13 +208,14 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
     venv = make_vec_env(cfg, run_dir, resume)
     start_steps = 0
+    pairs = None  # the teacher's (inputs, labels), for a fine-tuning that keeps them near
     if resume:
         model, venv = _load_checkpoint(cfg, run_dir, venv)
         start_steps = model.num_timesteps
     else:
         model = _new_model(cfg, venv)
         if cfg.imitation:
-            _imitate(cfg, run_dir, model, progress)
+            pairs = _imitate(cfg, run_dir, model, progress)
     model.set_logger(Logger(str(run_dir), [AppendingCSVOutputFormat(
         str(run_dir / "progress.csv"))]))
 
@@ -235,10 +236,10 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
         evaluator.run_eval()
     remaining = cfg.n_timesteps - model.num_timesteps
     if remaining > 0:
+        callbacks = [PinnedTorchThreads(cfg.torch_threads), EnvTermsLogger(), evaluator,
+                     checkpoints, *_fine_tuning(cfg, run_dir, pairs)]
         try:
-            model.learn(remaining, callback=CallbackList([
-                            PinnedTorchThreads(cfg.torch_threads), EnvTermsLogger(), evaluator,
-                            checkpoints]),
+            model.learn(remaining, callback=CallbackList(callbacks),
                         progress_bar=progress, reset_num_timesteps=not resume)
         except KeyboardInterrupt:
             _save_checkpoint(run_dir, model, checkpoints.save_replay_buffer)
@@ -260,12 +261,36 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
                           f"{run_dir}") from None
 
 
-def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
+PAIRS_FILE = "imitation/pairs.npz"  # the teacher's pairs, kept for the cloning steps
+
+
+def _fine_tuning(cfg: RunConfig, run_dir: Path, pairs) -> list:
+    """The TaughtFineTuning callback of a taught run whose ``imitation`` asks for a critic
+    warm-up or cloning steps (none otherwise); a resumed run reads the pairs back."""
+    spec = cfg.imitation or {}
+    warmup, steps = spec.get("critic_warmup", 0), spec.get("cloning_steps", 0)
+    if not (warmup or steps):
+        return []
+    from .callbacks import TaughtFineTuning
+
+    if pairs is None and steps:
+        try:
+            with np.load(run_dir / PAIRS_FILE) as f:
+                pairs = (f["observations"], f["actions"])
+        except (OSError, KeyError, ValueError) as err:
+            raise ParameterError("resume", str(run_dir / PAIRS_FILE), "the teacher's pairs "
+                                 f"of a run with cloning steps ({type(err).__name__})") from None
+    obs, actions = pairs if pairs is not None else (np.empty((0, 1)), np.empty((0, 1)))
+    return [TaughtFineTuning(warmup, steps, obs, actions, spec["batch_size"], cfg.seed)]
+
+
+def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
     """Teach the new model its teacher's actions (:mod:`training.imitation`), write
     ``imitation.csv`` (a row per round), the student after each round
     (``imitation/round<r>.zip``: the rounds' ablation from one run, since a run of R rounds
-    is every shorter one's prefix bit for bit) and a checkpoint at step 0, so that an
-    interrupted run resumes with the taught model, not a new one."""
+    is every shorter one's prefix bit for bit), the pairs when fine-tuning clones them
+    (``imitation/pairs.npz``) and a checkpoint at step 0, so that an interrupted run
+    resumes with the taught model, not a new one. Returns (inputs, labels) taught."""
     from .imitation import Imitation, imitate
 
     rows = []
@@ -286,10 +311,14 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool) -> None:
                   flush=True)
 
     spec = Imitation.from_dict(cfg.imitation)
-    imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed, log,
-            cfg.torch_threads, cfg.frame_stack)
+    taught = imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed,
+                     log, cfg.torch_threads, cfg.frame_stack)
     pin_torch_threads(cfg.torch_threads)
+    if spec.cloning_steps:
+        with atomic_output(run_dir / PAIRS_FILE, overwrite=True) as tmp:
+            np.savez(tmp, observations=taught.observations, actions=taught.actions)
     _save_checkpoint(run_dir, model, False)
+    return taught.observations, taught.actions
 
 
 def train_run(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool = True

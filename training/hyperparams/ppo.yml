@@ -119,6 +119,14 @@ train.py:
       mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
         imitation: &taught-long {rounds: 6, envs: 32, steps: 1000}
         n_timesteps: 0
+      mpc-imitation-long-ppo:  # mpc-imitation-long, then 1M steps of PPO that keeps the
+        # teacher near: the critic fitted alone for 50 rollouts (205k steps), then after each
+        # update 40 minibatch steps of the cloning loss on the teacher's pairs
+        imitation: {<<: *taught-long, critic_warmup: 50, cloning_steps: 40}
+        n_timesteps: !!float 1e6
+        eval_freq: 250000
+        learning_rate: !!float 1e-4
+        policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
       mpc-imitation-rounds10:  # mpc-imitation-long, 9 DAgger rounds (320,000 labels); as
         # every taught run, it saves each round's student: the rounds' ablation from one run
         imitation: {rounds: 10, envs: 32, steps: 1000}
