@@ -305,3 +305,98 @@ def test_train_py_teaches_then_fine_tunes_and_reports(tmp_path):
     results = json.loads((run / "results.json").read_text())
     assert json.loads((run / "config.json").read_text())["imitation"]["rounds"] == 2
     assert results["rl"]["n"] == 24  # the test suite, evaluated as any run is
+
+
+def _ppo(seed=0, **kwargs):
+    from stable_baselines3 import PPO
+
+    venv = SB3VecEnv(gym.make_vec(ENV, num_envs=2))
+    return PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=2, seed=seed,
+               device="cpu", learning_rate=1e-3,
+               policy_kwargs={"features_extractor_class": Standardized}, **kwargs)
+
+
+def _pairs(n=64):
+    obs = np.random.default_rng(1).normal(0.0, 0.1, (n, 10)).astype(np.float32)
+    return obs, np.full((n, 2), 0.7, dtype=np.float32)  # a teacher that says 0.7 always
+
+
+def _actor(model):
+    from training.imitation import actor_parameters
+
+    ps = [*actor_parameters(model.policy), model.policy.log_std]
+    return np.concatenate([p.detach().numpy().ravel() for p in ps])
+
+
+def _critic(model):
+    ps = [*model.policy.mlp_extractor.value_net.parameters(),
+          *model.policy.value_net.parameters()]
+    return np.concatenate([p.detach().numpy().ravel() for p in ps])
+
+
+def test_the_critic_warms_up_with_the_taught_actor_frozen_then_both_train():
+    from training.callbacks import TaughtFineTuning
+
+    model = _ppo()
+    actor, critic = _actor(model), _critic(model)
+    obs, labels = _pairs()
+    # two rollouts of 32 steps: both updates fit the critic alone
+    model.learn(64, callback=TaughtFineTuning(2, 0, obs, labels, 16, seed=0))
+    assert np.array_equal(_actor(model), actor)
+    assert not np.array_equal(_critic(model), critic)
+    assert all(p.requires_grad for p in model.policy.parameters())  # handed back unfrozen
+    # resumed (a new callback, counting from step 0): the third update moves the actor
+    model.learn(32, callback=TaughtFineTuning(2, 0, obs, labels, 16, seed=0),
+                reset_num_timesteps=False)
+    assert not np.array_equal(_actor(model), actor)
+
+
+def test_cloning_steps_keep_the_actor_near_its_teacher_and_reproduce():
+    import torch as th
+
+    from training.callbacks import TaughtFineTuning
+    from training.imitation import cloning_loss
+
+    obs, labels = _pairs()
+
+    def fine_tuned(steps):
+        model = _ppo(seed=3)
+        model.learn(96, callback=TaughtFineTuning(0, steps, obs, labels, 16, seed=0))
+        with th.no_grad():
+            return model, float(cloning_loss(model.policy, th.as_tensor(obs),
+                                             th.as_tensor(labels)))
+
+    plain, plain_loss = fine_tuned(0)
+    kept, kept_loss = fine_tuned(20)
+    assert kept_loss < 0.5 * plain_loss  # pulled toward 0.7 after each of 3 updates
+    again, again_loss = fine_tuned(20)
+    assert again_loss == kept_loss and np.array_equal(_actor(again), _actor(kept))
+
+
+def test_a_resumed_run_with_cloning_steps_reads_its_pairs_back(tmp_path):
+    from training.run import PAIRS_FILE, _fine_tuning
+
+    cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                       n_envs=None, quick=False, variant="mpc-imitation-long-ppo")
+    assert (cfg.imitation["critic_warmup"], cfg.imitation["cloning_steps"]) == (50, 40)
+    assert cfg.n_timesteps == 1_000_000 and cfg.eval_freq == 250_000  # the variant's own
+    long = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                        n_envs=None, quick=False, variant="mpc-imitation-long")
+    assert _fine_tuning(long, tmp_path, None) == []  # plain: no callback, no pairs needed
+    with pytest.raises(ParameterError, match=r"^resume = .*pairs\.npz.* the teacher's pairs"):
+        _fine_tuning(cfg, tmp_path, None)
+    obs, labels = _pairs()
+    (tmp_path / "imitation").mkdir()
+    np.savez(tmp_path / PAIRS_FILE, observations=obs, actions=labels)
+    (callback,) = _fine_tuning(cfg, tmp_path, None)
+    assert np.array_equal(callback.observations, obs) and callback.cloning_steps == 40
+    quick = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                         n_envs=None, quick=True, variant="mpc-imitation-long-ppo")
+    assert (quick.imitation["critic_warmup"], quick.imitation["cloning_steps"]) == (2, 4)
+
+
+@pytest.mark.parametrize("bad, name", [({"critic_warmup": -1}, "imitation.critic_warmup"),
+                                       ({"cloning_steps": 10**6}, "imitation.cloning_steps")])
+def test_bad_fine_tuning_settings_are_one_line(bad, name):
+    with pytest.raises(ParameterError, match=f"^{name} "):
+        Imitation.from_dict(bad)
