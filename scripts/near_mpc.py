@@ -66,9 +66,12 @@ RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seed
 
 
 def _metrics(ev) -> dict:
+    """Per scenario: RMS θ, return, whether the wing was lost, and the control steps flown
+    (a lost wing's: when it was lost)."""
     return {"rms_theta": [e.metrics["rms_theta"] for e in ev.episodes],
             "return": [e.metrics["return"] for e in ev.episodes],
-            "failed": [e.outcome == "diverged" for e in ev.episodes]}
+            "failed": [e.outcome == "diverged" for e in ev.episodes],
+            "steps": [int(e.steps) for e in ev.episodes]}
 
 
 def mpc_from(path: Path, suite: str, version: str) -> dict:

@@ -366,7 +366,7 @@ def test_cloning_steps_keep_the_actor_near_its_teacher_and_reproduce():
             return model, float(cloning_loss(model.policy, th.as_tensor(obs),
                                              th.as_tensor(labels)))
 
-    plain, plain_loss = fine_tuned(0)
+    _, plain_loss = fine_tuned(0)
     kept, kept_loss = fine_tuned(20)
     assert kept_loss < 0.5 * plain_loss  # pulled toward 0.7 after each of 3 updates
     again, again_loss = fine_tuned(20)

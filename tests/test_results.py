@@ -7,6 +7,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -345,3 +346,21 @@ def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, m
     assert rows[2].startswith("| test | near, 3 seeds |") and "| yes, yes |" in rows[2]
     assert "far, noise σ 0.01, 3 seeds" in rows[3] and "| **no**, **no** |" in rows[3]
     assert "3/120" in rows[3] and "the law:" in rows[3]
+
+
+def test_near_mpc_rows_say_when_a_wing_was_lost(monkeypatch):
+    from types import SimpleNamespace
+
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    episodes = [SimpleNamespace(metrics={"rms_theta": 0.01, "return": -1.0}, outcome="lco",
+                                steps=2000),
+                SimpleNamespace(metrics={"rms_theta": 0.4, "return": -3e3}, outcome="diverged",
+                                steps=np.int64(414))]
+    m = near._metrics(SimpleNamespace(episodes=episodes))
+    assert m["failed"] == [False, True] and m["steps"] == [2000, 414]
+    assert all(type(s) is int for s in m["steps"])  # JSON-ready
+    row = near.summary("s", "knows", m, {"rms_theta": [0.01, 0.02]})
+    assert row["steps"] == [2000, 414] and row["failures"] == 1
