@@ -58,10 +58,12 @@ from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output
 from nes_env.params import ParameterError
+from nes_env.tasks.config import EnvConfig
 from training.seeds import seed_dir
 
 WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same scenario
 REFERENCES = ("optimized-passive", "clipped-optimal")
+SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario by scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 
 
@@ -83,7 +85,7 @@ def mpc_from(path: Path, suite: str, version: str) -> dict:
         if doc["suites"][suite]["suite_version"] != version:
             raise KeyError("suite_version")
         episodes = row["episodes"]
-        return {key: episodes[key][0] for key in ("rms_theta", "return", "failed")}
+        return {key: episodes[key][0] for key in SCORES}
     except (OSError, ValueError, KeyError, StopIteration, TypeError):
         raise ParameterError("mpc_from", str(path), f"a device_limits.py results file with "
                              f"the MPC's per-scenario scores on {suite} version "
@@ -97,7 +99,8 @@ def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
         if doc["suite"] != suite or doc["suite_version"] != version:
             raise KeyError("suite")
         mpc = next(r for r in doc["rows"] if r["label"] == "mpc")
-        return ({key: mpc[key] for key in ("rms_theta", "return", "failed")},
+        return ({key: mpc[key] for key in (*SCORES, "steps")  # (the steps: in files
+                 if key in mpc},                             # written since they are kept)
                 [r for r in doc["rows"] if "experiment" in r])
     except (OSError, ValueError, KeyError, StopIteration, TypeError):
         raise ParameterError("rows_from", str(path), f"a near_mpc.py results file of {suite} "
@@ -280,7 +283,7 @@ def main() -> int:
     if known is None and earlier:
         known = earlier[0][0]
     for path, (their_mpc, learned) in zip(args.rows_from, earlier, strict=True):
-        if their_mpc != known:  # their ratios are to another MPC's scores
+        if any(their_mpc[k] != known[k] for k in SCORES):  # ratios to another MPC's scores
             raise ParameterError("rows_from", str(path), "a file whose MPC scores are "
                                  "those of --mpc-from (or of the first --rows-from file)")
         if flown & {row["experiment"] for row in learned}:
@@ -317,6 +320,7 @@ def main() -> int:
                      "experiment": RESEEDED, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
+           "control_dt": EnvConfig().control_dt,  # the suites' control step [s]
            "rows": rows, "experiments": experiment_summaries(rows, args.reference)}
     floor = reseeded_summary(rows, doc["scenarios"])  # re-seeded now or read back
     if floor is not None:

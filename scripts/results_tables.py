@@ -45,6 +45,14 @@ of the median of its seeds)::
     ...
     <!-- /results -->
 
+where the wings lost are set beside the MPC's (``scripts/near_mpc.py``, whose rows record
+each scenario's control steps flown): each policy's failures, those on scenarios the MPC
+holds, and when in the episode the wing was lost::
+
+    <!-- results-lost NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where sensor agents are judged against their targets (``scripts/sensor_targets.py``: each
 one's IQM RMS θ and failures against the full-state agent's and clipped-optimal control's
 on the same sensors, suite by suite)::
@@ -79,6 +87,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import statistics
 import sys
 from pathlib import Path
 
@@ -101,6 +110,7 @@ RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
+                   r"(?P<lost>-lost)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
@@ -357,6 +367,27 @@ def reseeded_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file whose rows record the steps flown: each policy's lost wings, those on
+    scenarios the MPC holds, and when they were lost (seconds into the episode)."""
+    result = _near_mpc_result(name, suite, folder)
+    rows = [r for r in result["rows"] if "steps" in r]
+    if not rows or "control_dt" not in result:
+        raise ParameterError("name", name, "a near_mpc.py results file with the steps flown")
+    dt = result["control_dt"]
+    mpc = next(r for r in result["rows"] if r["label"] == "mpc")
+    lines = ["| policy | wings lost | of them where the MPC holds | lost at [s], earliest – "
+             "median – latest | lost after 10 s |", "| --- | --- | --- | --- | --- |"]
+    for row in rows:
+        at = sorted(dt * n for n, lost in zip(row["steps"], row["failed"], strict=True) if lost)
+        where = sum(lost and not held for lost, held in zip(row["failed"], mpc["failed"],
+                                                              strict=True))
+        when = (f"{at[0]:.1f} – {statistics.median(at):.1f} – {at[-1]:.1f}" if at else "—")
+        lines.append(f"| {row['label']} | {len(at)}/{row['n']} | {where} | {when} | "
+                     f"{sum(t > 10.0 for t in at)} |")
+    return _near_mpc_source(lines, name, result)
+
+
 def _met(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
@@ -393,6 +424,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return targets_table(match["name"], folder)
     if match["near"]:
         return near_mpc_table(match["name"], match["suite"], folder)
+    if match["lost"]:
+        return lost_table(match["name"], match["suite"], folder)
     if match["floor"]:
         return reseeded_table(match["name"], match["suite"], folder)
     if match["rounds"]:

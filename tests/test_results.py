@@ -364,3 +364,26 @@ def test_near_mpc_rows_say_when_a_wing_was_lost(monkeypatch):
     assert all(type(s) is int for s in m["steps"])  # JSON-ready
     row = near.summary("s", "knows", m, {"rms_theta": [0.01, 0.02]})
     assert row["steps"] == [2000, 414] and row["failures"] == 1
+
+
+def test_the_lost_wings_table_says_when_and_where_the_mpc_held(tmp_path):
+    tables = _script()
+    rows = [{"label": "mpc", "failed": [False, True, False], "steps": [2000, 900, 2000],
+             "n": 3},
+            {"label": "student", "failed": [True, True, True], "steps": [1212, 300, 2000],
+             "n": 3},
+            {"label": "read back without steps", "failed": [False] * 3, "n": 3}]
+    doc = {"suite": "stress", "scenarios": ["a", "b", "c"], "rows": rows, "control_dt": 0.01,
+           "mpc_seconds": 1.0, "command": "near_mpc.py", "metadata": {"commit": "x",
+                                                                       "cpu_count": 2}}
+    (tmp_path / "lost.json").write_text(json.dumps(doc))
+    table = tables.lost_table("lost", "stress", tmp_path)
+    assert "| mpc | 1/3 | 0 | 9.0 – 9.0 – 9.0 | 0 |" in table
+    assert "| student | 3/3 | 2 | 3.0 – 12.1 – 20.0 | 2 |" in table
+    assert "read back" not in table  # a row without its steps is left out, not guessed
+    with pytest.raises(tables.ParameterError, match="suite"):
+        tables.lost_table("lost", "test", tmp_path)
+    del doc["control_dt"]
+    (tmp_path / "lost.json").write_text(json.dumps(doc))
+    with pytest.raises(tables.ParameterError, match="steps flown"):
+        tables.lost_table("lost", "stress", tmp_path)
