@@ -197,6 +197,14 @@ def test_the_symlog_variant_is_the_long_recipe_but_for_its_inputs():
     assert replace(symlog, variant=long.variant, imitation=long.imitation) == long
 
 
+def test_the_samples256_variant_is_mpc_imitation_but_for_its_teacher():
+    short, better = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                  timesteps=None, n_envs=None, quick=False, variant=v)
+                     for v in ("mpc-imitation", "mpc-imitation-samples256"))
+    assert better.imitation == {**short.imitation, "teacher_kwargs": {"samples": 256}}
+    assert replace(better, variant=short.variant, imitation=short.imitation) == short
+
+
 def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
     long, wider = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                 timesteps=None, n_envs=None, quick=False, variant=v)

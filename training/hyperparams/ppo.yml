@@ -116,6 +116,10 @@ train.py:
         n_timesteps: !!float 1e6
         learning_rate: !!float 1e-4
         policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}, log_std_init: -2.5}
+      mpc-imitation-samples256:  # mpc-imitation, its teacher planning with 256 candidate
+        # sequences instead of 128 (a less noisy, better MPC: the teacher's quality alone)
+        imitation: {<<: *taught, teacher_kwargs: {samples: 256}}
+        n_timesteps: 0
       mpc-imitation-long:  # the longer recipe: cloning, then 5 DAgger rounds (192,000 labels)
         imitation: &taught-long {rounds: 6, envs: 32, steps: 1000}
         n_timesteps: 0
