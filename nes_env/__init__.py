@@ -1,5 +1,8 @@
 """nes-env: a pitch–plunge airfoil with a nonlinear energy sink (Bichiou, Hajj & Nayfeh 2016)."""
 
+from . import portable  # noqa: F401  (matrix kernels of an AVX2 machine: before numpy loads)
+
+# isort: split
 from . import kernel_cache
 
 kernel_cache.configure()  # before any kernel is defined: a cache that follows every edit

@@ -10,8 +10,10 @@ Run: ``python scripts/golden_rollouts.py check`` (compare with the shipped
 Each case flies a fixed, seeded sequence (random actions from their own generator, resets
 with fixed seeds) and records every observation, reward, flag and info value. A case's
 fingerprint is the SHA-256 of those arrays as float64 bytes: equal fingerprints are equal
-numbers, bit for bit. Bit-for-bit equality holds on the machine kind that wrote the file;
-numpy and libm choose SIMD code paths by CPU (e.g. AVX-512 variants of ``cos``), so the file
+numbers, bit for bit. Bit-for-bit equality holds on the machine kind that wrote the file,
+and on any x86-64 machine with AVX2 whose process imported nes_env before numpy
+(:mod:`nes_env.portable` pins OpenBLAS to the AVX2 kernels; this script does). Otherwise
+numpy's OpenBLAS chooses its kernels by CPU (AVX-512's round differently), so the file
 also keeps the fingerprints of other CPU kinds (``cpu_kinds``, by their features), each
 added by ``python scripts/golden_rollouts.py add-cpu`` on such a machine only when every
 array's sum agrees with the writer's to 1e-7 relative (a rollout from a random state in
@@ -29,10 +31,14 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+# nes_env before numpy: the matrix kernels of an AVX2 machine (nes_env.portable)
+import nes_env  # noqa: E402
+
+# isort: split
+import numpy as np  # noqa: E402
 
 GOLDEN = ROOT / "tests" / "golden_rollouts.json"
 # CPU features that select numerical code paths (numpy's dispatch; glibc's FMA variants)
@@ -42,9 +48,13 @@ LAB = {"observation": "sensors", "sensor_noise": 0.01, "observation_delay": 2}
 
 
 def cpu_features() -> list[str]:
+    """The features of the kind whose numbers this process computes: an AVX-512 CPU whose
+    matrix kernels are pinned to AVX2's (:data:`nes_env.portable.PINNED`) computes an AVX2
+    machine's."""
     from numpy._core._multiarray_umath import __cpu_features__
 
-    return [f for f in _FEATURES if __cpu_features__.get(f)]
+    found = [f for f in _FEATURES if __cpu_features__.get(f)]
+    return [f for f in found if not f.startswith("AVX512")] if nes_env.portable.PINNED else found
 
 
 def _single_env(env_id: str, n_steps: int = 300, seed: int = 7, **kwargs) -> dict:

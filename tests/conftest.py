@@ -1,5 +1,8 @@
 import os
 
+import nes_env  # noqa: F401  (first, as every command imports it: nes_env.portable)
+
+# isort: split
 import numpy as np
 import pytest
 

@@ -19,6 +19,17 @@ def test_every_case_reproduces_its_golden_numbers():
     assert golden_rollouts.compare(golden, golden_rollouts.compute(), fingerprints) == []
 
 
+def test_the_script_checks_in_a_process_that_imported_nes_env_first():
+    """The script's own process pins the matrix kernels (nes_env.portable): on any x86-64
+    CPU with AVX2 it computes the AVX2 writer's numbers, bit for bit."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "golden_rollouts.py"),
+                          "check"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "cases agree bit for bit" in out.stdout
+
+
 def test_a_changed_number_is_caught():
     golden = json.loads(golden_rollouts.GOLDEN.read_text())
     now = {name: dict(case) for name, case in golden["cases"].items()}

@@ -1,0 +1,57 @@
+"""nes_env.portable: the matrix kernels of an AVX2 machine, pinned when nes_env is imported
+first, left to the libraries otherwise (never half pinned, never the user's choice
+overridden)."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nes_env.portable import OPT_OUT, PINS, cpu_has_avx2
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBE = ("import os, sys; {first}import nes_env; "
+         "print(nes_env.portable.PINNED, os.environ.get('OPENBLAS_CORETYPE'), "
+         "os.environ.get('MKL_CBWR'), os.environ.get('NES_ENV_PORTABLE'))")
+
+
+def _probe(first: str = "", **env) -> str:
+    clean = {k: v for k, v in os.environ.items() if k not in (*PINS, OPT_OUT)}
+    out = subprocess.run([sys.executable, "-c", PROBE.format(first=first)], cwd=ROOT,
+                         env={**clean, **env}, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_the_cpu_flags_are_read_from_cpuinfo(tmp_path):
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx fma avx2 avx512f\n")
+    assert cpu_has_avx2(str(info)) is (sys.platform == "linux" and os.uname().machine in
+                                        ("x86_64", "AMD64"))
+    info.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx\n")
+    assert cpu_has_avx2(str(info)) is False
+    assert cpu_has_avx2(str(tmp_path / "missing")) is False
+
+
+@pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
+def test_importing_nes_env_first_pins_both_libraries():
+    assert _probe() == "True Haswell AVX2 None"
+    # a child started from a pinned process (a Dask worker) computes as it does, whatever
+    # it imports first
+    assert _probe("import numpy; ", **PINS) == "True Haswell AVX2 None"
+
+
+@pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
+@pytest.mark.parametrize("first", ["import numpy; ", "import scipy; ", "import torch; "])
+def test_a_library_loaded_before_nes_env_leaves_every_kernel_to_the_libraries(first):
+    # not half pinned; and its children told to compute as it does
+    assert _probe(first) == "False None None 0"
+
+
+@pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
+def test_the_users_own_setting_is_kept():
+    assert _probe(OPENBLAS_CORETYPE="SkylakeX") == "False SkylakeX None None"
+    assert _probe(MKL_CBWR="AUTO") == "False None AUTO None"
+    assert _probe(NES_ENV_PORTABLE="0") == "False None None 0"
