@@ -15,9 +15,11 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import nes_env  # noqa: F401  (first: the matrix kernels of an AVX2 machine)
+
+# isort: split
+import numpy as np
 
 from baselines import resolve_policy
 from baselines.configs import passive_config

@@ -42,13 +42,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-from scipy.stats import trim_mean
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import nes_env  # noqa: F401  (first: the matrix kernels of an AVX2 machine)
 
+# isort: split
+import numpy as np
 from device_limits import KNOWS, experiment_seeds
 from results_file import begin_results, end_results
+from scipy.stats import trim_mean
 
 from baselines import resolve_policy
 from baselines.mpc import MPCController

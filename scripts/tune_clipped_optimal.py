@@ -12,9 +12,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import nes_env  # noqa: F401  (first: the matrix kernels of an AVX2 machine)
+
+# isort: split
+import numpy as np
 
 from baselines.clipped_optimal import FORCE_WEIGHT, ClippedOptimal
 from baselines.mpc import mpc_placement

@@ -55,3 +55,40 @@ def test_the_users_own_setting_is_kept():
     assert _probe(OPENBLAS_CORETYPE="SkylakeX") == "False SkylakeX None None"
     assert _probe(MKL_CBWR="AUTO") == "False None AUTO None"
     assert _probe(NES_ENV_PORTABLE="0") == "False None None 0"
+
+
+READERS = ("numpy", "scipy", "torch", "gymnasium", "stable_baselines3", "matplotlib")
+PROJECT = ("nes_env", "baselines", "training")
+
+
+def _first_imports(path: Path) -> tuple[int | None, int | None]:
+    """The line of a file's first top-level import of a library that loads numpy, and of
+    its first import of the project (which pins the kernels)."""
+    import ast
+
+    reader = project = None
+    for node in ast.parse(path.read_text()).body:
+        names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                 [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level
+                 else [])
+        for name in names:
+            top = name.split(".")[0]
+            local = path.with_name(f"{top}.py")
+            if local.exists() and local != path:  # a sibling module: what it imports first
+                r, p = _first_imports(local)
+                top = "numpy" if r is not None and (p is None or r < p) else (
+                    "nes_env" if p is not None else top)
+            if top in READERS and reader is None:
+                reader = node.lineno
+            if top in PROJECT and project is None:
+                project = node.lineno
+    return reader, project
+
+
+@pytest.mark.parametrize("path", [*sorted((ROOT / "scripts").glob("*.py")), ROOT / "train.py"],
+                         ids=lambda p: p.name)
+def test_every_command_imports_the_project_before_numpy(path):
+    """A script that loaded numpy first would compute with its CPU's own kernels, and its
+    results would be another machine kind's than train.py's."""
+    reader, project = _first_imports(path)
+    assert reader is None or (project is not None and project < reader), path.name
