@@ -20,7 +20,7 @@ PACKAGES = ("nes_env", "baselines", "training")
 LAYERS = ("core", "analysis", "tasks", "envs", "recording", "sb3", "evaluation", "baselines",
           "training", "cli")
 CORE = {"params", "layout", "dynamics", "integrate", "gusts", "geometry", "files", "threads",
-        "plotting", "kernel_cache", "compiled"}
+        "plotting", "kernel_cache", "compiled", "portable"}
 
 
 def layer_of(module: str) -> str:
