@@ -28,7 +28,10 @@ flies the MPC again with those sampling seeds (its plans are random draws: 128 c
 step), each against the yardstick's seed 0 as a learned row is, together an experiment
 (``mpc-reseeded``): how near the yardstick comes to itself, the noise floor of the 2× bar;
 with re-seeded rows, flown or read back by ``--rows-from``, the file also sets every seed
-against the median of the MPC's seeds (``reseeded``).
+against the median of the MPC's seeds (``reseeded``). ``--mpc-samples 256`` flies the MPC
+with that many candidates a step instead (seed 0), an experiment of its own
+(``mpc-samples256``): how much better a teacher that plans twice as wide is, beside the
+yardstick's own spread over its seeds.
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -37,6 +40,7 @@ results-near-mpc NAME SUITE -->``. About
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 import time
@@ -52,7 +56,7 @@ from results_file import begin_results, end_results
 from scipy.stats import trim_mean
 
 from baselines import resolve_policy
-from baselines.mpc import MPCController
+from baselines.mpc import MPCController, held_grid
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
@@ -66,6 +70,8 @@ WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same s
 REFERENCES = ("optimized-passive", "clipped-optimal")
 SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario by scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
+# the yardstick's candidates a step: MPCController's default
+YARDSTICK_SAMPLES = inspect.signature(MPCController).parameters["samples"].default
 
 
 def _metrics(ev) -> dict:
@@ -200,6 +206,25 @@ def parse_seeds(text: str | None) -> list[int]:
     return [] if text is None else distinct_integers("mpc_seeds", text, 1, 999)
 
 
+def parse_samples(text: str | None) -> list[int]:
+    """``--mpc-samples``: distinct candidate counts other than the yardstick's, each at least
+    the held corners and centre of the action box, the last plan and one random draw."""
+    low = len(held_grid(2)) + 2
+    counts = [] if text is None else distinct_integers("mpc_samples", text, low, 4096)
+    if YARDSTICK_SAMPLES in counts:
+        raise ParameterError("mpc_samples", text, f"candidate counts other than the "
+                             f"yardstick's {YARDSTICK_SAMPLES} (it is flown as the MPC row)")
+    return counts
+
+
+def mpc_variants(seeds: list[int], samples: list[int]) -> list[tuple[str, int, MPCController]]:
+    """(experiment, seed, controller) of every flight of the MPC other than the yardstick:
+    re-seeded (``--mpc-seeds``: one experiment) and wider (``--mpc-samples``: one each),
+    built before any flight."""
+    return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
+            *((f"mpc-samples{n}", 0, MPCController(samples=n)) for n in samples)]
+
+
 def parse_rounds(text: str | None) -> list[int] | None:
     """``--rounds``: distinct imitation rounds in [0, 49] (the imitation's largest count)."""
     return None if text is None else distinct_integers("rounds", text, 0, 49)
@@ -268,17 +293,20 @@ def main() -> int:
     p.add_argument("--mpc-seeds", default=None,
                    help="comma-separated sampling seeds (1-999): the MPC flown again with "
                         "each, against its seed 0 (the yardstick's own spread)")
+    p.add_argument("--mpc-samples", default=None,
+                   help=f"comma-separated candidate counts (not {YARDSTICK_SAMPLES}): the MPC "
+                        "flown with each (seed 0), each an experiment against the yardstick")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
     rounds = parse_rounds(args.rounds)
-    reseeded = parse_seeds(args.mpc_seeds)
-    if not args.experiments and not reseeded:
+    variants = mpc_variants(parse_seeds(args.mpc_seeds), parse_samples(args.mpc_samples))
+    if not args.experiments and not variants:
         raise ParameterError("experiments", "none", "at least one experiment folder (or "
-                             "--mpc-seeds)")
+                             "--mpc-seeds, --mpc-samples)")
     flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
-    flown |= {RESEEDED} if reseeded else set()
+    flown |= {name for name, _, _ in variants}
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
     earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
     if known is None and earlier:
@@ -292,7 +320,7 @@ def main() -> int:
                                  "flown now (--experiments)")
     named = [*(row["experiment"] for _, learned in earlier for row in learned), *(
         experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]),
-        *([RESEEDED] if reseeded else [])]
+        *(name for name, _, _ in variants)]
     if args.reference is not None and args.reference not in named:
         raise ParameterError("reference", args.reference, "one of the experiments: "
                              + ", ".join(dict.fromkeys(named)))
@@ -315,10 +343,10 @@ def main() -> int:
         rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
                                "agent)", _metrics(ev), mpc), "experiment": name, "seed": s,
                      **taught})
-    for s in reseeded:  # after the learned rows: the default reference stays theirs
-        ev = evaluate(MPCController(seed=s), args.suite)
-        rows.append({**summary(f"{RESEEDED} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
-                     "experiment": RESEEDED, "seed": s})
+    for name, s, controller in variants:  # after the learned rows: the reference stays theirs
+        ev = evaluate(controller, args.suite)
+        rows.append({**summary(f"{name} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
+                     "experiment": name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "control_dt": EnvConfig().control_dt,  # the suites' control step [s]

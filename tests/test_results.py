@@ -135,6 +135,11 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--mpc-seeds", "0"], "mpc_seeds"),  # seed 0 is the yardstick itself
     ("near_mpc.py", ["--mpc-seeds", "1,1"], "mpc_seeds"),
     ("near_mpc.py", [], "experiments"),  # nothing to fly
+    ("near_mpc.py", ["--mpc-samples", "128"], "mpc_samples"),  # the yardstick itself
+    ("near_mpc.py", ["--mpc-samples", "10"], "mpc_samples"),  # fewer than the held corners
+    ("near_mpc.py", ["--mpc-samples", "256,x"], "mpc_samples"),
+    ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "5",
+                     "--mpc-samples", "5000"], "mpc_samples"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
      "rows_from"),  # the re-seeded MPC read back and flown again
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
@@ -387,3 +392,29 @@ def test_the_lost_wings_table_says_when_and_where_the_mpc_held(tmp_path):
     (tmp_path / "lost.json").write_text(json.dumps(doc))
     with pytest.raises(tables.ParameterError, match="steps flown"):
         tables.lost_table("lost", "stress", tmp_path)
+
+
+def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    from baselines.mpc import MPCController
+
+    assert near.YARDSTICK_SAMPLES == MPCController().samples  # the MPC row's own count
+    flights = near.mpc_variants(near.parse_seeds("2,1"), near.parse_samples("256,64"))
+    assert [(name, s) for name, s, _ in flights] == [
+        ("mpc-reseeded", 2), ("mpc-reseeded", 1), ("mpc-samples256", 0), ("mpc-samples64", 0)]
+    assert [(c.samples, c.seed) for _, _, c in flights] == [(128, 2), (128, 1), (256, 0),
+                                                            (64, 0)]
+    assert near.mpc_variants([], []) == []
+    # a wider MPC is set against the median of the yardstick's seeds, as a learned row is
+    mpc = {"rms_theta": [1.0, 1.0], "return": [-1.0, -1.0], "failed": [False, False]}
+    rows = [near.summary("mpc", "k", mpc, mpc)] + [
+        {**near.summary(f"{name} seed {s}", "k", {**mpc, "rms_theta": [f, f]}, mpc),
+         "experiment": name, "seed": s}
+        for name, s, f in (("mpc-reseeded", 1, 3.0), ("mpc-reseeded", 2, 3.0),
+                           ("mpc-samples256", 0, 1.5))]
+    floor = near.reseeded_summary(rows, ["a", "b"])
+    wider = next(e for e in floor["experiments"] if e["experiment"] == "mpc-samples256")
+    assert wider["seeds"][0]["worst_ratio"] == pytest.approx(0.5)  # 1.5 against median 3
