@@ -31,25 +31,41 @@ import os
 import platform
 import sys
 
-__all__ = ["OPT_OUT", "PINNED", "PINS", "cpu_has_avx2"]
+__all__ = ["OPT_OUT", "PINNED", "PINS", "cpu_has_avx2", "cpu_kind"]
 
 # what is set (unless already set): the kernels of an AVX2 machine in both libraries
 PINS = {"OPENBLAS_CORETYPE": "Haswell", "MKL_CBWR": "AVX2"}
+
+
+def _cpuinfo(cpuinfo: str) -> tuple[str | None, set[str]]:
+    """(the first CPU's model name, its flags) from a Linux ``/proc/cpuinfo``; (None, {})
+    where it cannot be read."""
+    model, flags = None, set()
+    try:
+        with open(cpuinfo) as f:
+            for line in f:
+                if model is None and line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                elif line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    return model, flags
 
 
 def cpu_has_avx2(cpuinfo: str = "/proc/cpuinfo") -> bool:
     """Whether this is a Linux x86-64 CPU with AVX2 and FMA (its flags in ``cpuinfo``)."""
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         return False
-    try:
-        with open(cpuinfo) as f:
-            for line in f:
-                if line.startswith("flags"):
-                    flags = set(line.split(":", 1)[1].split())
-                    return {"avx2", "fma"} <= flags
-    except OSError:
-        pass
-    return False
+    return {"avx2", "fma"} <= _cpuinfo(cpuinfo)[1]
+
+
+def cpu_kind(cpuinfo: str = "/proc/cpuinfo") -> dict:
+    """What a results file records of the CPU that computed it: its model name, whether it
+    has AVX-512, and whether this process's matrix kernels are pinned (:data:`PINNED`)."""
+    model, flags = _cpuinfo(cpuinfo)
+    return {"model": model, "avx512": "avx512f" in flags, "kernels_pinned": PINNED}
 
 
 # the libraries that read the variables when they load: all pinned, or none (a process with

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from nes_env.portable import OPT_OUT, PINS, cpu_has_avx2
+import nes_env.portable
+from nes_env.portable import OPT_OUT, PINS, cpu_has_avx2, cpu_kind
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBE = ("import os, sys; {first}import nes_env; "
@@ -33,6 +34,18 @@ def test_the_cpu_flags_are_read_from_cpuinfo(tmp_path):
     info.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx\n")
     assert cpu_has_avx2(str(info)) is False
     assert cpu_has_avx2(str(tmp_path / "missing")) is False
+    # what a results file records of the CPU: its model, AVX-512 or not, the pin
+    info.write_text("processor\t: 0\nmodel name\t: Some CPU 9000\nflags\t\t: fma avx2 "
+                    "avx512f\n\nprocessor\t: 1\nmodel name\t: Another\n")
+    assert cpu_kind(str(info)) == {"model": "Some CPU 9000", "avx512": True,
+                                   "kernels_pinned": nes_env.portable.PINNED}
+    assert cpu_kind(str(tmp_path / "missing"))["model"] is None
+
+
+def test_results_files_record_the_cpu_kind():
+    from training.aggregate import run_metadata
+
+    assert run_metadata()["cpu"] == cpu_kind()
 
 
 @pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")

@@ -46,6 +46,7 @@ from nes_env.evaluation.statistics import (
 )
 from nes_env.files import write_text
 from nes_env.plotting import save_figure, subplots
+from nes_env.portable import cpu_kind
 
 from .report import baseline_evaluation
 
@@ -149,6 +150,7 @@ def run_metadata(wall_seconds: float | None = None) -> dict[str, Any]:
         commit, dirty = "", False
     return {"commit": (commit + ("+changes" if dirty else "")) or None,
             "cpu_count": os.cpu_count(), "machine": platform.machine(),
+            "cpu": cpu_kind(),  # numbers are bit for bit per CPU kind (nes_env.portable)
             "python": platform.python_version(),
             # nes-env from the code itself (an editable install's metadata can lag behind)
             "packages": {"nes-env": nes_env.__version__,
