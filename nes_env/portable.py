@@ -1,28 +1,31 @@
-"""The same numbers on any x86-64 machine with AVX2: matrix kernels chosen by the project,
-not by the CPU.
+"""The env's numbers on any x86-64 machine with AVX2: numpy's matrix kernels chosen by the
+project, not by the CPU.
 
-Two libraries under the project pick their matrix kernels by the CPU they run on, and the
-kernels of one CPU kind round differently from another's:
+numpy's OpenBLAS (the turbulence filters' matrix products and factorisations) picks its
+kernels by the CPU it runs on, and an AVX-512 machine's SkylakeX kernels give rollouts in
+von Kármán turbulence that differ from an AVX2 machine's at 1e-9 after 300 steps. With
+``OPENBLAS_CORETYPE=Haswell`` they equal the AVX2 machine's bit for bit
+(``tests/golden_rollouts.json``); on an AVX2 machine the Haswell kernels are those OpenBLAS
+chooses anyway, so nothing computed there changes.
 
-- numpy's OpenBLAS (the turbulence filters' matrix products and factorisations): on an
-  AVX-512 machine its SkylakeX kernels give rollouts in von Kármán turbulence that differ
-  from an AVX2 machine's at 1e-9 after 300 steps; with ``OPENBLAS_CORETYPE=Haswell`` they
-  equal the AVX2 machine's bit for bit (``tests/golden_rollouts.json``);
-- torch's MKL (every matrix product of a policy's training): its AVX-512 sgemm gives a
-  student after one imitation round that differs from the AVX2 kernels' in the last bits,
-  and a different policy after a full run; ``MKL_CBWR=AVX2`` selects the AVX2 code path.
+torch's MKL is left alone. It too chooses its code path by CPU (an AVX-512 machine taught
+another student than the AVX2 reference machine), but no ``MKL_CBWR`` setting reproduces
+another machine's default: on the AVX2 reference machine (AMD EPYC) every value, ``AUTO``
+and ``AVX2`` included, changes the policy's orthogonal initialisation from MKL's default
+path (measured), and with it every trained number on record. So training is bit for bit
+per CPU kind (:func:`cpu_kind`, recorded in every results file), and an evaluation of a
+given policy, the env's rollouts and the passive and classical baselines on any machine
+with AVX2.
 
 Importing :mod:`nes_env` (which ``python train.py``, ``nes-env`` and the scripts do before
-anything else) sets both, unless the user set them, on a Linux x86-64 CPU with AVX2 and FMA.
-OpenBLAS reads its variable when numpy (or scipy) loads and MKL at torch's first matrix
-product, so they are set only if nes_env is imported before numpy, scipy and torch
-(:data:`PINNED` says whether they are in effect) — the case of every command of the
-project; Dask workers inherit them. A process that imported one of those first sets
-``NES_ENV_PORTABLE=0`` instead, so that its children compute what it computes; the user
-may set it to leave the kernels to the libraries, or set either variable themselves. Then
-(and on another OS or CPU) the libraries choose as they do, and results are bit for bit
-per CPU kind. The AVX2 kernels are slower than the
-AVX-512 ones on large matrices; the project's are small (at most 64 × 64 layers).
+anything else) sets the variable, unless the user set it, on a Linux x86-64 CPU with AVX2
+and FMA. OpenBLAS reads it when numpy (or scipy) loads, so it is set only if nes_env is
+imported before them (:data:`PINNED` says whether it is in effect) — the case of every
+command of the project; Dask workers inherit it. A process that imported one of them first
+(torch imports numpy) sets ``NES_ENV_PORTABLE=0`` instead, so that its children compute
+what it computes; the user may set it to leave the kernels to OpenBLAS, or set the
+variable themselves. Then (and on another OS or CPU) OpenBLAS chooses as it does, and the
+env's results are bit for bit per CPU kind.
 """
 
 from __future__ import annotations
@@ -33,8 +36,9 @@ import sys
 
 __all__ = ["OPT_OUT", "PINNED", "PINS", "cpu_has_avx2", "cpu_kind"]
 
-# what is set (unless already set): the kernels of an AVX2 machine in both libraries
-PINS = {"OPENBLAS_CORETYPE": "Haswell", "MKL_CBWR": "AVX2"}
+# what is set (unless already set): numpy's OpenBLAS kernels of an AVX2 machine. Not
+# MKL_CBWR: any value of it changes the AVX2 reference machine's own training (module doc).
+PINS = {"OPENBLAS_CORETYPE": "Haswell"}
 
 
 def _cpuinfo(cpuinfo: str) -> tuple[str | None, set[str]]:
@@ -68,7 +72,7 @@ def cpu_kind(cpuinfo: str = "/proc/cpuinfo") -> dict:
     return {"model": model, "avx512": "avx512f" in flags, "kernels_pinned": PINNED}
 
 
-# the libraries that read the variables when they load: all pinned, or none (a process with
+# the libraries that load OpenBLAS (torch imports numpy): all pinned, or none (a process with
 # numpy's OpenBLAS choosing by CPU and scipy's pinned computes what no machine kind does)
 _READERS = ("numpy", "scipy", "torch")
 # "0": leave the kernels to the libraries, in this process and its children
@@ -87,4 +91,4 @@ def _pin() -> bool:
     return True
 
 
-PINNED = _pin()  # True: this process computes what an AVX2 machine computes
+PINNED = _pin()  # True: this process's env computes what an AVX2 machine's computes

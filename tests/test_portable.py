@@ -1,6 +1,6 @@
-"""nes_env.portable: the matrix kernels of an AVX2 machine, pinned when nes_env is imported
-first, left to the libraries otherwise (never half pinned, never the user's choice
-overridden)."""
+"""nes_env.portable: numpy's OpenBLAS kernels of an AVX2 machine, pinned when nes_env is
+imported first, left to OpenBLAS otherwise (never half pinned, never the user's choice
+overridden); torch's MKL never touched."""
 
 import os
 import subprocess
@@ -49,11 +49,13 @@ def test_results_files_record_the_cpu_kind():
 
 
 @pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
-def test_importing_nes_env_first_pins_both_libraries():
-    assert _probe() == "True Haswell AVX2 None"
+def test_importing_nes_env_first_pins_numpys_openblas_and_leaves_mkl():
+    # MKL_CBWR is never set: any value of it changes the reference machine's training
+    assert PINS == {"OPENBLAS_CORETYPE": "Haswell"}
+    assert _probe() == "True Haswell None None"
     # a child started from a pinned process (a Dask worker) computes as it does, whatever
     # it imports first
-    assert _probe("import numpy; ", **PINS) == "True Haswell AVX2 None"
+    assert _probe("import numpy; ", **PINS) == "True Haswell None None"
 
 
 @pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
@@ -66,7 +68,7 @@ def test_a_library_loaded_before_nes_env_leaves_every_kernel_to_the_libraries(fi
 @pytest.mark.skipif(not cpu_has_avx2(), reason="a Linux x86-64 CPU with AVX2 and FMA")
 def test_the_users_own_setting_is_kept():
     assert _probe(OPENBLAS_CORETYPE="SkylakeX") == "False SkylakeX None None"
-    assert _probe(MKL_CBWR="AUTO") == "False None AUTO None"
+    assert _probe(MKL_CBWR="AUTO") == "True Haswell AUTO None"  # MKL's is the user's alone
     assert _probe(NES_ENV_PORTABLE="0") == "False None None 0"
 
 
