@@ -51,3 +51,29 @@ def test_a_changed_number_is_caught():
     assert golden_rollouts.compare(golden, same, golden_rollouts.fingerprints_for(
         golden, other)) == []
     assert golden_rollouts.add_cpu(golden, same, golden["cpu_features"]) != []
+
+
+def test_training_starts_as_recorded_on_a_cpu_kind_the_file_knows():
+    """The default run's initial policy and a smoke-sized imitation's student, bit for bit
+    per CPU kind (torch's MKL chooses its path by CPU: scripts/golden_training.py)."""
+    import golden_training
+    import pytest
+
+    golden = json.loads(golden_training.GOLDEN.read_text())
+    problems = golden_training.compare(golden, golden_training.compute(),
+                                       golden_training.kind())
+    if problems is None:
+        pytest.skip(f"no training fingerprints of this CPU kind ({golden_training.kind()})")
+    assert problems == []
+
+
+def test_a_changed_training_start_is_caught():
+    import golden_training
+
+    golden = {"kinds": {"k": {"initial policy": "a", "student": "b"}}}
+    assert golden_training.compare(golden, {"initial policy": "a", "student": "b"}, "k") == []
+    assert golden_training.compare(golden, {"initial policy": "a", "student": "c"}, "k") == [
+        "student: not bit for bit"]
+    assert golden_training.compare(golden, {"initial policy": "a"}, "k") == [
+        "student: not computed"]
+    assert golden_training.compare(golden, {}, "other kind") is None
