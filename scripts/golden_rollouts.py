@@ -292,9 +292,15 @@ def main(argv: list[str] | None = None) -> int:
     how = "bit for bit" if fingerprints is not None else (
         f"to {RELATIVE_TOLERANCE:g} (this CPU's features {cpu_features()} are not among the "
         f"file's: {golden['cpu_features']}, {sorted(golden.get('cpu_kinds', {}))})")
+    return report(problems, len(golden["cases"]), how)
+
+
+def report(problems: list[str], n_cases: int, how: str) -> int:
+    """Print each case that differs and the count that agree; the exit status (1: some
+    differ)."""
     for line in problems:
         print(line)
-    print(f"{len(golden['cases']) - len(problems)} of {len(golden['cases'])} cases agree {how}")
+    print(f"{n_cases - len(problems)} of {n_cases} cases agree {how}")
     return 1 if problems else 0
 
 

@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import nes_env  # noqa: E402, F401  (first: numpy's kernels pinned as for every command)
 
 # isort: split
-from golden_rollouts import cpu_features, cpu_key  # noqa: E402
+from golden_rollouts import cpu_features, cpu_key, report  # noqa: E402
 
 from nes_env.portable import cpu_kind  # noqa: E402
 
@@ -105,10 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no fingerprints of this CPU kind ({key}) in {GOLDEN.name}: known are "
               f"{sorted(golden['kinds'])}")
         return 0
-    for line in problems:
-        print(line)
-    print(f"{len(now) - len(problems)} of {len(now)} cases agree bit for bit ({key})")
-    return 1 if problems else 0
+    return report(problems, len(now), f"bit for bit ({key})")
 
 
 if __name__ == "__main__":
