@@ -57,18 +57,20 @@ def compute() -> dict[str, str]:
     """The cases' SHA-256 (module doc)."""
     from training.config import build_config, command_line_variant, resolve_env_kwargs
     from training.imitation import QUICK_IMITATION, Imitation, imitate
-    from training.run import _new_model, make_vec_env
+    from training.run import _new_model, make_vec_env, pin_torch_threads
 
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
                        n_envs=None, quick=False,  # python train.py: its default variant
                        variant=command_line_variant(None, None, "semi-active"))
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        pin_torch_threads(cfg.torch_threads)  # as training.run.train does, whatever ran before
         venv = make_vec_env(cfg, Path(tmp))
         model = _new_model(cfg, venv)
         out = {"initial policy": _digest(model.policy)}
         spec = Imitation.from_dict({**cfg.imitation, **QUICK_IMITATION})
-        imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed)
+        imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed,
+                torch_threads=cfg.torch_threads, frame_stack=cfg.frame_stack)
         out["student after a smoke-sized imitation"] = _digest(model.policy)
         venv.close()
     return out

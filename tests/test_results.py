@@ -52,13 +52,18 @@ def test_an_edited_number_is_caught(tmp_path):
     assert tables.regenerate(edited) == readme
 
 
+# a seeds report (train.py --seeds: an aggregate), named: the folder also holds other kinds of
+# results file, and the order of a directory listing differs from one clone to another
+SEEDS_REPORT = ROOT / "results" / "ppo-mpc-imitation-long-3seeds.json"
+
+
 def test_a_marker_naming_a_missing_file_or_suite_is_one_clear_error(tmp_path):
     tables = _script()
     page = tmp_path / "page.md"
     page.write_text("<!-- results no-such-result test -->\n<!-- /results -->\n")
     with pytest.raises(ValueError, match="no-such-result"):
         tables.stale_blocks(pages=[page])
-    name = next(p.stem for p in (ROOT / "results").glob("*.json"))
+    name = SEEDS_REPORT.stem
     suites = json.loads((ROOT / "results" / f"{name}.json").read_text())["aggregate"]["suites"]
     assert "train" not in suites
     page.write_text(f"<!-- results {name} train -->\n<!-- /results -->\n")
@@ -68,8 +73,7 @@ def test_a_marker_naming_a_missing_file_or_suite_is_one_clear_error(tmp_path):
 
 def test_a_comparison_puts_each_learned_policy_beside_the_shared_best_passive(tmp_path):
     tables = _script()
-    source = next((ROOT / "results").glob("*.json"))
-    result = json.loads(source.read_text())
+    result = json.loads(SEEDS_REPORT.read_text())
     agg = result["aggregate"]
     best = agg["best_passive"]
     for name, label in (("a", "speed only"), ("b", "with preview")):
