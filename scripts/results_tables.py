@@ -97,6 +97,7 @@ sys.path.insert(0, str(ROOT))
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
 from nes_env.params import ParameterError  # noqa: E402
+from nes_env.tasks.config import DEFAULT_HORIZON  # noqa: E402
 from training.aggregate import (  # noqa: E402
     headline_table,
     interval_text,
@@ -375,16 +376,17 @@ def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     if not rows or "control_dt" not in result:
         raise ParameterError("name", name, "a near_mpc.py results file with the steps flown")
     dt = result["control_dt"]
+    trained = DEFAULT_HORIZON * dt  # [s] a training episode: lost later is beyond it
     mpc = next(r for r in result["rows"] if r["label"] == "mpc")
     lines = ["| policy | wings lost | of them where the MPC holds | lost at [s], earliest – "
-             "median – latest | lost after 10 s |", "| --- | --- | --- | --- | --- |"]
+             f"median – latest | lost after {trained:g} s |", "| --- | --- | --- | --- | --- |"]
     for row in rows:
         at = sorted(dt * n for n, lost in zip(row["steps"], row["failed"], strict=True) if lost)
         where = sum(lost and not held for lost, held in zip(row["failed"], mpc["failed"],
                                                               strict=True))
         when = (f"{at[0]:.1f} – {statistics.median(at):.1f} – {at[-1]:.1f}" if at else "—")
         lines.append(f"| {row['label']} | {len(at)}/{row['n']} | {where} | {when} | "
-                     f"{sum(t > 10.0 for t in at)} |")
+                     f"{sum(t > trained for t in at)} |")
     return _near_mpc_source(lines, name, result)
 
 
