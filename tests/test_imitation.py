@@ -215,6 +215,17 @@ def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
     assert replace(wider, variant=long.variant, env_kwargs=long.env_kwargs) == long
 
 
+@pytest.mark.parametrize("variant, changed", [
+    ("mpc-imitation-long-speeds", {"speed_range": [16.5, 20.0]}),
+    ("mpc-imitation-long-turbulence", {"turbulence": "dryden"})])
+def test_the_envelope_ingredients_are_tried_apart(variant, changed):
+    long, apart = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                timesteps=None, n_envs=None, quick=False, variant=v)
+                   for v in ("mpc-imitation-long", variant))
+    assert apart.env_kwargs == {**long.env_kwargs, **changed}
+    assert replace(apart, variant=long.variant, env_kwargs=long.env_kwargs) == long
+
+
 @pytest.mark.parametrize("bad, name", [
     ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
     ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),

@@ -148,6 +148,16 @@ train.py:
         imitation: *taught-long
         n_timesteps: 0
         env_kwargs: {speed_range: [16.5, 20.0], turbulence: dryden}
+      mpc-imitation-long-speeds:  # mpc-imitation-long, taught at 16.5-20 m/s in calm air
+        # (the envelope's speeds alone)
+        imitation: *taught-long
+        n_timesteps: 0
+        env_kwargs: {speed_range: [16.5, 20.0]}
+      mpc-imitation-long-turbulence:  # mpc-imitation-long, taught at 17-19.5 m/s in light
+        # Dryden turbulence (the envelope's turbulence alone)
+        imitation: *taught-long
+        n_timesteps: 0
+        env_kwargs: {turbulence: dryden}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
