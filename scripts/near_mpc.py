@@ -8,7 +8,8 @@ Run::
 Flies model-predictive control with a perfect model (``baselines.mpc``, its default
 settings: the yardstick of the device), the strongest classical law (clipped-optimal control
 from the full state), the best passive NES and every seed of the given ``train.py --seeds``
-experiments on each scenario of the suite, and compares each one's RMS θ (final quarter of
+experiments (or of a single ``train.py`` run folder) on each scenario of the suite, and
+compares each one's RMS θ (final quarter of
 the episode) with the MPC's on the same scenario: the ratio, how many scenarios are within
 2× of it, the median and the worst ratio, per seed. ``--mpc-from
 results/device-limits-large.json`` takes the MPC's scores from a ``device_limits.py`` run
@@ -32,6 +33,9 @@ against the median of the MPC's seeds (``reseeded``). ``--mpc-samples 256`` flie
 with that many candidates a step instead (seed 0), an experiment of its own
 (``mpc-samples256``): how much better a teacher that plans twice as wide is, beside the
 yardstick's own spread over its seeds.
+Each flown row of a semi-active policy also records, per scenario, how long the device's
+self-powered store was empty (the share of the steps flown, and the longest spell): when it
+is, the device cannot stiffen until it harvests again.
 ``python scripts/results_tables.py write`` renders the file where a page has ``<!--
 results-near-mpc NAME SUITE -->``. About
 15 minutes on 2 quiet cores for the 24 test episodes (the MPC dominates).
@@ -64,23 +68,43 @@ from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output
 from nes_env.params import ParameterError
 from nes_env.tasks.config import EnvConfig
-from training.seeds import seed_dir
+from training.config import RunConfig
+from training.seeds import load_experiment, seed_dir
 
 WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same scenario
 REFERENCES = ("optimized-passive", "clipped-optimal")
 SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario by scenario
+KEPT = ("steps", "store_empty", "empty_spell")  # what else a row records per scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 # the yardstick's candidates a step: MPCController's default
 YARDSTICK_SAMPLES = inspect.signature(MPCController).parameters["samples"].default
 
 
+def empty_store(store: np.ndarray) -> tuple[float, int]:
+    """(share of the steps flown, longest run of consecutive steps) with the self-powered
+    device's store empty [J/m, one value per step]: it cannot stiffen then, only soften
+    and set its damping, until it harvests again."""
+    empty = np.asarray(store) <= 0.0
+    if not empty.any():
+        return 0.0, 0
+    edges = np.diff(np.concatenate([[0], empty.astype(np.int8), [0]]))
+    runs = np.nonzero(edges == -1)[0] - np.nonzero(edges == 1)[0]
+    return float(empty.mean()), int(runs.max())
+
+
 def _metrics(ev) -> dict:
     """Per scenario: RMS θ, return, whether the wing was lost, and the control steps flown
-    (a lost wing's: when it was lost)."""
-    return {"rms_theta": [e.metrics["rms_theta"] for e in ev.episodes],
-            "return": [e.metrics["return"] for e in ev.episodes],
-            "failed": [e.outcome == "diverged" for e in ev.episodes],
-            "steps": [int(e.steps) for e in ev.episodes]}
+    (a lost wing's: when it was lost); with the flights kept (``keep_rollouts``), how long
+    the device's store was empty (:func:`empty_store`)."""
+    m = {"rms_theta": [e.metrics["rms_theta"] for e in ev.episodes],
+         "return": [e.metrics["return"] for e in ev.episodes],
+         "failed": [e.outcome == "diverged" for e in ev.episodes],
+         "steps": [int(e.steps) for e in ev.episodes]}
+    if getattr(ev, "rollouts", None) is not None and ev.kind != "passive":  # (no store)
+        spells = [empty_store(r.info("energy_store")[1:]) for r in ev.rollouts]
+        m["store_empty"] = [share for share, _ in spells]
+        m["empty_spell"] = [longest for _, longest in spells]
+    return m
 
 
 def mpc_from(path: Path, suite: str, version: str) -> dict:
@@ -106,8 +130,8 @@ def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
         if doc["suite"] != suite or doc["suite_version"] != version:
             raise KeyError("suite")
         mpc = next(r for r in doc["rows"] if r["label"] == "mpc")
-        return ({key: mpc[key] for key in (*SCORES, "steps")  # (the steps: in files
-                 if key in mpc},                             # written since they are kept)
+        return ({key: mpc[key] for key in (*SCORES, *KEPT)  # (in files written since
+                 if key in mpc},                           # they are kept)
                 [r for r in doc["rows"] if "experiment" in r])
     except (OSError, ValueError, KeyError, StopIteration, TypeError):
         raise ParameterError("rows_from", str(path), f"a near_mpc.py results file of {suite} "
@@ -235,16 +259,32 @@ def experiment_name(folder, r: int | None) -> str:
     return Path(folder).name if r is None else f"{Path(folder).name}@round{r}"
 
 
+def seed_runs(folder) -> dict[int, Path]:
+    """The run folder of each seed of ``folder``: a ``train.py --seeds`` experiment's, or a
+    single ``train.py`` run's own (an experiment of one seed: its configuration's)."""
+    folder = Path(folder)
+    if (folder / "config.json").is_file() and load_experiment(folder) is None:
+        try:
+            cfg = RunConfig.from_dict(json.loads((folder / "config.json").read_text()))
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ParameterError("experiments", str(folder), f"a train.py run folder with a "
+                                 f"readable config.json ({type(err).__name__})") from None
+        if cfg.env != "semi-active":
+            raise ParameterError("experiments", str(folder), "a run of the semi-active task")
+        return {cfg.seed: folder}
+    return {s: seed_dir(folder, s) for s in experiment_seeds(folder)}
+
+
 def planned_flights(seeds: dict, rounds: list[int] | None) -> list[tuple]:
     """(experiment name, seed, policy, what its teaching had done by then) of every learned
     flight, each checked to exist: a seed's run folder ({}), or with ``rounds`` its student
-    after each round and that round's row of its ``imitation.csv`` (:func:`teaching`)."""
+    after each round and that round's row of its ``imitation.csv`` (:func:`teaching`).
+    ``seeds``: each experiment folder's {seed: run folder} (:func:`seed_runs`)."""
     flights = []
-    for folder, ss in seeds.items():
+    for folder, runs in seeds.items():
         for r in rounds or [None]:
             name = experiment_name(folder, r)
-            for s in ss:
-                run = seed_dir(Path(folder), s)
+            for s, run in runs.items():
                 if r is None:
                     flights.append((name, s, run, {}))
                     continue
@@ -278,7 +318,8 @@ def main() -> int:
     p.add_argument("--out", required=True, help="the results file (JSON)")
     p.add_argument("--suite", default="test")
     p.add_argument("--experiments", nargs="*", default=[],
-                   help="train.py --seeds experiment folders of the semi-active task")
+                   help="train.py --seeds experiment folders of the semi-active task (or "
+                        "a train.py run folder: an experiment of its one seed)")
     p.add_argument("--mpc-from", type=Path, default=None,
                    help="a device_limits.py results file with this suite: its MPC's scores "
                         "per scenario, instead of flying the MPC again")
@@ -324,27 +365,28 @@ def main() -> int:
     if args.reference is not None and args.reference not in named:
         raise ParameterError("reference", args.reference, "one of the experiments: "
                              + ", ".join(dict.fromkeys(named)))
-    flights = planned_flights({folder: experiment_seeds(folder)
-                               for folder in args.experiments}, rounds)
+    flights = planned_flights({folder: seed_runs(folder) for folder in args.experiments},
+                              rounds)
     head, t0, metadata = begin_results("near_mpc.py", out)
     t_mpc = time.perf_counter()
     if known is None:
-        mpc = _metrics(evaluate(MPCController(), args.suite))
+        mpc = _metrics(evaluate(MPCController(), args.suite, keep_rollouts=True))
     else:
         mpc = known
         head["mpc_from"] = str(args.mpc_from or args.rows_from[0])
     t_mpc = time.perf_counter() - t_mpc
     rows = [summary("mpc", KNOWS["mpc"], mpc, mpc)]
-    rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite)),
-                     mpc) for name in REFERENCES]
+    rows += [summary(name, KNOWS[name], _metrics(evaluate(resolve_policy(name), args.suite,
+                                                          keep_rollouts=True)), mpc)
+             for name in REFERENCES]
     rows += [row for _, learned in earlier for row in learned]  # first: the reference
     for name, s, policy, taught in flights:
-        ev = evaluate(resolve_policy(policy), args.suite)
+        ev = evaluate(resolve_policy(policy), args.suite, keep_rollouts=True)
         rows.append({**summary(f"{name} seed {s}", "what its run's env observes (a learned "
                                "agent)", _metrics(ev), mpc), "experiment": name, "seed": s,
                      **taught})
     for name, s, controller in variants:  # after the learned rows: the reference stays theirs
-        ev = evaluate(controller, args.suite)
+        ev = evaluate(controller, args.suite, keep_rollouts=True)
         rows.append({**summary(f"{name} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
                      "experiment": name, "seed": s})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,

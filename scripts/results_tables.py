@@ -47,7 +47,8 @@ of the median of its seeds)::
 
 where the wings lost are set beside the MPC's (``scripts/near_mpc.py``, whose rows record
 each scenario's control steps flown): each policy's failures, those on scenarios the MPC
-holds, and when in the episode the wing was lost::
+holds, when in the episode the wing was lost, and (rows flown since it is recorded) how
+long the device's store was empty::
 
     <!-- results-lost NAME SUITE -->
     ...
@@ -378,15 +379,24 @@ def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     dt = result["control_dt"]
     trained = DEFAULT_HORIZON * dt  # [s] a training episode: lost later is beyond it
     mpc = next(r for r in result["rows"] if r["label"] == "mpc")
+    store = any("empty_spell" in r for r in rows)  # flown since the store is recorded
     lines = ["| policy | wings lost | of them where the MPC holds | lost at [s], earliest – "
-             f"median – latest | lost after {trained:g} s |", "| --- | --- | --- | --- | --- |"]
+             f"median – latest | lost after {trained:g} s |"
+             + (" store empty, share of the steps flown (median) | longest spell of an empty "
+                "store [s] (median) |" if store else ""),
+             "| --- | --- | --- | --- | --- |" + (" --- | --- |" if store else "")]
     for row in rows:
         at = sorted(dt * n for n, lost in zip(row["steps"], row["failed"], strict=True) if lost)
         where = sum(lost and not held for lost, held in zip(row["failed"], mpc["failed"],
                                                               strict=True))
         when = (f"{at[0]:.1f} – {statistics.median(at):.1f} – {at[-1]:.1f}" if at else "—")
-        lines.append(f"| {row['label']} | {len(at)}/{row['n']} | {where} | {when} | "
-                     f"{sum(t > trained for t in at)} |")
+        line = (f"| {row['label']} | {len(at)}/{row['n']} | {where} | {when} | "
+                f"{sum(t > trained for t in at)} |")
+        if store:  # a passive NES has no store; a row read back from before: not recorded
+            line += (f" {statistics.median(row['store_empty']):.0%} | "
+                     f"{dt * statistics.median(row['empty_spell']):.1f} |"
+                     if "empty_spell" in row else " — | — |")
+        lines.append(line)
     return _near_mpc_source(lines, name, result)
 
 

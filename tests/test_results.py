@@ -193,9 +193,10 @@ def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
         (exp / f"seed{seed}" / "imitation.csv").write_text(csv)
         for r in (2, 5):
             (exp / f"seed{seed}" / "imitation" / f"round{r}.zip").write_bytes(b"")
-    assert near.planned_flights({exp: [0, 1]}, None) == [
+    runs = {s: exp / f"seed{s}" for s in (0, 1)}
+    assert near.planned_flights({exp: runs}, None) == [
         ("exp", 0, exp / "seed0", {}), ("exp", 1, exp / "seed1", {})]
-    flights = near.planned_flights({exp: [0, 1]}, near.parse_rounds("5,2"))
+    flights = near.planned_flights({exp: runs}, near.parse_rounds("5,2"))
     assert [(name, seed, t["round"]) for name, seed, _, t in flights] == [
         ("exp@round5", 0, 5), ("exp@round5", 1, 5), ("exp@round2", 0, 2), ("exp@round2", 1, 2)]
     assert flights[2][3] == near.teaching(exp / "seed0", 2)
@@ -204,11 +205,56 @@ def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
     assert near.teaching(exp / "seed0", 2) == {"round": 2, "pairs": 3000,
                                                "teaching_seconds": 33.0}
     with pytest.raises(near.ParameterError, match=r"rounds = 3 .*round3.zip is missing"):
-        near.planned_flights({exp: [0, 1]}, [2, 3])
+        near.planned_flights({exp: runs}, [2, 3])
     (exp / "seed1" / "imitation.csv").write_text(csv.split("3,x")[0])  # rounds 0-2 only
     (exp / "seed1" / "imitation" / "round3.zip").write_bytes(b"")
     with pytest.raises(near.ParameterError, match=r"rounds = 5 .*imitation.csv"):
-        near.planned_flights({exp: [0, 1]}, [5])
+        near.planned_flights({exp: runs}, [5])
+
+
+def test_near_mpc_takes_a_single_run_as_an_experiment_of_its_seed(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    from training.config import build_config
+
+    run = tmp_path / "one"
+    run.mkdir()
+    cfg = build_config(algo=None, env="semi-active", seed=3, device="cpu", timesteps=None,
+                       n_envs=None, quick=True, variant=None)
+    (run / "config.json").write_text(json.dumps(cfg.as_dict()))
+    assert near.seed_runs(run) == {3: run}
+    (run / "config.json").write_text(json.dumps({**cfg.as_dict(), "env": "design"}))
+    with pytest.raises(near.ParameterError, match=r"experiments = .*semi-active"):
+        near.seed_runs(run)
+    (run / "config.json").write_text("{")
+    with pytest.raises(near.ParameterError, match=r"readable config\.json"):
+        near.seed_runs(run)
+    with pytest.raises(near.ParameterError, match=r"experiment\.json missing"):
+        near.seed_runs(tmp_path)  # neither a run nor an experiment
+
+
+def test_near_mpc_rows_say_how_long_the_store_was_empty(monkeypatch):
+    from types import SimpleNamespace
+
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
+    near = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(near)
+    assert near.empty_store(np.array([1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0])) == (5 / 8, 3)
+    assert near.empty_store(np.array([0.0, 0.0])) == (1.0, 2)
+    assert near.empty_store(np.array([1e-9, 3.0])) == (0.0, 0)
+    store = np.array([9.0, 0.0, 0.0, 1.0, 0.0])  # row 0 is the start, not a step
+    rollout = SimpleNamespace(info=lambda name: {"energy_store": store}[name])
+    episode = SimpleNamespace(metrics={"rms_theta": 0.01, "return": -1.0}, outcome="lco",
+                              steps=4)
+    m = near._metrics(SimpleNamespace(episodes=[episode], rollouts=[rollout],
+                                      kind="semi-active"))
+    assert m["store_empty"] == [0.75] and m["empty_spell"] == [2]
+    passive = near._metrics(SimpleNamespace(episodes=[episode], rollouts=[rollout],
+                                            kind="passive"))
+    assert "store_empty" not in passive  # a passive NES has no store to speak of
 
 
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
@@ -392,6 +438,12 @@ def test_the_lost_wings_table_says_when_and_where_the_mpc_held(tmp_path):
     assert "read back" not in table  # a row without its steps is left out, not guessed
     with pytest.raises(tables.ParameterError, match="suite"):
         tables.lost_table("lost", "test", tmp_path)
+    assert "store empty" not in table  # no row recorded it
+    rows[0].update(store_empty=[0.1, 0.5, 0.2], empty_spell=[100, 250, 30])
+    (tmp_path / "lost.json").write_text(json.dumps(doc))
+    table = tables.lost_table("lost", "stress", tmp_path)
+    assert "| mpc | 1/3 | 0 | 9.0 – 9.0 – 9.0 | 0 | 20% | 1.0 |" in table
+    assert "| student | 3/3 | 2 | 3.0 – 12.1 – 20.0 | 2 | — | — |" in table
     del doc["control_dt"]
     (tmp_path / "lost.json").write_text(json.dumps(doc))
     with pytest.raises(tables.ParameterError, match="steps flown"):
