@@ -54,6 +54,13 @@ long the device's store was empty::
     ...
     <!-- /results -->
 
+where each policy's wings lost on the stress suite are counted as flown and with one of its
+conditions taken away at a time (``scripts/stress_conditions.py``)::
+
+    <!-- results-conditions NAME stress -->
+    ...
+    <!-- /results -->
+
 where sensor agents are judged against their targets (``scripts/sensor_targets.py``: each
 one's IQM RMS θ and failures against the full-state agent's and clipped-optimal control's
 on the same sensors, suite by suite)::
@@ -112,7 +119,7 @@ RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
-                   r"(?P<lost>-lost)?"
+                   r"(?P<lost>-lost)?(?P<conditions>-conditions)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
@@ -400,6 +407,21 @@ def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def conditions_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A stress-conditions file (scripts/stress_conditions.py): the wings each policy lost on
+    the suite's scenarios as flown and with each condition taken away."""
+    result = _near_mpc_result(name, suite, folder)
+    names = list(result["conditions"])
+    n = len(result["scenarios"])
+    lines = ["| policy | " + " | ".join(f"wings lost: {c}" for c in names) + " |",
+             "| --- |" + " --- |" * len(names)]
+    for row in result["rows"]:
+        lines.append(f"| {row['label']} | "
+                     + " | ".join(f"{sum(row['failed'][c])}/{n}" for c in names) + " |")
+    return _with_source(lines, name, result, f"the {n} scenarios at or above "
+                        f"{result['min_speed']:g} m/s")
+
+
 def _met(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
@@ -438,6 +460,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return near_mpc_table(match["name"], match["suite"], folder)
     if match["lost"]:
         return lost_table(match["name"], match["suite"], folder)
+    if match["conditions"]:
+        return conditions_table(match["name"], match["suite"], folder)
     if match["floor"]:
         return reseeded_table(match["name"], match["suite"], folder)
     if match["rounds"]:

@@ -257,6 +257,47 @@ def test_near_mpc_rows_say_how_long_the_store_was_empty(monkeypatch):
     assert "store_empty" not in passive  # a passive NES has no store to speak of
 
 
+def test_stress_conditions_take_one_condition_away_at_a_time(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location("stress_conditions",
+                                                  ROOT / "scripts" / "stress_conditions.py")
+    sc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sc)
+    from nes_env.evaluation.suites import load_suite
+
+    scenarios = [s for s in load_suite("stress")[0] if s.speed >= 19.5]
+    noisy = next(s for s in scenarios if s.sensor_noise and s.wing_uncertainty)
+    assert noisy.turbulence is not None
+    for fields in sc.CONDITIONS.values():
+        (flown,) = sc.conditioned([noisy], fields)
+        assert flown.name == noisy.name and flown.speed == noisy.speed  # the same flight
+        assert flown.duration == noisy.duration and flown.seed == noisy.seed
+        assert (flown.turbulence is None) == ("turbulence" in fields)
+        assert (flown.sensor_noise == 0.0) == ("sensor_noise" in fields)
+        assert (flown.wing_uncertainty == 0.0) == ("wing_uncertainty" in fields)
+    assert sc.CONDITIONS["as flown"] == {}
+    with pytest.raises(sc.ParameterError, match="policy = 'no-such-law'"):
+        sc.planned_policies(["clipped-optimal", "no-such-law"])
+
+
+def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
+    tables = _script()
+    doc = {"suite": "stress", "scenarios": ["a", "b"], "min_speed": 19.5,
+           "conditions": {"as flown": {}, "calm air": {"turbulence": None}},
+           "rows": [{"label": "mpc", "failed": {"as flown": [False, True],
+                                                "calm air": [False, False]}},
+                    {"label": "student", "failed": {"as flown": [True, True],
+                                                    "calm air": [True, False]}}],
+           "command": "stress_conditions.py", "metadata": {"commit": "x", "cpu_count": 2}}
+    (tmp_path / "cond.json").write_text(json.dumps(doc))
+    table = tables.conditions_table("cond", "stress", tmp_path)
+    assert "| policy | wings lost: as flown | wings lost: calm air |" in table
+    assert "| mpc | 1/2 | 0/2 |" in table and "| student | 2/2 | 1/2 |" in table
+    assert "the 2 scenarios at or above 19.5 m/s" in table
+    with pytest.raises(tables.ParameterError, match="suite"):
+        tables.conditions_table("cond", "test", tmp_path)
+
+
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
                                                                          monkeypatch):
     tables = _script()
