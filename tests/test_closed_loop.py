@@ -60,13 +60,14 @@ def test_the_policy_sees_every_row_in_one_call_and_its_work_is_counted():
 
 
 def test_a_policy_flies_the_loop_without_the_noise_and_spread_it_was_trained_with():
-    """The evaluation's rule: a run's training wing spread and sensor noise stay behind;
-    its observation and delay come along."""
+    """The evaluation's rule: a run's training wing spread, sensor noise and turbulence
+    stay behind; its observation and delay come along."""
     from nes_env.envs.policy import ResolvedPolicy
 
     policy = ResolvedPolicy("held", "semi-active", lambda obs: np.zeros((len(obs), 2)),
                             env_kwargs={"sensor_noise": 0.05, "wing_uncertainty": 0.1,
-                                        "observation_delay": 2})
+                                        "observation_delay": 2, "turbulence": "dryden",
+                                        "turbulence_scale": 20.0})
     diagram = closed_loop_sweep(policy, [18.0], amplitudes=(0.01,), directions=(),
                                 settle=0.5, window=0.5)
     assert diagram.env_kwargs == {"observation_delay": 2}

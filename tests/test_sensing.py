@@ -207,16 +207,22 @@ def test_the_evaluation_flies_every_policy_on_the_same_drawn_wings():
 
 
 def test_a_run_trained_out_of_the_lab_is_judged_in_the_suites_conditions():
-    """A policy's own wing spread and sensor noise (its training conditions) do not follow
-    it into an evaluation; the suite's, or the caller's, do."""
+    """A policy's own wing spread, sensor noise and turbulence (its training conditions) do
+    not follow it into an evaluation; the suite's, or the caller's, do."""
     from nes_env.envs.policy import ResolvedPolicy
     from nes_env.evaluation.evaluate import evaluate
 
     hold = initial_settings(EnvConfig()).astype(np.float32)
     policy = ResolvedPolicy("held", "semi-active", lambda obs: np.tile(hold, (len(obs), 1)),
-                            env_kwargs={"wing_uncertainty": 0.2, "sensor_noise": 0.05})
-    clean = evaluate(policy, "test")
+                            env_kwargs={"wing_uncertainty": 0.2, "sensor_noise": 0.05,
+                                        "turbulence": "dryden", "turbulence_intensity": 1.5})
+    clean = evaluate(policy, "test", keep_rollouts=True)
     assert all(e.wing is None for e in clean.episodes)
+    # calm air, as the suite says: only the reset's 1-cosine gust, over before the end
+    assert all(r.info("gust_velocity")[-100:].max() == 0.0 for r in clean.rollouts)
+    held = ResolvedPolicy("held", "semi-active", policy.policy)
+    assert [e.metrics for e in clean.episodes] == [
+        e.metrics for e in evaluate(held, "test").episodes]
     spread = evaluate(policy, "test", env_kwargs={"wing_uncertainty": 0.2})
     assert all(e.wing is not None for e in spread.episodes)
     stress = evaluate(policy, "stress")

@@ -28,7 +28,7 @@ from ..params import (
     wing_preset,
 )
 
-__all__ = ["ACTUATION", "CONST", "DEFAULT_HORIZON", "GROUPS", "LIGHT_TURBULENCE",
+__all__ = ["ACTUATION", "AIR", "CONST", "DEFAULT_HORIZON", "GROUPS", "LIGHT_TURBULENCE",
            "MIN_NES_MASS_RATIO", "MODERATE_TURBULENCE", "OBSERVATIONS", "OUT_OF_LAB", "RANGES",
            "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range",
            "keyword", "keyword_rows", "keyword_table"]
@@ -385,6 +385,9 @@ RANGES: dict[str, Range] = {
 # ones it was trained with; a suite's scenario may set them (0 when absent: the v1 scenarios).
 OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
               "sensor_noise": RANGES["sensor_noise"]}
+# The air a controller is flown in: a suite's scenario (or the caller) sets it, calm when it
+# does not; a trained run is never flown in the turbulence it was trained in unless asked.
+AIR = ("turbulence", "turbulence_intensity", "turbulence_scale")
 
 
 def keyword_rows(names=None) -> list[dict]:
