@@ -217,7 +217,8 @@ def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
 
 @pytest.mark.parametrize("variant, changed", [
     ("mpc-imitation-long-speeds", {"speed_range": [16.5, 20.0]}),
-    ("mpc-imitation-long-turbulence", {"turbulence": "dryden"})])
+    ("mpc-imitation-long-turbulence", {"turbulence": "dryden"}),
+    ("mpc-imitation-long-turbulence-gust", {"turbulence": "dryden", "observe_gust": True})])
 def test_the_envelope_ingredients_are_tried_apart(variant, changed):
     long, apart = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                 timesteps=None, n_envs=None, quick=False, variant=v)

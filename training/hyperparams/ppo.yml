@@ -158,6 +158,11 @@ train.py:
         imitation: *taught-long
         n_timesteps: 0
         env_kwargs: {turbulence: dryden}
+      mpc-imitation-long-turbulence-gust:  # mpc-imitation-long-turbulence, the student told
+        # the gust angle now (w_g/U, a vane's reading), which the teacher acts on too
+        imitation: *taught-long
+        n_timesteps: 0
+        env_kwargs: {turbulence: dryden, observe_gust: true}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
