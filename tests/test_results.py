@@ -21,6 +21,15 @@ def _script():
     return module
 
 
+def _scripts_module(name: str, monkeypatch):
+    """A script of scripts/ loaded as a module (the folder on the path for its imports)."""
+    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_every_marked_table_equals_its_results_file():
     tables = _script()
     readme = (ROOT / "README.md").read_text()
@@ -181,10 +190,7 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
 
 def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
                                                                       monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)
     exp = tmp_path / "exp"
     csv = "round,flown_by,pairs,loss,disagreement,failures,seconds\n" + "".join(
         f"{r},x,{1000 * (r + 1)},0.1,,0,{10.0 + r}\n" for r in range(6))
@@ -213,10 +219,7 @@ def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
 
 
 def test_near_mpc_takes_a_single_run_as_an_experiment_of_its_seed(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)
     from training.config import build_config
 
     run = tmp_path / "one"
@@ -238,10 +241,7 @@ def test_near_mpc_takes_a_single_run_as_an_experiment_of_its_seed(tmp_path, monk
 def test_near_mpc_rows_say_how_long_the_store_was_empty(monkeypatch):
     from types import SimpleNamespace
 
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)
     assert near.empty_store(np.array([1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0])) == (5 / 8, 3)
     assert near.empty_store(np.array([0.0, 0.0])) == (1.0, 2)
     assert near.empty_store(np.array([1e-9, 3.0])) == (0.0, 0)
@@ -258,11 +258,7 @@ def test_near_mpc_rows_say_how_long_the_store_was_empty(monkeypatch):
 
 
 def test_stress_conditions_take_one_condition_away_at_a_time(monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("stress_conditions",
-                                                  ROOT / "scripts" / "stress_conditions.py")
-    sc = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sc)
+    sc = _scripts_module("stress_conditions", monkeypatch)
     from nes_env.evaluation.suites import load_suite
 
     scenarios = [s for s in load_suite("stress")[0] if s.speed >= 19.5]
@@ -301,10 +297,7 @@ def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
                                                                          monkeypatch):
     tables = _script()
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # near_mpc imports device_limits
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)  # (it imports device_limits)
     mpc = {"rms_theta": [0.001, 0.002, 0.004], "return": [-1, -1, -1],
            "failed": [False] * 3}
     student = {"rms_theta": [0.0015, 0.005, 0.004], "return": [-1, -2, -1],
@@ -412,11 +405,7 @@ def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, m
     import numpy as np
 
     tables = _script()
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))  # it imports device_limits
-    spec = importlib.util.spec_from_file_location("sensor_targets",
-                                                  ROOT / "scripts" / "sensor_targets.py")
-    targets = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(targets)
+    targets = _scripts_module("sensor_targets", monkeypatch)
     rng = np.random.default_rng(0)
     scores = {"rms_theta": rng.uniform(1.0, 2.0, (5, 40)), "failed": np.zeros((5, 40))}
     full = targets.summary(scores)  # as the device-limits files hold it
@@ -447,10 +436,7 @@ def test_the_sensor_targets_judge_each_agent_against_both_references(tmp_path, m
 def test_near_mpc_rows_say_when_a_wing_was_lost(monkeypatch):
     from types import SimpleNamespace
 
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)
     episodes = [SimpleNamespace(metrics={"rms_theta": 0.01, "return": -1.0}, outcome="lco",
                                 steps=2000),
                 SimpleNamespace(metrics={"rms_theta": 0.4, "return": -3e3}, outcome="diverged",
@@ -492,10 +478,7 @@ def test_the_lost_wings_table_says_when_and_where_the_mpc_held(tmp_path):
 
 
 def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(monkeypatch):
-    monkeypatch.syspath_prepend(str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("near_mpc", ROOT / "scripts" / "near_mpc.py")
-    near = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(near)
+    near = _scripts_module("near_mpc", monkeypatch)
     from baselines.mpc import MPCController
 
     assert near.YARDSTICK_SAMPLES == MPCController().samples  # the MPC row's own count
