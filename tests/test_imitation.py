@@ -227,13 +227,56 @@ def test_the_envelope_ingredients_are_tried_apart(variant, changed):
     assert replace(apart, variant=long.variant, env_kwargs=long.env_kwargs) == long
 
 
+def test_the_edge_variant_is_the_long_recipe_but_for_where_some_rows_are_taught():
+    long, edge = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                               timesteps=None, n_envs=None, quick=False, variant=v)
+                  for v in ("mpc-imitation-long", "mpc-imitation-long-edge"))
+    assert edge.imitation == {**long.imitation, "edge_envs": 8,
+                              "edge_speed_range": [19.5, 20.0]}
+    assert replace(edge, variant=long.variant, imitation=long.imitation) == long
+    assert Imitation.from_dict(edge.imitation).as_dict() == edge.imitation  # round trip
+
+
+def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
+    """edge_envs rows fly their own env at edge_speed_range, labelled by their own teacher
+    (seeded apart); the others fly the run's env; the pairs keep the rows' order."""
+    import training.imitation as imitation
+    from nes_env.tasks.config import EnvConfig
+    from nes_env.tasks.observation import observation_layout
+
+    made = []
+
+    class Labels:
+        def __init__(self, spec, env_id, env_kwargs, seed):
+            made.append((env_kwargs, seed))
+
+        def act(self, obs, batch):
+            return np.zeros((len(obs), 2), dtype=np.float32)
+
+    monkeypatch.setattr(imitation, "_teacher", Labels)
+    run = {"speed_range": [17.0, 17.5]}
+    spec = Imitation.from_dict({**SMALL, "envs": 4, "edge_envs": 1,
+                                "edge_speed_range": [19.9, 20.0]})
+    taught = imitate(_model(), spec, ENV, run, seed=7)
+    assert made == [(run, 7), ({"speed_range": [19.9, 20.0]}, 7 + imitation.EDGE_SEED_OFFSET)]
+    ratio = [e.name for e in observation_layout(EnvConfig())].index("speed_ratio")
+    speeds = taught.observations[:, ratio].reshape(spec.rounds * spec.steps, 4)
+    assert speeds[:, 3].min() >= speeds[:, :3].max() * 19.9 / 17.5 * (1 - 1e-6)
+    assert speeds[:, 3].max() <= speeds[:, :3].min() * 20.0 / 17.0 * (1 + 1e-6)
+
+
 @pytest.mark.parametrize("bad, name", [
     ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
     ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),
     ({"learning_rate": -1.0}, "imitation.learning_rate"),
     ({"rounds": 50, "envs": 1024, "steps": 1000}, "imitation"),
     ({"teacher_kwargs": [1]}, "imitation.teacher_kwargs"),
-    ({"inputs": "log"}, "imitation.inputs")])
+    ({"inputs": "log"}, "imitation.inputs"),
+    ({"edge_envs": 8}, "imitation.edge_speed_range"),
+    ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),
+    ({"envs": 8, "edge_envs": 8, "edge_speed_range": [19.5, 20.0]}, "imitation.edge_envs"),
+    ({"edge_envs": 2, "edge_speed_range": [20.0, 19.5]}, "imitation.edge_speed_range"),
+    ({"edge_envs": 2, "edge_speed_range": [19.5, 200.0]}, "imitation.edge_speed_range")])
 def test_bad_imitation_settings_are_one_line(bad, name):
     with pytest.raises(ParameterError) as err:
         Imitation.from_dict(bad)

@@ -12,6 +12,10 @@ agent's own network, which then acts on what the env observes in one forward pas
   every state the student visits with the action it would take there, the pairs are added
   to the data. A cloned policy drifts into states its teacher never visited, and there it
   has nothing to copy; DAgger collects exactly those;
+- ``edge_envs`` of the ``envs`` rows may fly their episodes at other speeds,
+  ``edge_speed_range``, each group of rows its own vector env and teacher: teaching weighted
+  to the edge of the envelope, where the students lose the wings the MPC holds, without
+  changing the run's env (the student is still evaluated and fine-tuned in it);
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
   of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
   (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
@@ -41,6 +45,7 @@ from typing import NamedTuple
 import numpy as np
 
 from nes_env.params import ParameterError, check_count, check_value
+from nes_env.tasks.config import RANGES, check_range
 
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
            "cloning_loss", "imitate"]
@@ -67,7 +72,9 @@ class Imitation:
     ``teacher_kwargs``: keywords of the teacher (MPCController: samples, horizon, …).
     ``critic_warmup`` (PPO rollouts with the actor frozen) and ``cloning_steps``
     (minibatches of ``batch_size`` pairs after each PPO update, at PPO's learning rate)
-    shape the fine-tuning that follows, if the run has RL steps; 0 and 0: plain PPO."""
+    shape the fine-tuning that follows, if the run has RL steps; 0 and 0: plain PPO.
+    ``edge_envs`` of the ``envs`` rows fly at speeds ~ U(``edge_speed_range``) [m/s]
+    instead of the run's ``speed_range`` (0: none; the range then must not be given)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -79,6 +86,8 @@ class Imitation:
     inputs: str = "standardized"
     critic_warmup: int = 0
     cloning_steps: int = 0
+    edge_envs: int = 0
+    edge_speed_range: tuple | None = None
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -105,13 +114,32 @@ class Imitation:
                                  f"at most {MAX_PAIRS}")
         out["learning_rate"] = check_value("imitation.learning_rate", out["learning_rate"],
                                            low=1e-6, high=1.0)
+        out["edge_envs"] = check_count("imitation.edge_envs", out["edge_envs"], 0,
+                                       out["envs"] - 1)
+        edge = out["edge_speed_range"]
+        if (edge is None) != (out["edge_envs"] == 0):
+            raise ParameterError("imitation.edge_speed_range", edge, "a pair (low, high) of "
+                                 "speeds [m/s] given with edge_envs > 0, and only then")
+        if edge is not None:
+            out["edge_speed_range"] = check_range("imitation.edge_speed_range", edge,
+                                                  RANGES["speed_range"])
         kwargs = d.get("teacher_kwargs") or {}
         if not isinstance(kwargs, dict):
             raise ParameterError("imitation.teacher_kwargs", kwargs, "a mapping")
         return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
 
     def as_dict(self) -> dict:
-        return {**asdict(self), "teacher_kwargs": dict(self.teacher_kwargs)}
+        out = {**asdict(self), "teacher_kwargs": dict(self.teacher_kwargs)}
+        if self.edge_speed_range is not None:
+            out["edge_speed_range"] = list(self.edge_speed_range)
+        return out
+
+    def groups(self, env_kwargs: dict) -> list[tuple[int, dict]]:
+        """The teaching rows' groups: (rows, env keywords), the run's own first."""
+        if not self.edge_envs:
+            return [(self.envs, env_kwargs)]
+        return [(self.envs - self.edge_envs, env_kwargs),
+                (self.edge_envs, {**env_kwargs, "speed_range": list(self.edge_speed_range)})]
 
 
 # the keys of ``imitation`` and their defaults (the dataclass's, stated once)
@@ -180,6 +208,44 @@ def _stacked(stack, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
     return stack.update(obs, done, infos)[0]
 
 
+# the edge rows' draws (their env's resets, their teacher's sampling) start this far from
+# the run's seed, apart from any other seed's run
+EDGE_SEED_OFFSET = 100_003
+
+
+class _Group:
+    """Rows of the teaching that fly one env's resets: their native vector env, their own
+    teacher (it keeps a plan per row), the student's view of them (stacked or not)."""
+
+    def __init__(self, spec: Imitation, env_id: str, env_kwargs: dict, rows: int, seed: int,
+                 frame_stack: int):
+        import gymnasium as gym
+
+        self.rows = rows
+        self.teacher = _teacher(spec, env_id, env_kwargs, seed)
+        self.venv = gym.make_vec(env_id, num_envs=rows, vectorization_mode="vector_entry_point",
+                                 **env_kwargs).unwrapped  # the native vector env: its task batch
+        self.obs, _ = self.venv.reset(seed=seed)
+        self.stack = None
+        if frame_stack > 1:  # the student's memory, as VecFrameStack builds it in training
+            from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+            self.stack = StackedObservations(rows, frame_stack,
+                                             self.venv.single_observation_space)
+            self.seen = self.stack.reset(self.obs)
+        else:
+            self.seen = self.obs
+
+    def step(self, action: np.ndarray) -> int:
+        """One control step of the rows; the number that ended by a structural limit."""
+        self.obs, _, terminated, truncated, _ = self.venv.step(action)
+        if self.stack is not None:  # an ended row was reset in this step (SB3's autoreset)
+            self.seen = _stacked(self.stack, self.obs, terminated | truncated)
+        else:
+            self.seen = self.obs
+        return int(terminated.sum())
+
+
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             log=None, torch_threads: int = 1, frame_stack: int = 1) -> Teaching:
     """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor,
@@ -195,44 +261,32 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     ``torch_threads`` threads throughout (set again after every teacher call: the
     planner's parallel kernels reset the OpenMP count torch shares), so the student does
     not depend on the machine's cores."""
-    import gymnasium as gym
     import torch as th
 
     from nes_env.sb3.acting import deterministic_actor
     from nes_env.sb3.features import set_statistics
 
-    teacher = _teacher(spec, env_id, env_kwargs, seed)
-    venv = gym.make_vec(env_id, num_envs=spec.envs, vectorization_mode="vector_entry_point",
-                        **env_kwargs).unwrapped  # the native vector env: its task batch
-    obs, _ = venv.reset(seed=int(seed))
-    stack = None
-    if frame_stack > 1:  # the student's memory, as VecFrameStack builds it in training
-        from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
-
-        stack = StackedObservations(spec.envs, frame_stack, venv.single_observation_space)
-        seen = stack.reset(obs)
-    else:
-        seen = obs
+    groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack)
+              for k, (rows, kwargs) in enumerate(spec.groups(env_kwargs))]
+    bounds = np.cumsum([0, *(g.rows for g in groups)])
+    seen = np.concatenate([g.seen for g in groups])
     generator = th.Generator().manual_seed(int(seed))
     student = None
     O, A, rows = [], [], []
     for r in range(spec.rounds):
         t0 = time.perf_counter()
         O_r = np.empty((spec.steps, *seen.shape), dtype=np.float32)
-        A_r = np.empty((spec.steps, spec.envs, venv.single_action_space.shape[0]),
+        A_r = np.empty((spec.steps, spec.envs, groups[0].venv.single_action_space.shape[0]),
                        dtype=np.float32)
         failures = 0
         for t in range(spec.steps):
-            label = teacher.act(obs, venv.task_batch)
+            label = np.concatenate([g.teacher.act(g.obs, g.venv.task_batch) for g in groups])
             th.set_num_threads(torch_threads)
             O_r[t], A_r[t] = seen, label
             action = label if student is None else student(seen)
-            obs, _, terminated, truncated, _ = venv.step(np.asarray(action, dtype=np.float32))
-            failures += int(terminated.sum())
-            if stack is not None:  # an ended row was reset in this step (SB3's autoreset)
-                seen = _stacked(stack, obs, terminated | truncated)
-            else:
-                seen = obs
+            for g, lo, hi in zip(groups, bounds[:-1], bounds[1:], strict=True):
+                failures += g.step(np.asarray(action[lo:hi], dtype=np.float32))
+            seen = np.concatenate([g.seen for g in groups])
         disagreement = None
         if student is not None:
             flat = O_r.reshape(-1, O_r.shape[-1])
@@ -251,5 +305,6 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
         rows.append(row)
         if log is not None:
             log(row)
-    venv.close()
+    for g in groups:
+        g.venv.close()
     return Teaching(rows, np.concatenate(O), np.concatenate(A))

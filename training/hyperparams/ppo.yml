@@ -163,6 +163,10 @@ train.py:
         imitation: *taught-long
         n_timesteps: 0
         env_kwargs: {turbulence: dryden, observe_gust: true}
+      mpc-imitation-long-edge:  # mpc-imitation-long, 8 of its 32 teaching rows flown at
+        # 19.5-20 m/s (the stress suite's top speeds) instead of the run's 17-19.5
+        imitation: {<<: *taught-long, edge_envs: 8, edge_speed_range: [19.5, 20.0]}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
