@@ -21,7 +21,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from nes_env.envs import SEMI_ACTIVE_ID
@@ -29,10 +28,12 @@ from nes_env.envs.policy import DesignPolicy, ResolvedPolicy, as_policy
 from nes_env.params import NESParams, ParameterError
 from nes_env.sb3.models import (
     ALGORITHMS,
+    RUN_CONFIG,
     actor_entries,
     load_model,
     load_normaliser,
     policy_from_model,
+    read_run_config,
     run_policy_name,
 )
 
@@ -45,14 +46,14 @@ __all__ = ["CONTROLLERS", "REPORTED_CONTROLLERS", "DesignPolicy", "ResolvedPolic
 def _run_folder(run_dir: Path, model_path: Path | None = None,
                 normalisation: Path | None = None) -> ResolvedPolicy:
     """A train.py run folder: its best model (or ``model_path``), normalisation, env."""
+    cfg = read_run_config(run_dir)  # a RunFolderError (a ValueError) names the file
     try:
-        cfg = json.loads((run_dir / "config.json").read_text())
         algo, env_id = str(cfg["algo"]), str(cfg["env_id"])
         env_kwargs = env_keywords(cfg.get("env_kwargs") or {})
         name = run_policy_name(algo, cfg.get("variant"))
         frame_stack = int(cfg.get("frame_stack") or 1)
     except (OSError, ValueError, TypeError, KeyError) as err:
-        raise ValueError(f"{run_dir}/config.json: not a run configuration "
+        raise ValueError(f"{run_dir}/{RUN_CONFIG}: not a run configuration "
                          f"({type(err).__name__}: {err})") from None
     if model_path is None:
         model_path = run_dir / "best_model.zip"
@@ -201,7 +202,7 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
             raise ParameterError("normalization", str(normalisation), "an existing "
                                  "VecNormalize file (vecnormalize.pkl)")
     if path.is_dir():
-        if (path / "config.json").exists():
+        if (path / RUN_CONFIG).exists():
             return _run_folder(path, normalisation=norm_path)
         if _is_zoo_folder(path):
             return _zoo_folder(path, normalisation=norm_path)
@@ -210,10 +211,10 @@ def resolve_policy(policy, normalisation: str | Path | None = None) -> ResolvedP
     if path.suffix == ".zip":
         if not path.is_file():
             raise ParameterError("policy", str(policy), "an existing model file")
-        if (path.parent / "config.json").exists():  # a model inside its run folder
+        if (path.parent / RUN_CONFIG).exists():  # a model inside its run folder
             return _run_folder(path.parent, path, norm_path)
         run = path.parent.parent
-        if path.parent.name in SAVED_MODELS and (run / "config.json").exists():
+        if path.parent.name in SAVED_MODELS and (run / RUN_CONFIG).exists():
             return _run_folder(run, path, norm_path or _saved_normaliser(path))
         if _is_zoo_folder(path.parent):  # a model inside its rl_zoo3 experiment folder
             return _zoo_folder(path.parent, path, norm_path)

@@ -67,6 +67,7 @@ from nes_env.evaluation.statistics import improvement_probability, iqm_interval
 from nes_env.evaluation.suites import load_suite
 from nes_env.files import check_output
 from nes_env.params import ParameterError
+from nes_env.sb3.models import RUN_CONFIG, RunFolderError
 from nes_env.tasks.config import EnvConfig
 from training.config import RunConfig
 from training.seeds import load_experiment, seed_dir
@@ -263,12 +264,12 @@ def seed_runs(folder) -> dict[int, Path]:
     """The run folder of each seed of ``folder``: a ``train.py --seeds`` experiment's, or a
     single ``train.py`` run's own (an experiment of one seed: its configuration's)."""
     folder = Path(folder)
-    if (folder / "config.json").is_file() and load_experiment(folder) is None:
+    if (folder / RUN_CONFIG).is_file() and load_experiment(folder) is None:
         try:
-            cfg = RunConfig.from_dict(json.loads((folder / "config.json").read_text()))
-        except (OSError, ValueError, KeyError, TypeError) as err:
+            cfg = RunConfig.read(folder)
+        except RunFolderError as err:
             raise ParameterError("experiments", str(folder), f"a train.py run folder with a "
-                                 f"readable config.json ({type(err).__name__})") from None
+                                 f"readable config.json ({err.why})") from None
         if cfg.env != "semi-active":
             raise ParameterError("experiments", str(folder), "a run of the semi-active task")
         return {cfg.seed: folder}

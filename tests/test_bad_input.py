@@ -294,6 +294,35 @@ def test_train_resume_of_a_corrupt_run_one_line(capsys, tmp_path):
     (run / "config.json").write_text(json.dumps({"algo": "ppo", "bogus": 1}))
     one_line_error(train_main, ["--resume", str(run)], capsys, "--resume")
     one_line_error(train_main, ["--resume", str(run), "--algo", "sac"], capsys, "--algo")
+    (run / "config.json").write_text("[1, 2]")
+    one_line_error(train_main, ["--resume", str(run)], capsys, "--resume")
+
+
+@pytest.mark.parametrize("content, why", [(None, "missing"), ("{not json", "unreadable"),
+                                          ("[1, 2]", "not a JSON object")])
+def test_every_reader_of_a_run_folder_refuses_a_bad_config_alike(tmp_path, content, why):
+    """One reader of config.json: the run's configuration, the evaluation's policy and the
+    seeds' check of a moved-in run refuse a bad file with the same reason."""
+    from baselines.policies import _run_folder
+    from nes_env.sb3.models import RunFolderError
+    from training.config import RunConfig
+    from training.seeds import _same_run
+
+    run = tmp_path / "run"
+    run.mkdir()
+    if content is not None:
+        (run / "config.json").write_text(content)
+    for read in (RunConfig.read, _run_folder):
+        with pytest.raises(RunFolderError) as err:
+            read(run)
+        assert str(err.value).startswith(f"{run}/config.json: {why}")
+        assert "\n" not in str(err.value) and err.value.missing == (content is None)
+    cfg = RunConfig(algo="ppo", env="semi-active", env_id="x", seed=0, device="cpu", n_envs=1,
+                    n_timesteps=1, policy="MlpPolicy", normalize=None, env_kwargs={},
+                    eval_freq=1, checkpoint_freq=1)
+    assert not _same_run(cfg, 0, run)
+    cfg.write(run, overwrite=True)
+    assert RunConfig.read(run) == cfg and _same_run(cfg, 0, run)
 
 
 # -- the environments ------------------------------------------------------------------------

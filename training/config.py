@@ -17,12 +17,15 @@ file, not by edited code.
 from __future__ import annotations
 
 import copy
+import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from nes_env.envs import DESIGN_ID, SEMI_ACTIVE_ID
+from nes_env.files import write_text
 from nes_env.params import ParameterError, check_count
+from nes_env.sb3.models import RUN_CONFIG, RunFolderError, read_run_config
 
 __all__ = ["ALGOS", "DEFAULT_ALGO", "ENV_IDS", "MAX_FRAME_STACK", "MAX_N_ENVS",
            "MAX_TORCH_THREADS", "NO_VARIANT", "TRAIN_SECTION", "RunConfig",
@@ -88,6 +91,23 @@ class RunConfig:
         if unknown:
             raise ValueError(f"unknown key {unknown[0]!r}")
         return cls(**d)
+
+    @classmethod
+    def read(cls, folder: str | Path) -> RunConfig:
+        """The configuration a run folder records; :class:`RunFolderError` (a ValueError
+        naming the file) if it has none or it is not a run's."""
+        raw = read_run_config(folder)
+        try:
+            return cls.from_dict(raw)
+        except (ValueError, TypeError) as err:
+            raise RunFolderError(Path(folder), f"not a run configuration "
+                                 f"({type(err).__name__}: {err})") from None
+
+    def write(self, folder: str | Path, overwrite: bool = False) -> None:
+        """Record the configuration in a run folder (atomically; an existing file only
+        with ``overwrite``)."""
+        write_text(Path(folder) / RUN_CONFIG, json.dumps(self.as_dict(), indent=1) + "\n",
+                   overwrite=overwrite)
 
 
 def load_hyperparams(algo: str, env_id: str, directory: Path | None = None

@@ -22,7 +22,7 @@ import numpy as np
 
 from nes_env.files import atomic_output, write_text
 from nes_env.params import ParameterError
-from nes_env.sb3.models import algorithm_class, policy_from_model
+from nes_env.sb3.models import RUN_CONFIG, algorithm_class, policy_from_model
 
 from .config import RunConfig, resolve_env_kwargs
 from .rundir import latest_checkpoint
@@ -204,8 +204,8 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
 
     t0 = time.perf_counter()
     pin_torch_threads(cfg.torch_threads)
-    if not (run_dir / "config.json").exists():  # what the run folder is (the report reads it)
-        write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
+    if not (run_dir / RUN_CONFIG).exists():  # what the run folder is (the report reads it)
+        cfg.write(run_dir)
     venv = make_vec_env(cfg, run_dir, resume)
     start_steps = 0
     pairs = None  # the teacher's (inputs, labels), for a fine-tuning that keeps them near

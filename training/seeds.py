@@ -29,6 +29,7 @@ from pathlib import Path
 
 from nes_env.files import write_text
 from nes_env.params import ParameterError
+from nes_env.sb3.models import RunFolderError, read_run_config
 
 from .config import RunConfig
 from .rundir import latest_checkpoint, prepare_run_folder
@@ -89,19 +90,18 @@ def _write_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
 def _prepare_seed(cfg: RunConfig, seed: int, experiment: Path, overwrite: bool) -> None:
     d = seed_dir(experiment, seed)
     prepare_run_folder(d, overwrite)
-    write_text(d / "config.json", json.dumps(replace(cfg, seed=seed).as_dict(), indent=1)
-               + "\n", overwrite=True)
+    replace(cfg, seed=seed).write(d, overwrite=True)
 
 
 def _same_run(cfg: RunConfig, seed: int, run_dir: Path) -> bool:
     """Whether ``run_dir`` holds a run of this configuration and seed (trained on its own,
     then moved in): where the hyperparameter file was read from does not count."""
     try:
-        found = json.loads((run_dir / "config.json").read_text())
-    except (OSError, ValueError):
+        found = read_run_config(run_dir)
+    except RunFolderError:
         return False
     wanted = replace(cfg, seed=seed).as_dict()
-    return isinstance(found, dict) and found.keys() == wanted.keys() and all(
+    return found.keys() == wanted.keys() and all(
         found[k] == wanted[k] for k in wanted if k != "hyperparams_file")
 
 

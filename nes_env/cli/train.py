@@ -8,7 +8,6 @@ trained), resolves the run's configuration and folder, and calls
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Sequence
@@ -35,8 +34,9 @@ from training.seeds import (
     run_seeds,
 )
 
-from ..files import check_output, write_text
+from ..files import check_output
 from ..params import ParameterError
+from ..sb3.models import RunFolderError
 from .parsing import OneLineParser, integer, quiet_pipe, run_reporting
 
 __all__ = ["build_parser", "main"]
@@ -130,12 +130,11 @@ def _resumed_config(args) -> tuple[RunConfig, Path]:
             raise ParameterError(name, getattr(args, name), "given only with --seeds (or "
                                  "--resume of an experiment folder)")
     try:
-        cfg = RunConfig.from_dict(json.loads((run_dir / "config.json").read_text()))
-    except FileNotFoundError:
-        raise ParameterError("resume", args.resume, "a run folder with config.json") from None
-    except (OSError, ValueError, TypeError) as err:
-        raise ParameterError("resume", args.resume, f"a run folder with a readable "
-                             f"config.json ({type(err).__name__}: {err})") from None
+        cfg = RunConfig.read(run_dir)
+    except RunFolderError as err:
+        raise ParameterError("resume", args.resume, "a run folder with config.json"
+                             if err.missing else f"a run folder with a readable "
+                             f"config.json ({err.why})") from None
     if args.timesteps is not None:
         found = latest_checkpoint(run_dir)
         done = found[1] if found else 0
@@ -143,8 +142,7 @@ def _resumed_config(args) -> tuple[RunConfig, Path]:
             raise ParameterError("timesteps", args.timesteps,
                                  f"at least the {done} steps already trained")
         cfg.n_timesteps = int(args.timesteps)
-        write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n",
-                   overwrite=True)
+        cfg.write(run_dir, overwrite=True)
     _check_device(cfg.device)
     return cfg, run_dir
 
@@ -169,7 +167,7 @@ def _new_config(args) -> tuple[RunConfig, Path]:
     cfg = _config_of(args, args.seed)
     run_dir = Path(args.run_dir or _default_folder(cfg, f"seed{cfg.seed}", args.quick))
     prepare_run_folder(run_dir, args.overwrite)
-    write_text(run_dir / "config.json", json.dumps(cfg.as_dict(), indent=1) + "\n")
+    cfg.write(run_dir)
     return cfg, run_dir
 
 

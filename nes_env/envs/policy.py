@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import NESParams, ParameterError
-from ..tasks.config import AIR, OUT_OF_LAB
+from ..tasks.config import FLIGHT_CONDITIONS
 from . import DESIGN_ID, SEMI_ACTIVE_ID
 
 __all__ = ["DesignPolicy", "ResolvedPolicy", "act", "as_policy"]
@@ -63,7 +63,7 @@ class ResolvedPolicy:
         spread, sensor noise and turbulence it may have been trained with (a run is judged
         in the conditions of the suite or the caller, as every other policy: calm air where
         a scenario has none; its observation and delay, its own sensor chain, stay)."""
-        own = {k: v for k, v in self.env_kwargs.items() if k not in OUT_OF_LAB and k not in AIR}
+        own = {k: v for k, v in self.env_kwargs.items() if k not in FLIGHT_CONDITIONS}
         return {**own, **(env_kwargs or {})}
 
 

@@ -21,8 +21,9 @@ from ..params import ParameterError
 from .acting import deterministic_actor
 from .memory import FrameStackActor, RecurrentActor, is_recurrent
 
-__all__ = ["ALGORITHMS", "actor_entries", "algorithm_class", "algorithm_of", "load_model",
-           "load_normaliser", "policy_from_model", "run_policy_name"]
+__all__ = ["ALGORITHMS", "RUN_CONFIG", "RunFolderError", "actor_entries", "algorithm_class",
+           "algorithm_of", "load_model", "load_normaliser", "policy_from_model",
+           "read_run_config", "run_policy_name"]
 
 # name → (module, class): the algorithms rl_zoo3 trains that act on a Box action space.
 ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", "A2C"),
@@ -30,6 +31,34 @@ ALGORITHMS = {"ppo": ("stable_baselines3", "PPO"), "a2c": ("stable_baselines3", 
               "tqc": ("sb3_contrib", "TQC"), "trpo": ("sb3_contrib", "TRPO"),
               "crossq": ("sb3_contrib", "CrossQ"),
               "ppo_lstm": ("sb3_contrib", "RecurrentPPO")}  # the zoo's name for it
+
+
+RUN_CONFIG = "config.json"  # a train.py run folder's resolved configuration
+
+
+class RunFolderError(ValueError):
+    """A folder whose ``config.json`` cannot be read as a run's: ``missing`` when it has
+    none; ``why`` says what is wrong (for the caller's one line)."""
+
+    def __init__(self, folder: Path, why: str, missing: bool = False):
+        super().__init__(f"{folder}/{RUN_CONFIG}: {why}")
+        self.why, self.missing = why, missing
+
+
+def read_run_config(folder: str | Path) -> dict:
+    """The configuration a ``train.py`` run folder records, as its file holds it (a JSON
+    object; ``training.config.RunConfig.read`` checks its keys). The one reader of the
+    file, so every caller refuses a bad folder alike."""
+    folder = Path(folder)
+    try:
+        cfg = json.loads((folder / RUN_CONFIG).read_text())
+    except FileNotFoundError:
+        raise RunFolderError(folder, "missing", missing=True) from None
+    except (OSError, ValueError) as err:
+        raise RunFolderError(folder, f"unreadable ({type(err).__name__}: {err})") from None
+    if not isinstance(cfg, dict):
+        raise RunFolderError(folder, "not a JSON object")
+    return cfg
 
 
 def run_policy_name(algo: str, variant: str | None = None) -> str:

@@ -28,10 +28,10 @@ from ..params import (
     wing_preset,
 )
 
-__all__ = ["ACTUATION", "AIR", "CONST", "DEFAULT_HORIZON", "GROUPS", "LIGHT_TURBULENCE",
-           "MIN_NES_MASS_RATIO", "MODERATE_TURBULENCE", "OBSERVATIONS", "OUT_OF_LAB", "RANGES",
-           "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range", "check_range",
-           "keyword", "keyword_rows", "keyword_table"]
+__all__ = ["ACTUATION", "AIR", "CONST", "DEFAULT_HORIZON", "FLIGHT_CONDITIONS", "GROUPS",
+           "LIGHT_TURBULENCE", "MIN_NES_MASS_RATIO", "MODERATE_TURBULENCE", "OBSERVATIONS",
+           "OUT_OF_LAB", "RANGES", "RESET_MODES", "TUNABLE", "TURBULENCE", "EnvConfig", "Range",
+           "check_range", "keyword", "keyword_rows", "keyword_table"]
 
 TUNABLE = ("stiffness", "damping")
 TURBULENCE = (None, "dryden", "von_karman")
@@ -388,6 +388,9 @@ OUT_OF_LAB = {"wing_uncertainty": RANGES["wing_uncertainty"],
 # The air a controller is flown in: a suite's scenario (or the caller) sets it, calm when it
 # does not; a trained run is never flown in the turbulence it was trained in unless asked.
 AIR = ("turbulence", "turbulence_intensity", "turbulence_scale")
+# Both: the keywords of the conditions a flight is flown in, not of its controller (a
+# trained run's own are dropped when it is judged: ResolvedPolicy.task_keywords).
+FLIGHT_CONDITIONS = (*OUT_OF_LAB, *AIR)
 
 
 def keyword_rows(names=None) -> list[dict]:
