@@ -190,12 +190,12 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         if privileged:  # the student is the actor of the env's observation alone
             raise ParameterError("privileged_critic", privileged, "false for a run with "
                                  "imitation")
-        from .imitation import QUICK_FINE_TUNING, QUICK_IMITATION, Imitation
+        from .imitation import QUICK_CAPS, QUICK_IMITATION, Imitation
 
         if quick:  # a smoke run: a few pairs, a small teacher, a short warm-up
             imitation = {**imitation, **QUICK_IMITATION,
                          **{k: min(int(imitation.get(k, 0)), cap)
-                            for k, cap in QUICK_FINE_TUNING.items()}}
+                            for k, cap in QUICK_CAPS.items()}}
         imitation = Imitation.from_dict(imitation).as_dict()
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     own = {k: hp.pop(k) for k in _TRAIN_KEYS if k in hp}  # a variant's own, e.g. eval_freq

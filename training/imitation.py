@@ -61,8 +61,8 @@ _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
 # what --quick flies instead (an end-to-end smoke run of seconds)
 QUICK_IMITATION = {"rounds": 2, "envs": 4, "steps": 25, "epochs": 2,
                    "teacher_kwargs": {"samples": 16, "horizon": 0.1}}
-# and the fine-tuning's caps in a smoke run (a warm-up of 2 rollouts, 4 cloning steps)
-QUICK_FINE_TUNING = {"critic_warmup": 2, "cloning_steps": 4}
+# and the caps in a smoke run: a warm-up of 2 rollouts, 4 cloning steps, 1 edge row of its 4
+QUICK_CAPS = {"critic_warmup": 2, "cloning_steps": 4, "edge_envs": 1}
 MAX_PAIRS = 4_000_000  # rounds × envs × steps at most (~200 MB of float32 observations)
 
 
