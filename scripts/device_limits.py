@@ -32,6 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from knows import BEST_PASSIVE, KNOWS, NOISY_LABEL
 from results_file import begin_results, end_results
 
 from baselines import resolve_policy
@@ -48,22 +49,9 @@ from nes_env.params import ParameterError
 from training.aggregate import score_matrices
 from training.seeds import load_experiment, seed_dir
 
-BEST_PASSIVE = "optimized-passive"
 LAWS = ("switched-stiffness", "groundhook", "clipped-optimal", "clipped-optimal-sensors")
 # the sensor law again with noisy, late measurements: sensor noise σ 0.01, one step of delay
 NOISY = {"sensor_noise": 0.01, "observation_delay": 1}
-NOISY_LABEL = "clipped-optimal-sensors, noise 0.01, delay 1 step"
-KNOWS = {
-    BEST_PASSIVE: "nothing: one design for every flight",
-    "switched-stiffness": "the NES transducer (y2, ẏ2) now",
-    "groundhook": "the wing's and the NES's velocities now",
-    "clipped-optimal": "the whole state now (a linear model: LQR, clipped)",
-    "clipped-optimal-sensors": "the edge accelerometers and the NES transducer now (a Kalman "
-                               "filter of a linear model)",
-    NOISY_LABEL: "the same sensors with noise σ 0.01, a step late",
-    "mpc": "the whole state now, a perfect model; not the future disturbance",
-    "oracle": "the whole episode before it starts, its disturbance included (an oracle)",
-}
 
 
 def noisy_sensor_law() -> ClippedOptimal:

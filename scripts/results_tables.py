@@ -101,6 +101,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))  # its sibling knows.py, however it is loaded
+
+from knows import BEST_PASSIVE, KNOWS, knows_text  # noqa: E402
 
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
@@ -124,7 +127,6 @@ BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limi
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
-PASSIVE_KNOWS = "nothing: one design for every flight"
 
 
 def load_result(name: str, folder: Path = RESULTS) -> dict:
@@ -164,7 +166,7 @@ def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
                        f"{meta.get('commit')}, {meta.get('cpu_count')} CPUs)")
         if "aggregate" not in result:  # an oracle's file
             row = s["oracle"]
-            lines.append(f"| {result['label']} | {result['knows']} | "
+            lines.append(f"| {result['label']} | {knows_text(result['knows'])} | "
                          f"{_cells(row, (row['improves_rms_theta'], row['improves_return']))} |")
             continue
         agg = result["aggregate"]
@@ -176,11 +178,12 @@ def compare_table(names: list[str], suite: str, folder: Path = RESULTS) -> str:
         vs = policies[best]
         label = result.get("label", name)
         improves = (vs["rl_improves_rms_theta"], vs["rl_improves_return"])
-        lines.append(f"| {label}, {len(agg['seeds'])} seeds | {result.get('knows', '')} | "
+        knows = knows_text(result.get("knows", ""))
+        lines.append(f"| {label}, {len(agg['seeds'])} seeds | {knows} | "
                      f"{_cells(policies['rl'], improves)} |")
         if passive is None:
             passive = best
-            lines.insert(2, f"| {best} (best passive) | {PASSIVE_KNOWS} | "
+            lines.insert(2, f"| {best} (best passive) | {KNOWS[BEST_PASSIVE]} | "
                             f"{_cells(vs, (None, None))} |")
     return ("\n".join(lines) + "\n\n_Generated from " + ", ".join(sources)
             + " by `python scripts/results_tables.py write`._\n")
@@ -208,7 +211,7 @@ def limits_table(name: str, suite: str, folder: Path = RESULTS) -> str:
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for row in s["rows"]:
         label = row["label"] + (f", {row['runs']} seeds" if row["runs"] > 1 else "")
-        lines.append(f"| {label} | {row['knows']} | "
+        lines.append(f"| {label} | {knows_text(row['knows'])} | "
                      f"{_cells(row, (row['improves_rms_theta'], row['improves_return']))} | "
                      f"{_share(row['captured_return'])} | {_share(row['captured_rms_theta'])} |")
     return _with_source(lines, name, result, f"MPC {s['mpc_seconds']} s, oracle "
@@ -233,7 +236,7 @@ def envelope_table(name: str, folder: Path = RESULTS) -> str:
     for row in result["rows"]:
         speed = row["envelope_speed"]
         speed = f"below {result['speeds'][0]:g}" if speed is None else f"{speed:g}"
-        lines.append(f"| {row['label']} | {row['knows']} | {speed} | "
+        lines.append(f"| {row['label']} | {knows_text(row['knows'])} | {speed} | "
                      + " | ".join(_at(row, u) for u in ENVELOPE_SPEEDS) + " |")
     lines += ["", "| linear spring k_n0 [N/m] | k_n0 / (m2 ω_f²) | linear flutter speed [m/s] | "
               "envelope speed [m/s] |", "| --- | --- | --- | --- |"]
@@ -296,7 +299,8 @@ def near_mpc_table(name: str, suite: str, folder: Path = RESULTS) -> str:
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for row in result["rows"]:
         worst = result["scenarios"][row["worst_index"]]
-        lines.append(f"| {row['label']} | {row['knows']} | {row['rms_theta_iqm']:.4f} | "
+        lines.append(f"| {row['label']} | {knows_text(row['knows'])} | "
+                     f"{row['rms_theta_iqm']:.4f} | "
                      f"{row['failures']}/{row['n']} | {row['within']}/{row['n']} | "
                      f"{row['median_ratio']:.2f} | {row['worst_ratio']:.2f} ({worst}) |")
     experiments = result.get("experiments") or []

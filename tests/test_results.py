@@ -498,3 +498,15 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     floor = near.reseeded_summary(rows, ["a", "b"])
     wider = next(e for e in floor["experiments"] if e["experiment"] == "mpc-samples256")
     assert wider["seeds"][0]["worst_ratio"] == pytest.approx(0.5)  # 1.5 against median 3
+
+
+def test_a_superseded_knows_text_is_shown_as_its_current_one(monkeypatch):
+    """A results file that stored the MPC's older description (it did not say the MPC acts
+    on the gust's velocity now) is rendered with the current one; other texts as stored."""
+    knows = _scripts_module("knows", monkeypatch)
+    old = "the whole state now, a perfect model; not the future disturbance"
+    assert knows.knows_text(old) == knows.KNOWS["mpc"] != old
+    assert "gust's velocity now" in knows.KNOWS["mpc"]
+    assert knows.knows_text("what it observes") == "what it observes"
+    rendered = "\n".join(path.read_text() for path in (ROOT / "docs").glob("*.md"))
+    assert old + " |" not in rendered and knows.KNOWS["mpc"] + " |" in rendered
