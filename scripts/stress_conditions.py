@@ -5,6 +5,7 @@ Run::
 
     python scripts/stress_conditions.py --out results/stress-conditions.json
         --policies mpc clipped-optimal runs/EXPERIMENT [...] [--min-speed 19.5]
+        [--rows-from results/EARLIER.json ...]
 
 The ``stress`` suite flies the training envelope's kind of flight with more at once:
 turbulence in every scenario, a spread wing and noisy sensors in half of them, speeds
@@ -16,13 +17,15 @@ the episode's length are left as they are). Per policy and condition: which scen
 the wing. ``python scripts/results_tables.py write`` renders it where a page has ``<!--
 results-conditions NAME stress -->``. The MPC costs about 25 s of 2 cores per 20 s flight
 and condition (12 scenarios × 5 conditions: about half an hour); the learned policies and
-the laws, seconds.
+the laws, seconds. ``--rows-from`` sets the rows of earlier files of the same scenarios
+beside the new ones, not flown again (the MPC's, say).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
@@ -71,12 +74,40 @@ def planned_policies(names: list[str]) -> list[tuple[str, object]]:
     return planned
 
 
+def earlier_rows(paths: list[str], scenarios: list[str], version) -> list[dict]:
+    """The rows of earlier files of this script, each checked to hold the same scenarios of
+    the same suite version and the same conditions (else one line naming the file)."""
+    rows = []
+    for path in paths:
+        try:
+            doc = json.loads(Path(path).read_text())
+            same = (doc["suite"], doc["suite_version"], doc["scenarios"], doc["conditions"]) \
+                == (SUITE, version, scenarios, _as_json(CONDITIONS))
+            found = list(doc["rows"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ParameterError("rows_from", path, "a stress_conditions.py results "
+                                 "file") from None
+        if not same:
+            raise ParameterError("rows_from", path, f"a file of the same {len(scenarios)} "
+                                 f"scenarios of {SUITE} (version {version}) and conditions")
+        rows += found
+    return rows
+
+
+def _as_json(value):
+    """``value`` as a JSON file holds it once read back (tuples as lists, None as null)."""
+    return json.loads(json.dumps(value))
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="the results file (JSON)")
     p.add_argument("--policies", nargs="+", required=True)
     p.add_argument("--min-speed", type=float, default=0.0,
                    help="fly only the scenarios at or above this speed [m/s]")
+    p.add_argument("--rows-from", nargs="+", default=[],
+                   help="earlier results files of the same scenarios: their rows set beside "
+                        "the new ones, not flown again")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
@@ -85,9 +116,12 @@ def main() -> int:
     if not chosen:
         raise ParameterError("min_speed", args.min_speed, f"at most the suite's highest "
                              f"speed, {max(s.speed for s in scenarios):g} m/s")
+    rows = earlier_rows(args.rows_from, [s.name for s in chosen], version)
     planned = planned_policies(args.policies)  # bad input: one line, before any flight
+    twice = sorted({r["label"] for r in rows} & {label for label, _ in planned})
+    if twice:
+        raise ParameterError("policies", twice[0], "a policy not already in --rows-from")
     head, t0, metadata = begin_results("stress_conditions.py", out)
-    rows = []
     for label, resolved in planned:
         failed = {}
         for condition, fields in CONDITIONS.items():

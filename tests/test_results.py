@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -274,6 +276,27 @@ def test_stress_conditions_take_one_condition_away_at_a_time(monkeypatch):
     assert sc.CONDITIONS["as flown"] == {}
     with pytest.raises(sc.ParameterError, match="policy = 'no-such-law'"):
         sc.planned_policies(["clipped-optimal", "no-such-law"])
+
+
+def test_stress_conditions_read_earlier_rows_of_the_same_flights(monkeypatch, tmp_path):
+    """--rows-from: a file of the same scenarios and conditions gives its rows; another
+    suite version, other scenarios or a file that is not one are refused in one line, and
+    so (before any flight, exit 2) is a policy the file already has."""
+    sc = _scripts_module("stress_conditions", monkeypatch)
+    earlier = ROOT / "results" / "stress-conditions.json"
+    doc = json.loads(earlier.read_text())
+    rows = sc.earlier_rows([str(earlier)], doc["scenarios"], doc["suite_version"])
+    assert [r["label"] for r in rows] == [r["label"] for r in doc["rows"]]
+    for bad in ([str(earlier)], doc["scenarios"][1:], doc["suite_version"]), \
+               ([str(earlier)], doc["scenarios"], 99), ([str(ROOT / "README.md")], [], 3):
+        with pytest.raises(sc.ParameterError, match=r"^rows_from = "):
+            sc.earlier_rows(*bad)
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "stress_conditions.py"),
+                          "--out", str(tmp_path / "c.json"), "--min-speed", "19.5",
+                          "--rows-from", str(earlier), "--policies", "clipped-optimal"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and "policies = 'clipped-optimal'" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "c.json").exists()
 
 
 def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
