@@ -77,6 +77,7 @@ REFERENCES = ("optimized-passive", "clipped-optimal")
 SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario by scenario
 KEPT = ("steps", "store_empty", "empty_spell")  # what else a row records per scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
+WIDER = "mpc-samples"  # mpc-samples<N>: the MPC planning with N candidates (--mpc-samples)
 # the yardstick's candidates a step: MPCController's default
 YARDSTICK_SAMPLES = inspect.signature(MPCController).parameters["samples"].default
 
@@ -202,6 +203,38 @@ def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
                             for name, seeds in groups.items()]}
 
 
+def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
+    """How much lower a wider planner (``--mpc-samples``) holds pitch than the yardstick,
+    and every flown seed against it: per candidate count, its IQM RMS θ and failures beside
+    the yardstick's, the scenarios where the yardstick is more than 2× above it, and per
+    seed of each experiment the scenarios within 2× of it (beside those within 2× of the
+    yardstick). None without such rows."""
+    mpc = next(r for r in rows if r["label"] == "mpc")
+    wider = [r for r in rows if str(r.get("experiment", "")).startswith(WIDER)]
+    if not wider:
+        return None
+    planners = []
+    for w in wider:
+        floor = np.maximum(np.asarray(w["rms_theta"]), 1e-12)
+        groups: dict[str, list] = {}
+        for row in rows:
+            if "experiment" not in row or row["experiment"] == w["experiment"]:
+                continue
+            ratio = np.asarray(row["rms_theta"]) / floor
+            groups.setdefault(row["experiment"], []).append(
+                {"seed": row["seed"], "within_yardstick": row["within"],
+                 "within_wider": int(np.sum(ratio <= WITHIN))})
+        planners.append({"experiment": w["experiment"],
+                         "samples": int(w["experiment"].removeprefix(WIDER)),
+                         "rms_theta_iqm": w["rms_theta_iqm"], "failures": w["failures"],
+                         "yardstick_over_2": int(np.sum(np.asarray(mpc["rms_theta"]) / floor
+                                                        > WITHIN)),
+                         "experiments": [{"experiment": name, "seeds": seeds}
+                                         for name, seeds in groups.items()]})
+    return {"yardstick_samples": YARDSTICK_SAMPLES, "yardstick_iqm": mpc["rms_theta_iqm"],
+            "yardstick_failures": mpc["failures"], "n": len(scenarios), "planners": planners}
+
+
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
     """One flown policy (one seed, one law) against the MPC, scenario by scenario."""
     ratio = np.asarray(m["rms_theta"]) / np.maximum(np.asarray(mpc["rms_theta"]), 1e-12)
@@ -247,7 +280,7 @@ def mpc_variants(seeds: list[int], samples: list[int]) -> list[tuple[str, int, M
     re-seeded (``--mpc-seeds``: one experiment) and wider (``--mpc-samples``: one each),
     built before any flight."""
     return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
-            *((f"mpc-samples{n}", 0, MPCController(samples=n)) for n in samples)]
+            *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples)]
 
 
 def parse_rounds(text: str | None) -> list[int] | None:
@@ -397,6 +430,9 @@ def main() -> int:
     floor = reseeded_summary(rows, doc["scenarios"])  # re-seeded now or read back
     if floor is not None:
         doc["reseeded"] = floor
+    wider = wider_summary(rows, doc["scenarios"])  # flown now or read back
+    if wider is not None:
+        doc["wider"] = wider
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

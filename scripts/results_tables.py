@@ -45,6 +45,14 @@ of the median of its seeds)::
     ...
     <!-- /results -->
 
+where the yardstick is set against wider planners (``scripts/near_mpc.py
+--mpc-samples``: the MPC planning with more candidates a step), and every seed against
+those too::
+
+    <!-- results-wider NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where the wings lost are set beside the MPC's (``scripts/near_mpc.py``, whose rows record
 each scenario's control steps flown): each policy's failures, those on scenarios the MPC
 holds, when in the episode the wing was lost, and (rows flown since it is recorded) how
@@ -122,6 +130,7 @@ RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
+                   r"(?P<wider>-wider)?"
                    r"(?P<lost>-lost)?(?P<conditions>-conditions)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
@@ -380,6 +389,35 @@ def reseeded_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def wider_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file with wider planners (``near_mpc.py --mpc-samples``): how much lower
+    each holds pitch than the yardstick, and every experiment's seeds within 2× of each."""
+    result = _near_mpc_result(name, suite, folder)
+    wider = result.get("wider")
+    if not wider:
+        raise ParameterError("name", name, "a near_mpc.py --mpc-samples results file")
+    k, n = f"{result['within']:g}", wider["n"]
+    planners = wider["planners"]
+    lines = [f"| planner | candidates a step | IQM RMS θ [rad] | failures | scenarios where "
+             f"the yardstick is more than {k}× above it |", "| --- | --- | --- | --- | --- |",
+             f"| mpc (the yardstick) | {wider['yardstick_samples']} | "
+             f"{wider['yardstick_iqm']:.4f} | {wider['yardstick_failures']}/{n} | — |"]
+    lines += [f"| {p['experiment']} | {p['samples']} | {p['rms_theta_iqm']:.4f} | "
+              f"{p['failures']}/{n} | {p['yardstick_over_2']} of {n} |" for p in planners]
+    names = [e["experiment"] for e in planners[0]["experiments"]]  # the other planners' too
+    lines += ["", f"| experiment | within {k}× of the yardstick, per seed | "
+              + " | ".join(f"within {k}× of {p['experiment']}, per seed" for p in planners)
+              + " |", "| --- | --- | " + " | ".join("---" for _ in planners) + " |"]
+    for experiment in names:
+        per = [{e["experiment"]: e["seeds"] for e in p["experiments"]}.get(experiment, [])
+               for p in planners]
+        first = ", ".join(str(r["within_yardstick"]) for r in per[0])
+        lines.append(f"| {experiment} | {first} of {n} | " + " | ".join(
+            ", ".join(str(r["within_wider"]) for r in seeds) + f" of {n}" for seeds in per)
+            + " |")
+    return _near_mpc_source(lines, name, result)
+
+
 def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     """A near-MPC file whose rows record the steps flown: each policy's lost wings, those on
     scenarios the MPC holds, and when they were lost (seconds into the episode)."""
@@ -468,6 +506,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return conditions_table(match["name"], match["suite"], folder)
     if match["floor"]:
         return reseeded_table(match["name"], match["suite"], folder)
+    if match["wider"]:
+        return wider_table(match["name"], match["suite"], folder)
     if match["rounds"]:
         return rounds_table(match["name"], match["suite"], folder)
     if match["envelope"]:
