@@ -523,6 +523,42 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     assert wider["seeds"][0]["worst_ratio"] == pytest.approx(0.5)  # 1.5 against median 3
 
 
+def test_a_wider_planner_is_summarised_and_every_seed_set_against_it(monkeypatch, tmp_path):
+    """--mpc-samples: the wider MPC's IQM beside the yardstick's, the scenarios where the
+    yardstick is more than 2x above it, and each seed within 2x of it; the table shows
+    both, and a file without a wider planner is refused."""
+    near = _scripts_module("near_mpc", monkeypatch)
+    tables = _script()
+    mpc = {"rms_theta": [0.002, 0.004, 0.001], "return": [-1.0] * 3, "failed": [False] * 3}
+
+    def row(name, seed, theta):
+        return {**near.summary(f"{name} seed {seed}", "k", {**mpc, "rms_theta": theta}, mpc),
+                "experiment": name, "seed": seed}
+
+    rows = [near.summary("mpc", "k", mpc, mpc), row("student", 0, [0.003, 0.004, 0.005]),
+            row("student", 1, [0.002, 0.009, 0.001]), row("mpc-samples256", 0,
+                                                          [0.001, 0.004, 0.0004])]
+    wider = near.wider_summary(rows, ["a", "b", "c"])
+    (planner,) = wider["planners"]
+    assert planner["samples"] == 256 and planner["yardstick_over_2"] == 1  # c: 2.5x
+    (student,) = planner["experiments"]  # the planner itself is not set against itself
+    assert [(r["within_yardstick"], r["within_wider"]) for r in student["seeds"]] == [
+        (2, 1), (2, 1)]
+    assert near.wider_summary(rows[:3], ["a", "b", "c"]) is None
+    doc = {"name": "w", "command": "python scripts/near_mpc.py", "suite": "test",
+           "within": 2.0, "scenarios": ["a", "b", "c"], "mpc_seconds": 1.0, "rows": rows,
+           "wider": wider, "metadata": {"commit": "abc", "cpu_count": 2}}
+    (tmp_path / "w.json").write_text(json.dumps(doc))
+    table = tables.wider_table("w", "test", tmp_path)
+    assert "| mpc (the yardstick) | 128 | 0.0023 | 0/3 | — |" in table
+    assert "| mpc-samples256 | 256 | 0.0018 | 0/3 | 1 of 3 |" in table
+    assert "| student | 2, 2 of 3 | 1, 1 of 3 |" in table
+    del doc["wider"]
+    (tmp_path / "w.json").write_text(json.dumps(doc))
+    with pytest.raises(tables.ParameterError, match="--mpc-samples"):
+        tables.wider_table("w", "test", tmp_path)
+
+
 def test_a_superseded_knows_text_is_shown_as_its_current_one(monkeypatch):
     """A results file that stored the MPC's older description (it did not say the MPC acts
     on the gust's velocity now) is rendered with the current one; other texts as stored."""
