@@ -404,7 +404,8 @@ def wider_table(name: str, suite: str, folder: Path = RESULTS) -> str:
              f"{wider['yardstick_iqm']:.4f} | {wider['yardstick_failures']}/{n} | — |"]
     lines += [f"| {p['experiment']} | {p['samples']} | {p['rms_theta_iqm']:.4f} | "
               f"{p['failures']}/{n} | {p['yardstick_over_2']} of {n} |" for p in planners]
-    names = [e["experiment"] for e in planners[0]["experiments"]]  # the other planners' too
+    wide = {p["experiment"] for p in planners}  # in the first table, not set against each other
+    names = [e["experiment"] for e in planners[0]["experiments"] if e["experiment"] not in wide]
     lines += ["", f"| experiment | within {k}× of the yardstick, per seed | "
               + " | ".join(f"within {k}× of {p['experiment']}, per seed" for p in planners)
               + " |", "| --- | --- | " + " | ".join("---" for _ in planners) + " |"]

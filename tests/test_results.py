@@ -553,6 +553,12 @@ def test_a_wider_planner_is_summarised_and_every_seed_set_against_it(monkeypatch
     assert "| mpc (the yardstick) | 128 | 0.0023 | 0/3 | — |" in table
     assert "| mpc-samples256 | 256 | 0.0018 | 0/3 | 1 of 3 |" in table
     assert "| student | 2, 2 of 3 | 1, 1 of 3 |" in table
+    two = {**doc, "rows": [*rows, row("mpc-samples512", 0, [0.002, 0.004, 0.001])]}
+    two["wider"] = near.wider_summary(two["rows"], ["a", "b", "c"])
+    (tmp_path / "w.json").write_text(json.dumps(two))
+    table = tables.wider_table("w", "test", tmp_path)
+    assert "| student | 2, 2 of 3 | 1, 1 of 3 | 2, 2 of 3 |" in table
+    assert "| mpc-samples512 | 512 | " in table and "| mpc-samples512 | 2" not in table
     del doc["wider"]
     (tmp_path / "w.json").write_text(json.dumps(doc))
     with pytest.raises(tables.ParameterError, match="--mpc-samples"):
