@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import itertools
 import json
 import sys
 import time
@@ -167,6 +168,49 @@ def experiment_summaries(rows: list[dict], reference: str | None = None) -> list
                 scores[name], scores[reference])}
         out.append(entry)
     return out
+
+
+def speed_bands(speeds) -> list[tuple[float, float]]:
+    """Bands of 1 m/s over the scenarios' speeds [m/s], each holding at least one (the last
+    closed above)."""
+    edges = np.arange(np.floor(min(speeds)), np.ceil(max(speeds)) + 1.0)
+    if len(edges) < 2:
+        edges = np.array([edges[0], edges[0] + 1.0])
+    bands = [(float(lo), float(hi)) for lo, hi in itertools.pairwise(edges)]
+    return [(lo, hi) for lo, hi in bands if any(_in(u, lo, hi, bands) for u in speeds)]
+
+
+def _in(u: float, lo: float, hi: float, bands) -> bool:
+    return lo <= u < hi or (hi == bands[-1][1] and u == hi)
+
+
+def speed_summary(rows: list[dict], speeds, reference: str | None = None) -> dict | None:
+    """Each experiment along the speeds: per band of 1 m/s, the IQM RMS θ over its seeds ×
+    the band's scenarios and P(lower RMS θ than the reference) there (an ingredient may
+    help at one end of the envelope and cost at the other). None with fewer than two
+    experiments."""
+    summaries = experiment_summaries(rows, reference)
+    if not summaries:
+        return None
+    bands = speed_bands(speeds)
+    speeds = np.asarray(speeds, dtype=float)
+    masks = [np.array([_in(u, lo, hi, bands) for u in speeds]) for lo, hi in bands]
+    scores = {}
+    for row in rows:
+        if "experiment" in row:
+            scores.setdefault(row["experiment"], []).append(row["rms_theta"])
+    scores = {name: np.array(v) for name, v in scores.items()}
+    first = summaries[0]["experiment"]
+    out = []
+    for e in summaries:
+        name = e["experiment"]
+        out.append({"experiment": name,
+                    "iqm": [float(trim_mean(scores[name][:, m].ravel(), 0.25)) for m in masks],
+                    "vs_first": None if name == first else [
+                        improvement_probability(scores[name][:, m], scores[first][:, m])
+                        for m in masks]})
+    return {"reference": first, "bands": [list(b) for b in bands],
+            "scenarios": [int(m.sum()) for m in masks], "experiments": out}
 
 
 def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
@@ -431,6 +475,9 @@ def main() -> int:
     if floor is not None:
         doc["reseeded"] = floor
     wider = wider_summary(rows, doc["scenarios"])  # flown now or read back
+    along = speed_summary(rows, [sc.speed for sc in scenarios], args.reference)
+    if along is not None:
+        doc["by_speed"] = along
     if wider is not None:
         doc["wider"] = wider
     for row in rows:

@@ -53,6 +53,13 @@ those too::
     ...
     <!-- /results -->
 
+where the experiments of a near-MPC file are set against its reference along the speeds
+(per band of 1 m/s: the IQM RMS θ and P(lower than the reference))::
+
+    <!-- results-speeds NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where the wings lost are set beside the MPC's (``scripts/near_mpc.py``, whose rows record
 each scenario's control steps flown): each policy's failures, those on scenarios the MPC
 holds, when in the episode the wing was lost, and (rows flown since it is recorded) how
@@ -130,7 +137,7 @@ RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
-                   r"(?P<wider>-wider)?"
+                   r"(?P<wider>-wider)?(?P<speeds>-speeds)?"
                    r"(?P<lost>-lost)?(?P<conditions>-conditions)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
@@ -419,6 +426,28 @@ def wider_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def speeds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file's experiments along the speeds (``by_speed``): per band, the IQM RMS
+    θ over seeds × the band's scenarios and P(lower than the reference) there."""
+    result = _near_mpc_result(name, suite, folder)
+    along = result.get("by_speed")
+    if not along:
+        raise ParameterError("name", name, "a near_mpc.py results file of two experiments "
+                             "or more")
+    heads = [f"{lo:g}–{hi:g} m/s ({n} scenario{'s' if n != 1 else ''})"
+             for (lo, hi), n in zip(along["bands"], along["scenarios"], strict=True)]
+    lines = [f"_IQM RMS θ [rad] over seeds × the band's scenarios; P(lower RMS θ than "
+             f"{along['reference']}) there._", "",
+             "| experiment | " + " | ".join(heads) + " |",
+             "| --- | " + " | ".join("---" for _ in heads) + " |"]
+    for e in along["experiments"]:
+        versus = e["vs_first"] or [None] * len(heads)
+        lines.append(f"| {e['experiment']} | " + " | ".join(
+            f"{iqm:.2g}; {probability_text(v)}" for iqm, v in zip(e["iqm"], versus,
+                                                                   strict=True)) + " |")
+    return _near_mpc_source(lines, name, result)
+
+
 def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     """A near-MPC file whose rows record the steps flown: each policy's lost wings, those on
     scenarios the MPC holds, and when they were lost (seconds into the episode)."""
@@ -509,6 +538,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return reseeded_table(match["name"], match["suite"], folder)
     if match["wider"]:
         return wider_table(match["name"], match["suite"], folder)
+    if match["speeds"]:
+        return speeds_table(match["name"], match["suite"], folder)
     if match["rounds"]:
         return rounds_table(match["name"], match["suite"], folder)
     if match["envelope"]:

@@ -565,6 +565,47 @@ def test_a_wider_planner_is_summarised_and_every_seed_set_against_it(monkeypatch
         tables.wider_table("w", "test", tmp_path)
 
 
+def test_experiments_are_set_against_the_reference_along_the_speeds(monkeypatch, tmp_path):
+    """by_speed: bands of 1 m/s over the scenarios' speeds (the top one closed), per band
+    the IQM RMS θ over seeds × its scenarios and P(lower than the reference) there; the
+    table shows them, and a file of one experiment has none."""
+    near = _scripts_module("near_mpc", monkeypatch)
+    tables = _script()
+    speeds = [17.2, 17.8, 18.5, 19.5]
+    assert near.speed_bands(speeds) == [(17.0, 18.0), (18.0, 19.0), (19.0, 20.0)]
+    assert near.speed_bands([16.5, 20.0]) == [(16.0, 17.0), (19.0, 20.0)]  # 20 in the top one
+    mpc = {"rms_theta": [1.0] * 4, "return": [-1.0] * 4, "failed": [False] * 4}
+
+    def row(name, seed, theta):
+        return {**near.summary(f"{name} seed {seed}", "k", {**mpc, "rms_theta": theta}, mpc),
+                "experiment": name, "seed": seed}
+
+    rows = [near.summary("mpc", "k", mpc, mpc), row("ref", 0, [1.0, 1.0, 2.0, 4.0]),
+            row("ref", 1, [1.0, 1.0, 2.0, 4.0]), row("edge", 0, [2.0, 2.0, 2.0, 1.0]),
+            row("edge", 1, [2.0, 2.0, 2.0, 1.0])]
+    along = near.speed_summary(rows, speeds, "ref")
+    assert along["bands"] == [[17.0, 18.0], [18.0, 19.0], [19.0, 20.0]]
+    assert along["scenarios"] == [2, 1, 1] and along["reference"] == "ref"
+    ref, edge = along["experiments"]
+    assert ref["iqm"] == [1.0, 2.0, 4.0] and ref["vs_first"] is None
+    assert edge["iqm"] == [2.0, 2.0, 1.0]
+    assert [v["probability"] for v in edge["vs_first"]] == [0.0, 0.5, 1.0]  # ties count half
+    assert near.speed_summary(rows[:3], speeds) is None
+    doc = {"name": "s", "command": "python scripts/near_mpc.py", "suite": "test",
+           "within": 2.0, "scenarios": list("abcd"), "mpc_seconds": 1.0, "rows": rows,
+           "by_speed": along, "metadata": {"commit": "abc", "cpu_count": 2}}
+    (tmp_path / "s.json").write_text(json.dumps(doc))
+    table = tables.speeds_table("s", "test", tmp_path)
+    assert "| experiment | 17–18 m/s (2 scenarios) | 18–19 m/s (1 scenario) |" in table
+    assert "| ref | 1; — | 2; — | 4; — |" in table
+    assert "| edge | 2; 0.00 [0.00, 0.00] | 2; 0.50 [0.50, 0.50] | 1; 1.00 [1.00, 1.00] |" \
+        in table
+    del doc["by_speed"]
+    (tmp_path / "s.json").write_text(json.dumps(doc))
+    with pytest.raises(tables.ParameterError, match="two experiments"):
+        tables.speeds_table("s", "test", tmp_path)
+
+
 def test_a_superseded_knows_text_is_shown_as_its_current_one(monkeypatch):
     """A results file that stored the MPC's older description (it did not say the MPC acts
     on the gust's velocity now) is rendered with the current one; other texts as stored."""
