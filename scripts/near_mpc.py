@@ -141,18 +141,29 @@ def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
                              f"version {version}") from None
 
 
-def experiment_summaries(rows: list[dict], reference: str | None = None) -> list[dict]:
-    """Each experiment over its seeds × scenarios, the reference first (default: the first
-    experiment), every other one set against it."""
+def _experiments(rows: list[dict]) -> dict[str, list[dict]]:
+    """The rows of each experiment (its seeds), in the order they come."""
     groups: dict[str, list[dict]] = {}
     for row in rows:
         if "experiment" in row:
             groups.setdefault(row["experiment"], []).append(row)
+    return groups
+
+
+def experiment_scores(rows: list[dict]) -> dict[str, np.ndarray]:
+    """Each experiment's RMS θ, (seeds, scenarios)."""
+    return {name: np.array([r["rms_theta"] for r in seeds])
+            for name, seeds in _experiments(rows).items()}
+
+
+def experiment_summaries(rows: list[dict], reference: str | None = None) -> list[dict]:
+    """Each experiment over its seeds × scenarios, the reference first (default: the first
+    experiment), every other one set against it."""
+    groups = _experiments(rows)
     if len(groups) < 2:
         return []
     reference = reference or next(iter(groups))
-    scores = {name: np.array([r["rms_theta"] for r in seeds])  # (seeds, scenarios)
-              for name, seeds in groups.items()}
+    scores = experiment_scores(rows)
     out = []
     for name in [reference, *(g for g in groups if g != reference)]:
         seeds = groups[name]
@@ -184,22 +195,17 @@ def _in(u: float, lo: float, hi: float, bands) -> bool:
     return lo <= u < hi or (hi == bands[-1][1] and u == hi)
 
 
-def speed_summary(rows: list[dict], speeds, reference: str | None = None) -> dict | None:
+def speed_summary(rows: list[dict], speeds, summaries: list[dict]) -> dict | None:
     """Each experiment along the speeds: per band of 1 m/s, the IQM RMS θ over its seeds ×
     the band's scenarios and P(lower RMS θ than the reference) there (an ingredient may
-    help at one end of the envelope and cost at the other). None with fewer than two
+    help at one end of the envelope and cost at the other). ``summaries``: the rows'
+    :func:`experiment_summaries`, the reference first. None with fewer than two
     experiments."""
-    summaries = experiment_summaries(rows, reference)
     if not summaries:
         return None
     bands = speed_bands(speeds)
-    speeds = np.asarray(speeds, dtype=float)
     masks = [np.array([_in(u, lo, hi, bands) for u in speeds]) for lo, hi in bands]
-    scores = {}
-    for row in rows:
-        if "experiment" in row:
-            scores.setdefault(row["experiment"], []).append(row["rms_theta"])
-    scores = {name: np.array(v) for name, v in scores.items()}
+    scores = experiment_scores(rows)
     first = summaries[0]["experiment"]
     out = []
     for e in summaries:
@@ -475,7 +481,7 @@ def main() -> int:
     if floor is not None:
         doc["reseeded"] = floor
     wider = wider_summary(rows, doc["scenarios"])  # flown now or read back
-    along = speed_summary(rows, [sc.speed for sc in scenarios], args.reference)
+    along = speed_summary(rows, [sc.speed for sc in scenarios], doc["experiments"])
     if along is not None:
         doc["by_speed"] = along
     if wider is not None:

@@ -119,7 +119,6 @@ def test_a_comparison_puts_each_learned_policy_beside_the_shared_best_passive(tm
 @pytest.mark.parametrize(("argv", "name"), [
     (["--suites", "nope"], "nope"), (["--experiments", "no-such-folder"], "experiments")])
 def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
-    import subprocess
     import sys
 
     out = tmp_path / "oracle.json"
@@ -171,7 +170,6 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("sensor_targets.py", ["--full-state", "{old}", "--suites", "stress", "--experiments",
                            "x"], "suite = 'stress'")])  # scored on another suite version
 def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
-    import subprocess
     import sys
 
     doc = json.loads((ROOT / "results" / "ppo-mpc-imitation-long-3seeds.json").read_text())
@@ -583,14 +581,14 @@ def test_experiments_are_set_against_the_reference_along_the_speeds(monkeypatch,
     rows = [near.summary("mpc", "k", mpc, mpc), row("ref", 0, [1.0, 1.0, 2.0, 4.0]),
             row("ref", 1, [1.0, 1.0, 2.0, 4.0]), row("edge", 0, [2.0, 2.0, 2.0, 1.0]),
             row("edge", 1, [2.0, 2.0, 2.0, 1.0])]
-    along = near.speed_summary(rows, speeds, "ref")
+    along = near.speed_summary(rows, speeds, near.experiment_summaries(rows, "ref"))
     assert along["bands"] == [[17.0, 18.0], [18.0, 19.0], [19.0, 20.0]]
     assert along["scenarios"] == [2, 1, 1] and along["reference"] == "ref"
     ref, edge = along["experiments"]
     assert ref["iqm"] == [1.0, 2.0, 4.0] and ref["vs_first"] is None
     assert edge["iqm"] == [2.0, 2.0, 1.0]
     assert [v["probability"] for v in edge["vs_first"]] == [0.0, 0.5, 1.0]  # ties count half
-    assert near.speed_summary(rows[:3], speeds) is None
+    assert near.speed_summary(rows[:3], speeds, near.experiment_summaries(rows[:3])) is None
     doc = {"name": "s", "command": "python scripts/near_mpc.py", "suite": "test",
            "within": 2.0, "scenarios": list("abcd"), "mpc_seconds": 1.0, "rows": rows,
            "by_speed": along, "metadata": {"commit": "abc", "cpu_count": 2}}
