@@ -235,6 +235,10 @@ def test_the_edge_variant_is_the_long_recipe_but_for_where_some_rows_are_taught(
                               "edge_speed_range": [19.5, 20.0]}
     assert replace(edge, variant=long.variant, imitation=long.imitation) == long
     assert Imitation.from_dict(edge.imitation).as_dict() == edge.imitation  # round trip
+    longer = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                          n_envs=None, quick=False, variant="mpc-imitation-long-edge-20s")
+    assert longer.imitation == {**edge.imitation, "edge_episode_steps": 2000}
+    assert replace(longer, variant=edge.variant, imitation=edge.imitation) == edge
 
 
 def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
@@ -265,6 +269,33 @@ def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
     assert speeds[:, 3].max() <= speeds[:, :3].min() * 20.0 / 17.0 * (1 + 1e-6)
 
 
+def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
+    """edge_episode_steps: the edge rows' episodes end at that step count (their terminal
+    cost counted to it), the run's rows keep the time limit, and a row flies on from one
+    round into the next."""
+    import training.imitation as imitation
+
+    steps_seen = {}
+
+    class Labels:
+        def __init__(self, spec, env_id, env_kwargs, seed):
+            self.key = "edge" if "horizon_steps" in env_kwargs else "run"
+            steps_seen[self.key] = []
+            assert env_kwargs.get("horizon_steps") in (None, 5)
+
+        def act(self, obs, batch):
+            steps_seen[self.key].append(batch.steps.copy())
+            return np.zeros((len(obs), 2), dtype=np.float32)
+
+    monkeypatch.setattr(imitation, "_teacher", Labels)
+    spec = Imitation.from_dict({**SMALL, "envs": 3, "edge_envs": 1, "steps": 12,
+                                "edge_speed_range": [19.0, 19.5], "edge_episode_steps": 5})
+    imitate(_model(), spec, ENV, {}, seed=3)
+    run, edge = (np.array(steps_seen[k]) for k in ("run", "edge"))
+    assert run[:, 0].tolist() == list(range(spec.rounds * spec.steps))  # on across rounds
+    assert edge[:, 0].tolist() == [t % 5 for t in range(spec.rounds * spec.steps)]
+
+
 @pytest.mark.parametrize("bad, name", [
     ({"rounds": 0}, "imitation.rounds"), ({"envs": 10_000}, "imitation.envs"),
     ({"teacher": "oracle"}, "imitation.teacher"), ({"speed": 1}, "imitation"),
@@ -276,7 +307,10 @@ def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
     ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),
     ({"envs": 8, "edge_envs": 8, "edge_speed_range": [19.5, 20.0]}, "imitation.edge_envs"),
     ({"edge_envs": 2, "edge_speed_range": [20.0, 19.5]}, "imitation.edge_speed_range"),
-    ({"edge_envs": 2, "edge_speed_range": [19.5, 200.0]}, "imitation.edge_speed_range")])
+    ({"edge_envs": 2, "edge_speed_range": [19.5, 200.0]}, "imitation.edge_speed_range"),
+    ({"edge_episode_steps": 2000}, "imitation.edge_episode_steps"),
+    ({"edge_envs": 2, "edge_speed_range": [19.5, 20.0], "edge_episode_steps": 0},
+     "imitation.edge_episode_steps")])
 def test_bad_imitation_settings_are_one_line(bad, name):
     with pytest.raises(ParameterError) as err:
         Imitation.from_dict(bad)

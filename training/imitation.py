@@ -15,7 +15,13 @@ agent's own network, which then acts on what the env observes in one forward pas
 - ``edge_envs`` of the ``envs`` rows may fly their episodes at other speeds,
   ``edge_speed_range``, each group of rows its own vector env and teacher: teaching weighted
   to the edge of the envelope, where the students lose the wings the MPC holds, without
-  changing the run's env (the student is still evaluated and fine-tuned in it);
+  changing the run's env (the student is still evaluated and fine-tuned in it); and for
+  longer, ``edge_episode_steps`` control steps an episode instead of the run's time limit.
+  A row flies on across rounds (each round is ``steps`` of every row's flight, an episode
+  reset when it ends), so edge episodes of 2000 steps and rounds of 1000 teach the second
+  ten seconds of a 20 s flight in every other round, at no more labels: the stress suite's
+  20 s flights at the edge are lost after their tenth second, which 10 s episodes never
+  reach;
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
   of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
   (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
@@ -74,7 +80,9 @@ class Imitation:
     (minibatches of ``batch_size`` pairs after each PPO update, at PPO's learning rate)
     shape the fine-tuning that follows, if the run has RL steps; 0 and 0: plain PPO.
     ``edge_envs`` of the ``envs`` rows fly at speeds ~ U(``edge_speed_range``) [m/s]
-    instead of the run's ``speed_range`` (0: none; the range then must not be given)."""
+    instead of the run's ``speed_range`` (0: none; the range then must not be given), in
+    episodes of ``edge_episode_steps`` control steps (None: the run's time limit; the
+    terminal cost then counts to them, as the evaluation's longer scenarios do)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -88,6 +96,7 @@ class Imitation:
     cloning_steps: int = 0
     edge_envs: int = 0
     edge_speed_range: tuple | None = None
+    edge_episode_steps: int | None = None
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -123,6 +132,12 @@ class Imitation:
         if edge is not None:
             out["edge_speed_range"] = check_range("imitation.edge_speed_range", edge,
                                                   RANGES["speed_range"])
+        if out["edge_episode_steps"] is not None:
+            if edge is None:
+                raise ParameterError("imitation.edge_episode_steps", out["edge_episode_steps"],
+                                     "None unless edge_envs > 0")
+            out["edge_episode_steps"] = check_count("imitation.edge_episode_steps",
+                                                    out["edge_episode_steps"], 1, 100_000)
         kwargs = d.get("teacher_kwargs") or {}
         if not isinstance(kwargs, dict):
             raise ParameterError("imitation.teacher_kwargs", kwargs, "a mapping")
@@ -134,12 +149,16 @@ class Imitation:
             out["edge_speed_range"] = list(self.edge_speed_range)
         return out
 
-    def groups(self, env_kwargs: dict) -> list[tuple[int, dict]]:
-        """The teaching rows' groups: (rows, env keywords), the run's own first."""
+    def groups(self, env_kwargs: dict) -> list[tuple[int, dict, int | None]]:
+        """The teaching rows' groups: (rows, env keywords, episode length in control steps
+        or None for the registered time limit), the run's own first."""
         if not self.edge_envs:
-            return [(self.envs, env_kwargs)]
-        return [(self.envs - self.edge_envs, env_kwargs),
-                (self.edge_envs, {**env_kwargs, "speed_range": list(self.edge_speed_range)})]
+            return [(self.envs, env_kwargs, None)]
+        edge = {**env_kwargs, "speed_range": list(self.edge_speed_range)}
+        if self.edge_episode_steps is not None:  # the terminal cost counts to its end
+            edge["horizon_steps"] = self.edge_episode_steps
+        return [(self.envs - self.edge_envs, env_kwargs, None),
+                (self.edge_envs, edge, self.edge_episode_steps)]
 
 
 # the keys of ``imitation`` and their defaults (the dataclass's, stated once)
@@ -218,13 +237,14 @@ class _Group:
     teacher (it keeps a plan per row), the student's view of them (stacked or not)."""
 
     def __init__(self, spec: Imitation, env_id: str, env_kwargs: dict, rows: int, seed: int,
-                 frame_stack: int):
+                 frame_stack: int, episode_steps: int | None = None):
         import gymnasium as gym
 
         self.rows = rows
         self.teacher = _teacher(spec, env_id, env_kwargs, seed)
+        limit = {} if episode_steps is None else {"max_episode_steps": episode_steps}
         self.venv = gym.make_vec(env_id, num_envs=rows, vectorization_mode="vector_entry_point",
-                                 **env_kwargs).unwrapped  # the native vector env: its task batch
+                                 **env_kwargs, **limit).unwrapped  # the native vector env
         self.obs, _ = self.venv.reset(seed=seed)
         self.stack = None
         if frame_stack > 1:  # the student's memory, as VecFrameStack builds it in training
@@ -266,8 +286,9 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     from nes_env.sb3.acting import deterministic_actor
     from nes_env.sb3.features import set_statistics
 
-    groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack)
-              for k, (rows, kwargs) in enumerate(spec.groups(env_kwargs))]
+    groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack,
+                     episode_steps)
+              for k, (rows, kwargs, episode_steps) in enumerate(spec.groups(env_kwargs))]
     bounds = np.cumsum([0, *(g.rows for g in groups)])
     seen = np.concatenate([g.seen for g in groups])
     generator = th.Generator().manual_seed(int(seed))

@@ -165,7 +165,11 @@ train.py:
         env_kwargs: {turbulence: dryden, observe_gust: true}
       mpc-imitation-long-edge:  # mpc-imitation-long, 8 of its 32 teaching rows flown at
         # 19.5-20 m/s (the stress suite's top speeds) instead of the run's 17-19.5
-        imitation: {<<: *taught-long, edge_envs: 8, edge_speed_range: [19.5, 20.0]}
+        imitation: &taught-edge {<<: *taught-long, edge_envs: 8, edge_speed_range: [19.5, 20.0]}
+        n_timesteps: 0
+      mpc-imitation-long-edge-20s:  # mpc-imitation-long-edge, its edge rows flying 20 s
+        # episodes (the stress suite's length) across rounds of 10 s: the same labels
+        imitation: {<<: *taught-edge, edge_episode_steps: 2000}
         n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
