@@ -489,9 +489,28 @@ def conditions_table(name: str, suite: str, folder: Path = RESULTS) -> str:
              "| --- |" + " --- |" * len(names)]
     for row in result["rows"]:
         lines.append(f"| {row['label']} | "
-                     + " | ".join(f"{sum(row['failed'][c])}/{n}" for c in names) + " |")
-    return _with_source(lines, name, result, f"the {n} scenarios at or above "
-                        f"{result['min_speed']:g} m/s")
+                     + " | ".join(_lost(row, c, n) for c in names) + " |")
+    detail = f"the {n} scenarios at or above {result['min_speed']:g} m/s"
+    if any("flown_s" in row for row in result["rows"]):
+        detail += (f"; in brackets, of those lost, how many after a training episode's "
+                   f"{TRAINING_EPISODE_S:g} s")
+    return _with_source(lines, name, result, detail)
+
+
+# a training episode's length [s] (the registered time limit of 1000 steps of 10 ms)
+TRAINING_EPISODE_S = 10.0
+
+
+def _lost(row: dict, condition: str, n: int) -> str:
+    """"lost/n", and how many of them after a training episode's length where the row
+    says when each flight ended (rows of files made before it did not)."""
+    failed = row["failed"][condition]
+    text = f"{sum(failed)}/{n}"
+    if "flown_s" in row:
+        late = sum(f and s > TRAINING_EPISODE_S for f, s in zip(failed, row["flown_s"][condition],
+                                                                strict=True))
+        text += f" ({late})"
+    return text
 
 
 def _met(ok: bool) -> str:

@@ -14,7 +14,8 @@ outside training and 20 s episodes. This flies each policy (a name the evaluatio
 scenarios at or above ``--min-speed`` [m/s], as they are and then: in calm air, with the
 nominal wing, with exact sensors, and with all three taken away (the speed, the gust and
 the episode's length are left as they are). Per policy and condition: which scenarios lost
-the wing. ``python scripts/results_tables.py write`` renders it where a page has ``<!--
+the wing, and when (the seconds flown, ``flown_s``: a training episode is 10 s, the stress
+suite's 20). ``python scripts/results_tables.py write`` renders it where a page has ``<!--
 results-conditions NAME stress -->``. The MPC costs about 25 s of 2 cores per 20 s flight
 and condition (12 scenarios × 5 conditions: about half an hour); the learned policies and
 the laws, seconds. ``--rows-from`` sets the rows of earlier files of the same scenarios
@@ -123,11 +124,12 @@ def main() -> int:
         raise ParameterError("policies", twice[0], "a policy not already in --rows-from")
     head, t0, metadata = begin_results("stress_conditions.py", out)
     for label, resolved in planned:
-        failed = {}
+        failed, flown = {}, {}
         for condition, fields in CONDITIONS.items():
             flights = fly(resolved, conditioned(chosen, fields))
             failed[condition] = [r.status != 0 for r in flights]
-        rows.append({"label": label, "failed": failed})
+            flown[condition] = [round(len(r.rewards) * r.control_dt, 6) for r in flights]
+        rows.append({"label": label, "failed": failed, "flown_s": flown})
         print(f"{label:>56s}: lost " + ", ".join(
             f"{sum(v)} {k}" for k, v in failed.items()), flush=True)
     doc = {**head, "suite": SUITE, "suite_version": version, "min_speed": args.min_speed,

@@ -297,6 +297,22 @@ def test_stress_conditions_read_earlier_rows_of_the_same_flights(monkeypatch, tm
     assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "c.json").exists()
 
 
+def test_stress_conditions_say_when_each_flight_ended(tmp_path):
+    """Each row records the seconds flown per condition: a lost wing ends early, a held one
+    flies the scenario's 20 s."""
+    out = tmp_path / "c.json"
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "stress_conditions.py"),
+                           "--out", str(out), "--min-speed", "20", "--policies",
+                           "optimized-passive"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    (row,) = json.loads(out.read_text())["rows"]
+    for condition, failed in row["failed"].items():
+        flown = row["flown_s"][condition]
+        assert len(flown) == len(failed) == 6
+        assert all((s < 20.0) == f for s, f in zip(flown, failed, strict=True))
+    assert any(any(f) for f in row["failed"].values())  # the passive NES loses some
+
+
 def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
     tables = _script()
     doc = {"suite": "stress", "scenarios": ["a", "b"], "min_speed": 19.5,
@@ -310,9 +326,17 @@ def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
     table = tables.conditions_table("cond", "stress", tmp_path)
     assert "| policy | wings lost: as flown | wings lost: calm air |" in table
     assert "| mpc | 1/2 | 0/2 |" in table and "| student | 2/2 | 1/2 |" in table
-    assert "the 2 scenarios at or above 19.5 m/s" in table
+    assert "the 2 scenarios at or above 19.5 m/s" in table and "brackets" not in table
     with pytest.raises(tables.ParameterError, match="suite"):
         tables.conditions_table("cond", "test", tmp_path)
+    # a row that says when each flight ended: how many of its losses came after 10 s
+    doc["rows"].append({"label": "timed", "failed": {"as flown": [True, True],
+                                                     "calm air": [True, False]},
+                        "flown_s": {"as flown": [4.5, 10.01], "calm air": [19.99, 20.0]}})
+    (tmp_path / "cond.json").write_text(json.dumps(doc))
+    table = tables.conditions_table("cond", "stress", tmp_path)
+    assert "| timed | 2/2 (1) | 1/2 (1) |" in table and "| mpc | 1/2 | 0/2 |" in table
+    assert "how many after a training episode's 10 s" in table
 
 
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
