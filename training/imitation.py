@@ -19,9 +19,9 @@ agent's own network, which then acts on what the env observes in one forward pas
   longer, ``edge_episode_steps`` control steps an episode instead of the run's time limit.
   A row flies on across rounds (each round is ``steps`` of every row's flight, an episode
   reset when it ends), so edge episodes of 2000 steps and rounds of 1000 teach the second
-  ten seconds of a 20 s flight in every other round, at no more labels: the stress suite's
-  20 s flights at the edge are lost after their tenth second, which 10 s episodes never
-  reach;
+  ten seconds of a 20 s flight in every other round, at no more labels (in calm air the
+  students lose most of the stress suite's 20 s flights at its top speeds after their
+  tenth second, which 10 s episodes never reach);
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
   of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
   (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
