@@ -323,6 +323,17 @@ def test_every_reader_of_a_run_folder_refuses_a_bad_config_alike(tmp_path, conte
     assert not _same_run(cfg, 0, run)
     cfg.write(run, overwrite=True)
     assert RunConfig.read(run) == cfg and _same_run(cfg, 0, run)
+    # a taught run recorded before an imitation key existed is the same run; another
+    # teaching is not
+    from dataclasses import replace
+
+    from training.imitation import Imitation
+
+    taught = replace(cfg, imitation=Imitation.from_dict({"rounds": 3}).as_dict())
+    older = {k: v for k, v in taught.imitation.items() if k != "edge_episode_steps"}
+    replace(taught, imitation=older).write(run, overwrite=True)
+    assert _same_run(taught, 0, run)
+    assert not _same_run(replace(taught, imitation={**taught.imitation, "rounds": 4}), 0, run)
 
 
 # -- the environments ------------------------------------------------------------------------
