@@ -266,14 +266,10 @@ def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
     planners = []
     for w in wider:
         floor = np.maximum(np.asarray(w["rms_theta"]), 1e-12)
-        groups: dict[str, list] = {}
-        for row in rows:
-            if "experiment" not in row or row["experiment"] == w["experiment"]:
-                continue
-            ratio = np.asarray(row["rms_theta"]) / floor
-            groups.setdefault(row["experiment"], []).append(
-                {"seed": row["seed"], "within_yardstick": row["within"],
-                 "within_wider": int(np.sum(ratio <= WITHIN))})
+        groups = {name: [{"seed": r["seed"], "within_yardstick": r["within"],
+                          "within_wider": int(np.sum(np.asarray(r["rms_theta"]) / floor
+                                                     <= WITHIN))} for r in seeds]
+                  for name, seeds in _experiments(rows).items() if name != w["experiment"]}
         planners.append({"experiment": w["experiment"],
                          "samples": int(w["experiment"].removeprefix(WIDER)),
                          "rms_theta_iqm": w["rms_theta_iqm"], "failures": w["failures"],

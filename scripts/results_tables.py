@@ -123,7 +123,7 @@ from knows import BEST_PASSIVE, KNOWS, knows_text  # noqa: E402
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
 from nes_env.params import ParameterError  # noqa: E402
-from nes_env.tasks.config import DEFAULT_HORIZON  # noqa: E402
+from nes_env.tasks.config import DEFAULT_HORIZON, EnvConfig  # noqa: E402
 from training.aggregate import (  # noqa: E402
     headline_table,
     interval_text,
@@ -497,8 +497,8 @@ def conditions_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _with_source(lines, name, result, detail)
 
 
-# a training episode's length [s] (the registered time limit of 1000 steps of 10 ms)
-TRAINING_EPISODE_S = 10.0
+# a training episode's length [s]: the registered time limit at the default control step
+TRAINING_EPISODE_S = DEFAULT_HORIZON * EnvConfig().control_dt
 
 
 def _lost(row: dict, condition: str, n: int) -> str:

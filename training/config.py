@@ -83,13 +83,19 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
-        """A run's configuration as its config.json holds it (unknown keys refused)."""
+        """A run's configuration as its config.json holds it (unknown keys refused), its
+        imitation's keys filled with their defaults: a folder written before a key existed
+        records the same teaching without it."""
         if not isinstance(d, dict):
             raise ValueError("not a JSON object")
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
             raise ValueError(f"unknown key {unknown[0]!r}")
+        if isinstance(d.get("imitation"), dict):
+            from .imitation import Imitation
+
+            d = {**d, "imitation": Imitation.from_dict(d["imitation"]).as_dict()}
         return cls(**d)
 
     @classmethod

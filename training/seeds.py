@@ -29,10 +29,9 @@ from pathlib import Path
 
 from nes_env.files import write_text
 from nes_env.params import ParameterError
-from nes_env.sb3.models import RunFolderError, read_run_config
+from nes_env.sb3.models import RunFolderError
 
 from .config import RunConfig
-from .imitation import Imitation
 from .rundir import latest_checkpoint, prepare_run_folder
 
 __all__ = ["EXPERIMENT_FILE", "MAX_SEEDS", "SeedFailure", "extend_experiment",
@@ -94,28 +93,16 @@ def _prepare_seed(cfg: RunConfig, seed: int, experiment: Path, overwrite: bool) 
     replace(cfg, seed=seed).write(d, overwrite=True)
 
 
-def _comparable(config: dict) -> dict:
-    """A run's configuration with its imitation's keys filled in with their defaults: a
-    folder written before a key existed records the same teaching without it."""
-    if not isinstance(config.get("imitation"), dict):
-        return config
-    try:
-        return {**config, "imitation": Imitation.from_dict(config["imitation"]).as_dict()}
-    except ParameterError:  # not a teaching this version knows: compared as it is
-        return config
-
-
 def _same_run(cfg: RunConfig, seed: int, run_dir: Path) -> bool:
     """Whether ``run_dir`` holds a run of this configuration and seed (trained on its own,
     then moved in): where the hyperparameter file was read from does not count, nor an
-    imitation key recorded at its default or left out by an older version."""
+    imitation key an older version left out (both read by :meth:`RunConfig.from_dict`)."""
     try:
-        found = _comparable(read_run_config(run_dir))
+        found = RunConfig.read(run_dir).as_dict()
     except RunFolderError:
         return False
-    wanted = _comparable(replace(cfg, seed=seed).as_dict())
-    return found.keys() == wanted.keys() and all(
-        found[k] == wanted[k] for k in wanted if k != "hyperparams_file")
+    wanted = RunConfig.from_dict(replace(cfg, seed=seed).as_dict()).as_dict()
+    return all(found[k] == wanted[k] for k in wanted if k != "hyperparams_file")
 
 
 def extend_experiment(experiment: Path, wanted: Sequence[int]) -> list[int]:
