@@ -371,6 +371,12 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
                                 "sensors-memory16-imitation-long"))
     assert (eight.frame_stack, sixteen.frame_stack) == (8, 16)
     assert replace(sixteen, variant=eight.variant, frame_stack=8) == eight
+    # memory for the full-state student: mpc-imitation-long but for the stack of 8
+    long, memory = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                 timesteps=None, n_envs=None, quick=False, variant=v)
+                    for v in ("mpc-imitation-long", "mpc-imitation-long-memory"))
+    assert memory.frame_stack == 8 and "observation" not in memory.env_kwargs
+    assert replace(memory, variant=long.variant, frame_stack=long.frame_stack) == long
     # the network-size ablation: mpc-imitation-long but for the actor's width
     long, wide = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                timesteps=None, n_envs=None, quick=False, variant=v)

@@ -171,6 +171,11 @@ train.py:
         # episodes (the stress suite's length) across rounds of 10 s: the same labels
         imitation: {<<: *taught-edge, edge_episode_steps: 2000}
         n_timesteps: 0
+      mpc-imitation-long-memory:  # mpc-imitation-long, the full-state student told its last
+        # 8 observations (80 ms) as the sensor students are (memory alone)
+        frame_stack: 8
+        imitation: *taught-long
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
