@@ -330,7 +330,8 @@ def test_every_reader_of_a_run_folder_refuses_a_bad_config_alike(tmp_path, conte
     from training.imitation import Imitation
 
     taught = replace(cfg, imitation=Imitation.from_dict({"rounds": 3}).as_dict())
-    older = {k: v for k, v in taught.imitation.items() if k != "edge_episode_steps"}
+    older = {k: v for k, v in taught.imitation.items()
+             if k not in ("edge_episode_steps", "edge_env_kwargs")}
     replace(taught, imitation=older).write(run, overwrite=True)
     assert _same_run(taught, 0, run)
     assert not _same_run(replace(taught, imitation={**taught.imitation, "rounds": 4}), 0, run)

@@ -239,6 +239,12 @@ def test_the_edge_variant_is_the_long_recipe_but_for_where_some_rows_are_taught(
                           n_envs=None, quick=False, variant="mpc-imitation-long-edge-20s")
     assert longer.imitation == {**edge.imitation, "edge_episode_steps": 2000}
     assert replace(longer, variant=edge.variant, imitation=edge.imitation) == edge
+    windy = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                         n_envs=None, quick=False, variant="mpc-imitation-long-edge-turbulence")
+    assert windy.imitation == {**edge.imitation, "edge_env_kwargs": {
+        "turbulence": "dryden", "turbulence_intensity": 1.0}}
+    assert replace(windy, variant=edge.variant, imitation=edge.imitation) == edge
+    assert Imitation.from_dict(windy.imitation).as_dict() == windy.imitation  # round trip
 
 
 def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
@@ -263,6 +269,17 @@ def test_the_edge_rows_fly_at_their_speeds_with_their_own_teacher(monkeypatch):
                                 "edge_speed_range": [19.9, 20.0]})
     taught = imitate(_model(), spec, ENV, run, seed=7)
     assert made == [(run, 7), ({"speed_range": [19.9, 20.0]}, 7 + imitation.EDGE_SEED_OFFSET)]
+    # edge_env_kwargs: those rows' env (and teacher) take them on top of the run's, alone
+    made.clear()
+    windy = Imitation.from_dict({**spec.as_dict(), "edge_env_kwargs": {"turbulence": "dryden"}})
+    imitate(_model(), windy, ENV, run, seed=7)
+    assert made == [(run, 7), ({"speed_range": [19.9, 20.0], "turbulence": "dryden"},
+                               7 + imitation.EDGE_SEED_OFFSET)]
+    # keywords that would feed the student another observation: refused before a flight
+    sensed = Imitation.from_dict({**spec.as_dict(), "edge_env_kwargs": {"observation": "sensors"}})
+    with pytest.raises(ParameterError, match=r"^imitation.edge_env_kwargs .*keep the run's "
+                                             r"observation"):
+        imitate(_model(), sensed, ENV, run, seed=7)
     ratio = [e.name for e in observation_layout(EnvConfig())].index("speed_ratio")
     speeds = taught.observations[:, ratio].reshape(spec.rounds * spec.steps, 4)
     assert speeds[:, 3].min() >= speeds[:, :3].max() * 19.9 / 17.5 * (1 - 1e-6)
@@ -310,7 +327,13 @@ def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
     ({"edge_envs": 2, "edge_speed_range": [19.5, 200.0]}, "imitation.edge_speed_range"),
     ({"edge_episode_steps": 2000}, "imitation.edge_episode_steps"),
     ({"edge_envs": 2, "edge_speed_range": [19.5, 20.0], "edge_episode_steps": 0},
-     "imitation.edge_episode_steps")])
+     "imitation.edge_episode_steps"),
+    ({"edge_env_kwargs": {"turbulence": "dryden"}}, "imitation.edge_env_kwargs"),
+    *[({"edge_envs": 2, "edge_speed_range": [19.5, 20.0], "edge_env_kwargs": kwargs},
+       "imitation.edge_env_kwargs")
+      for kwargs in ({}, [1], {"turbulence": "hurricane"}, {"bogus": 1},
+                     {"turbulence_intensity": -1.0}, {"speed_range": [17.0, 18.0]},
+                     {"horizon_steps": 2000})]])
 def test_bad_imitation_settings_are_one_line(bad, name):
     with pytest.raises(ParameterError) as err:
         Imitation.from_dict(bad)

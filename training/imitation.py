@@ -16,7 +16,9 @@ agent's own network, which then acts on what the env observes in one forward pas
   ``edge_speed_range``, each group of rows its own vector env and teacher: teaching weighted
   to the edge of the envelope, where the students lose the wings the MPC holds, without
   changing the run's env (the student is still evaluated and fine-tuned in it); and for
-  longer, ``edge_episode_steps`` control steps an episode instead of the run's time limit.
+  longer, ``edge_episode_steps`` control steps an episode instead of the run's time limit,
+  and in other air or with other sensors, ``edge_env_kwargs`` (env keywords added to the
+  run's for those rows alone: e.g. Dryden turbulence where the stress suite flies it).
   A row flies on across rounds (each round is ``steps`` of every row's flight, an episode
   reset when it ends), so edge episodes of 2000 steps and rounds of 1000 teach the second
   ten seconds of a 20 s flight in every other round, at no more labels (in calm air the
@@ -51,7 +53,7 @@ from typing import NamedTuple
 import numpy as np
 
 from nes_env.params import ParameterError, check_count, check_value
-from nes_env.tasks.config import RANGES, check_range
+from nes_env.tasks.config import RANGES, EnvConfig, check_range
 
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
            "cloning_loss", "imitate"]
@@ -82,7 +84,9 @@ class Imitation:
     ``edge_envs`` of the ``envs`` rows fly at speeds ~ U(``edge_speed_range``) [m/s]
     instead of the run's ``speed_range`` (0: none; the range then must not be given), in
     episodes of ``edge_episode_steps`` control steps (None: the run's time limit; the
-    terminal cost then counts to them, as the evaluation's longer scenarios do)."""
+    terminal cost then counts to them, as the evaluation's longer scenarios do), with the
+    env keywords ``edge_env_kwargs`` on top of the run's (None: the run's; the speeds and
+    the episode length have their own keys and are refused there)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -97,6 +101,7 @@ class Imitation:
     edge_envs: int = 0
     edge_speed_range: tuple | None = None
     edge_episode_steps: int | None = None
+    edge_env_kwargs: tuple | None = None
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -109,6 +114,7 @@ class Imitation:
             raise ParameterError("imitation", unknown[0], "one of " + ", ".join(
                 [*IMITATION_DEFAULTS, "teacher_kwargs"]))
         out = {**IMITATION_DEFAULTS, **{k: v for k, v in d.items() if k != "teacher_kwargs"}}
+        out["edge_env_kwargs"] = _edge_env_kwargs(out["edge_env_kwargs"], out["edge_envs"])
         if out["teacher"] not in TEACHERS:
             raise ParameterError("imitation.teacher", out["teacher"], "one of "
                                  + ", ".join(TEACHERS))
@@ -147,6 +153,8 @@ class Imitation:
         out = {**asdict(self), "teacher_kwargs": dict(self.teacher_kwargs)}
         if self.edge_speed_range is not None:
             out["edge_speed_range"] = list(self.edge_speed_range)
+        if self.edge_env_kwargs is not None:
+            out["edge_env_kwargs"] = dict(self.edge_env_kwargs)
         return out
 
     def groups(self, env_kwargs: dict) -> list[tuple[int, dict, int | None]]:
@@ -154,11 +162,41 @@ class Imitation:
         or None for the registered time limit), the run's own first."""
         if not self.edge_envs:
             return [(self.envs, env_kwargs, None)]
-        edge = {**env_kwargs, "speed_range": list(self.edge_speed_range)}
+        edge = {**env_kwargs, "speed_range": list(self.edge_speed_range),
+                **dict(self.edge_env_kwargs or ())}
         if self.edge_episode_steps is not None:  # the terminal cost counts to its end
             edge["horizon_steps"] = self.edge_episode_steps
         return [(self.envs - self.edge_envs, env_kwargs, None),
                 (self.edge_envs, edge, self.edge_episode_steps)]
+
+
+# env keywords the edge rows cannot be given in edge_env_kwargs: they have their own keys
+_EDGE_OWN = {"speed_range": "edge_speed_range", "horizon_steps": "edge_episode_steps"}
+
+
+def _edge_env_kwargs(value, edge_envs: int) -> tuple | None:
+    """``edge_env_kwargs`` checked (a mapping of env keywords, given with edge rows only,
+    every keyword and value the env's; one line otherwise) and frozen as sorted items."""
+    if value is None:
+        return None
+    if not isinstance(value, dict) or not value:
+        raise ParameterError("imitation.edge_env_kwargs", value, "a non-empty mapping of "
+                             "env keywords, or None")
+    if edge_envs == 0:
+        raise ParameterError("imitation.edge_env_kwargs", value, "None unless edge_envs > 0")
+    for key, own in _EDGE_OWN.items():
+        if key in value:
+            raise ParameterError("imitation.edge_env_kwargs", key,
+                                 f"an env keyword other than {key} (its key: imitation.{own})")
+    from baselines.configs import env_keywords
+
+    try:  # the env's own checks, before any flight
+        EnvConfig(**env_keywords(value))
+    except (TypeError, ValueError) as err:
+        raise ParameterError("imitation.edge_env_kwargs", value,
+                             f"env keywords the env accepts ({str(err).splitlines()[0]})") \
+            from None
+    return tuple(sorted(value.items()))
 
 
 # the keys of ``imitation`` and their defaults (the dataclass's, stated once)
@@ -289,6 +327,13 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack,
                      episode_steps)
               for k, (rows, kwargs, episode_steps) in enumerate(spec.groups(env_kwargs))]
+    run_space = groups[0].venv.single_observation_space
+    for g in groups[1:]:  # edge_env_kwargs that change what the student is fed: refused
+        if g.venv.single_observation_space != run_space:
+            raise ParameterError("imitation.edge_env_kwargs", dict(spec.edge_env_kwargs or ()),
+                                 "env keywords that keep the run's observation "
+                                 f"({run_space.shape[0]} entries; these give "
+                                 f"{g.venv.single_observation_space.shape[0]})")
     bounds = np.cumsum([0, *(g.rows for g in groups)])
     seen = np.concatenate([g.seen for g in groups])
     generator = th.Generator().manual_seed(int(seed))

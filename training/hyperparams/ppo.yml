@@ -171,6 +171,11 @@ train.py:
         # episodes (the stress suite's length) across rounds of 10 s: the same labels
         imitation: {<<: *taught-edge, edge_episode_steps: 2000}
         n_timesteps: 0
+      mpc-imitation-long-edge-turbulence:  # mpc-imitation-long-edge, its edge rows flown in
+        # Dryden turbulence of σ_w 1.0 m/s (the stress suite's middle intensity)
+        imitation: {<<: *taught-edge, edge_env_kwargs: {turbulence: dryden,
+                                                        turbulence_intensity: 1.0}}
+        n_timesteps: 0
       mpc-imitation-long-memory:  # mpc-imitation-long, the full-state student told its last
         # 8 observations (80 ms) as the sensor students are (memory alone)
         frame_stack: 8
