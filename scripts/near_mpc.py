@@ -32,7 +32,9 @@ with re-seeded rows, flown or read back by ``--rows-from``, the file also sets e
 against the median of the MPC's seeds (``reseeded``). ``--mpc-samples 256`` flies the MPC
 with that many candidates a step instead (seed 0), an experiment of its own
 (``mpc-samples256``): how much better a teacher that plans twice as wide is, beside the
-yardstick's own spread over its seeds.
+yardstick's own spread over its seeds. With experiments, the file also counts each seed's
+scenarios within 2× per quartile of the yardstick's RMS θ (``by_amplitude``): where the bar
+is missed.
 Each flown row of a semi-active policy also records, per scenario, how long the device's
 self-powered store was empty (the share of the steps flown, and the longest spell): when it
 is, the device cannot stiffen until it harvests again.
@@ -281,6 +283,25 @@ def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
             "yardstick_failures": mpc["failures"], "n": len(scenarios), "planners": planners}
 
 
+def amplitude_summary(rows: list[dict]) -> dict | None:
+    """Where the 2× bar is missed: the scenarios in quartiles of the yardstick's own RMS θ
+    (its quiet flights, where a ratio of two small numbers is most easily above 2, first),
+    and per seed of each experiment (re-seeded and wider MPCs included) the scenarios within
+    2× of the yardstick in each. None without experiments."""
+    groups = _experiments(rows)
+    if not groups:
+        return None
+    mpc = np.asarray(next(r for r in rows if r["label"] == "mpc")["rms_theta"])
+    edges = np.quantile(mpc, [0.25, 0.5, 0.75])
+    quartile = np.searchsorted(edges, mpc, side="left")  # 0 … 3, each closed above
+    masks = [quartile == q for q in range(4)]
+    return {"edges": edges.tolist(), "scenarios": [int(m.sum()) for m in masks],
+            "experiments": [{"experiment": name, "seeds": [r["seed"] for r in seeds],
+                             "within": [[int(np.sum(np.asarray(r["ratio"])[m] <= WITHIN))
+                                         for m in masks] for r in seeds]}
+                            for name, seeds in groups.items()]}
+
+
 def summary(label: str, knows: str, m: dict, mpc: dict) -> dict:
     """One flown policy (one seed, one law) against the MPC, scenario by scenario."""
     ratio = np.asarray(m["rms_theta"]) / np.maximum(np.asarray(mpc["rms_theta"]), 1e-12)
@@ -482,6 +503,9 @@ def main() -> int:
         doc["by_speed"] = along
     if wider is not None:
         doc["wider"] = wider
+    quiet = amplitude_summary(rows)
+    if quiet is not None:
+        doc["by_amplitude"] = quiet
     for row in rows:
         print(f"{row['label']:>48s}: within {WITHIN:g}x of MPC on {row['within']}/{row['n']}, "
               f"median ratio {row['median_ratio']:.2f}, worst {row['worst_ratio']:.2f} "

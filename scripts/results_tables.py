@@ -60,6 +60,13 @@ where the experiments of a near-MPC file are set against its reference along the
     ...
     <!-- /results -->
 
+where each seed's scenarios within 2× of the MPC are counted per quartile of the MPC's
+own RMS θ (``by_amplitude``: where the bar is missed)::
+
+    <!-- results-amplitude NAME SUITE -->
+    ...
+    <!-- /results -->
+
 where the wings lost are set beside the MPC's (``scripts/near_mpc.py``, whose rows record
 each scenario's control steps flown): each policy's failures, those on scenarios the MPC
 holds, when in the episode the wing was lost, and (rows flown since it is recorded) how
@@ -137,7 +144,7 @@ RESULTS = ROOT / "results"
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limits)?"
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
-                   r"(?P<wider>-wider)?(?P<speeds>-speeds)?"
+                   r"(?P<wider>-wider)?(?P<speeds>-speeds)?(?P<amplitude>-amplitude)?"
                    r"(?P<lost>-lost)?(?P<conditions>-conditions)?"
                    r"(?P<targets>-targets)? "
                    r"(?P<name>[\w.,-]+) "
@@ -448,6 +455,29 @@ def speeds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     return _near_mpc_source(lines, name, result)
 
 
+def amplitude_table(name: str, suite: str, folder: Path = RESULTS) -> str:
+    """A near-MPC file's scenarios within 2× of the yardstick per quartile of its own RMS θ
+    (``by_amplitude``): each experiment's seeds, the re-seeded and wider MPCs among them."""
+    result = _near_mpc_result(name, suite, folder)
+    quiet = result.get("by_amplitude")
+    if not quiet:
+        raise ParameterError("name", name, "a near_mpc.py results file with experiments "
+                             "(by_amplitude)")
+    bounds = [0.0, *quiet["edges"], None]
+    heads = [f"MPC's RMS θ {lo:.2g}–{hi:.2g} rad ({n})" if hi is not None else
+             f"above {lo:.2g} rad ({n})"
+             for lo, hi, n in zip(bounds[:-1], bounds[1:], quiet["scenarios"], strict=True)]
+    lines = [f"_Scenarios within {result['within']:g}× of the MPC, per seed, in each quartile "
+             "of the MPC's own RMS θ (their number in brackets)._", "",
+             "| experiment | " + " | ".join(heads) + " |",
+             "| --- | " + " | ".join("---" for _ in heads) + " |"]
+    for e in quiet["experiments"]:
+        per = zip(*e["within"], strict=True)  # quartile by quartile, the seeds' counts
+        lines.append(f"| {e['experiment']} | " + " | ".join(
+            " / ".join(str(c) for c in counts) for counts in per) + " |")
+    return _near_mpc_source(lines, name, result)
+
+
 def lost_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     """A near-MPC file whose rows record the steps flown: each policy's lost wings, those on
     scenarios the MPC holds, and when they were lost (seconds into the episode)."""
@@ -559,6 +589,8 @@ def render(match: re.Match, folder: Path = RESULTS) -> str:
         return wider_table(match["name"], match["suite"], folder)
     if match["speeds"]:
         return speeds_table(match["name"], match["suite"], folder)
+    if match["amplitude"]:
+        return amplitude_table(match["name"], match["suite"], folder)
     if match["rounds"]:
         return rounds_table(match["name"], match["suite"], folder)
     if match["envelope"]:

@@ -628,6 +628,52 @@ def test_experiments_are_set_against_the_reference_along_the_speeds(monkeypatch,
         tables.speeds_table("s", "test", tmp_path)
 
 
+def test_the_scenarios_within_2x_are_counted_per_quartile_of_the_mpcs_own_pitch(
+        monkeypatch, tmp_path):
+    """by_amplitude: quartiles of the yardstick's RMS θ (edges closed above), per seed of
+    each experiment the scenarios within 2× in each; the table shows them, and a file
+    without experiments has none."""
+    near = _scripts_module("near_mpc", monkeypatch)
+    tables = _script()
+    mpc = {"rms_theta": [4.0, 1.0, 3.0, 2.0, 8.0, 6.0, 5.0, 7.0], "return": [-1.0] * 8,
+           "failed": [False] * 8}
+
+    def row(name, seed, factor):
+        theta = [t * f for t, f in zip(mpc["rms_theta"], factor, strict=True)]
+        return {**near.summary(f"{name} seed {seed}", "k", {**mpc, "rms_theta": theta}, mpc),
+                "experiment": name, "seed": seed}
+
+    quiet_miss = [3.0 if t <= 2.0 else 1.0 for t in mpc["rms_theta"]]  # misses the two lowest
+    rows = [near.summary("mpc", "k", mpc, mpc), near.summary("passive", "k", mpc, mpc),
+            row("student", 0, quiet_miss), row("student", 1, [1.0] * 8),
+            row("mpc-reseeded", 1, [2.0] * 4 + [2.5] * 4)]
+    quiet = near.amplitude_summary(rows)
+    assert quiet["edges"] == [2.75, 4.5, 6.25] and quiet["scenarios"] == [2, 2, 2, 2]
+    assert [e["experiment"] for e in quiet["experiments"]] == ["student", "mpc-reseeded"]
+    assert quiet["experiments"][0]["within"] == [[0, 2, 2, 2], [2, 2, 2, 2]]
+    # a ratio of exactly 2 is within (the MPC's 4, 1, 3, 2: the lower half), 2.5 is not
+    assert quiet["experiments"][1]["within"] == [[2, 2, 0, 0]]
+    assert near.amplitude_summary(rows[:2]) is None
+    five = {**mpc, "rms_theta": [1.0, 2.0, 3.0, 4.0, 5.0], "return": [-1.0] * 5,
+            "failed": [False] * 5}  # quartile edges 2, 3, 4 on scenarios: each closed above
+    on_edges = near.amplitude_summary([near.summary("mpc", "k", five, five), {
+        **near.summary("s seed 0", "k", five, five), "experiment": "s", "seed": 0}])
+    assert on_edges["scenarios"] == [2, 1, 1, 1]
+    doc = {"name": "q", "command": "python scripts/near_mpc.py", "suite": "test",
+           "within": 2.0, "scenarios": list("abcdefgh"), "mpc_seconds": 1.0, "rows": rows,
+           "by_amplitude": quiet, "metadata": {"commit": "abc", "cpu_count": 2}}
+    (tmp_path / "q.json").write_text(json.dumps(doc))
+    table = tables.amplitude_table("q", "test", tmp_path)
+    assert ("| experiment | MPC's RMS θ 0–2.8 rad (2) | MPC's RMS θ 2.8–4.5 rad (2) | "
+            "MPC's RMS θ 4.5–6.2 rad (2) | above 6.2 rad (2) |") in table
+    assert "| student | 0 / 2 | 2 / 2 | 2 / 2 | 2 / 2 |" in table
+    assert "| mpc-reseeded | 2 | 2 | 0 | 0 |" in table
+    del doc["by_amplitude"]
+    (tmp_path / "q.json").write_text(json.dumps(doc))
+    with pytest.raises(tables.ParameterError, match="by_amplitude"):
+        tables.amplitude_table("q", "test", tmp_path)
+
+
 def test_a_superseded_knows_text_is_shown_as_its_current_one(monkeypatch):
     """A results file that stored the MPC's older description (it did not say the MPC acts
     on the gust's velocity now) is rendered with the current one; other texts as stored."""
