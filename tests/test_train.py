@@ -310,6 +310,23 @@ def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
     assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"
 
 
+@pytest.mark.parametrize("algo", ["sac", "tqc"])
+def test_the_off_policy_utd1_variant_is_the_entry_but_for_its_gradient_steps(algo):
+    """--variant utd1: one gradient step per env step of the 16 envs, every other setting
+    the semi-active entry's (one ingredient: the update ratio)."""
+    from dataclasses import replace
+
+    from training.config import build_config
+
+    entry, utd1 = (build_config(algo=algo, env="semi-active", seed=0, device="cpu",
+                                timesteps=None, n_envs=None, quick=False, variant=v)
+                   for v in (None, "utd1"))
+    assert entry.algo_kwargs["gradient_steps"] == 1 and entry.n_envs == 16
+    assert utd1.algo_kwargs["gradient_steps"] == utd1.n_envs == 16
+    assert replace(utd1, variant=None, algo_kwargs={**utd1.algo_kwargs, "gradient_steps": 1}) \
+        == entry
+
+
 def test_an_experiment_grows_by_more_seeds_and_never_drops_one(tmp_path, monkeypatch, capsys):
     """--resume EXPERIMENT --seeds 0:3 adds seed 2 (its folder and config.json, the
     experiment's configuration) and trains what is unfinished; a list without a seed the

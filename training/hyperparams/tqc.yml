@@ -81,3 +81,6 @@ train.py:
       batch_size: 64
       eval_freq: 1000
       checkpoint_freq: 1000
+    variants:
+      utd1:            # one gradient step per env step (16 a step of the 16 envs), as
+        gradient_steps: 16   # sac.yml's utd1, instead of one per step of all 16
