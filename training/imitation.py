@@ -327,13 +327,13 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack,
                      episode_steps)
               for k, (rows, kwargs, episode_steps) in enumerate(spec.groups(env_kwargs))]
-    run_space = groups[0].venv.single_observation_space
-    for g in groups[1:]:  # edge_env_kwargs that change what the student is fed: refused
-        if g.venv.single_observation_space != run_space:
-            raise ParameterError("imitation.edge_env_kwargs", dict(spec.edge_env_kwargs or ()),
-                                 "env keywords that keep the run's observation "
-                                 f"({run_space.shape[0]} entries; these give "
-                                 f"{g.venv.single_observation_space.shape[0]})")
+    fed = [g.venv.single_observation_space.shape for g in groups]
+    if any(shape != fed[0] for shape in fed):  # edge_env_kwargs that change what is fed
+        for g in groups:
+            g.venv.close()
+        raise ParameterError("imitation.edge_env_kwargs", dict(spec.edge_env_kwargs or ()),
+                             f"env keywords that keep the run's observation ({fed[0][0]} "
+                             f"entries; these give {fed[-1][0]})")
     bounds = np.cumsum([0, *(g.rows for g in groups)])
     seen = np.concatenate([g.seen for g in groups])
     generator = th.Generator().manual_seed(int(seed))
