@@ -21,6 +21,10 @@ Every plan also holds the shifted last plan itself and the nine held commands of
 optimiser and settings are the default is measured in ``benchmarks/bench_mpc.py`` (docs:
 docs/baselines.md, "Model-predictive control").
 
+Its objective is the task's return by default (the yardstick). ``objective`` weighs the
+reward's terms differently for the planner alone (say ``{"pitch_weight": 10}``): the env it
+flies, and so every score it is judged by, keeps the task's reward.
+
 It is a *model-based* policy: the evaluation protocol and the closed-loop diagram call
 ``act(obs, batch)`` with the task's :class:`~nes_env.tasks.batch.TaskBatch` (see
 :func:`nes_env.envs.policy.act`); it is not a function of the observation alone.
@@ -32,15 +36,21 @@ import numpy as np
 
 from nes_env.envs import SEMI_ACTIVE_ID, semi_active_kwargs
 from nes_env.params import ParameterError, check_count, check_value
-from nes_env.tasks.config import EnvConfig
+from nes_env.tasks.config import CONST, EnvConfig
 from nes_env.tasks.planning import sequence_returns
 from nes_env.tasks.step import INFO, WORKSPACE
 
 from .configs import named_config
 
-__all__ = ["METHODS", "MPCController", "held_grid", "mpc_placement"]
+__all__ = ["METHODS", "OBJECTIVE_KEYS", "MPCController", "held_grid", "mpc_placement"]
 
 METHODS = ("mppi", "cem")
+# the reward keywords the planner's objective may weigh in place of the task's
+OBJECTIVE_KEYS = ("pitch_weight", "plunge_weight", "change_weight", "work_weight",
+                  "failure_cost")
+# the packed constants they set (the failure's step cost follows the weights unless given)
+_WEIGHTS = ("pitch_weight", "plunge_weight", "change_weight", "work_weight",
+            "failure_step_cost")
 _COMMAND = WORKSPACE.slice("command")
 _GUST = INFO.slice("gust_velocity").start
 
@@ -69,7 +79,8 @@ class MPCController:
     MPPI's λ as a fraction of the objectives' spread; ``elite``: CEM's kept fraction;
     ``seed``: the sampling generator's seed (the same seed, the same plans);
     ``env_kwargs``/``env_id``: the task it acts in (default: the best passive placement in
-    ``AirfoilNES-v1``)."""
+    ``AirfoilNES-v1``); ``objective``: reward keywords of :data:`OBJECTIVE_KEYS` the plans
+    are scored by in place of the task's (None: the task's return)."""
 
     uses_model = True
     stateful = True  # its plans: reset() before a batch of episodes
@@ -77,12 +88,18 @@ class MPCController:
     def __init__(self, *, horizon: float = 0.3, samples: int = 128, method: str = "mppi",
                  iterations: int = 1, noise: float = 0.5, temperature: float = 0.1,
                  elite: float = 0.125, seed: int = 0, env_kwargs: dict | None = None,
-                 env_id: str = SEMI_ACTIVE_ID, name: str = "mpc"):
+                 env_id: str = SEMI_ACTIVE_ID, name: str = "mpc",
+                 objective: dict | None = None):
         if method not in METHODS:
             raise ParameterError("method", method, "one of " + ", ".join(METHODS))
         self.env_id = env_id
         self.env_kwargs = dict(mpc_placement() if env_kwargs is None else env_kwargs)
         self.config = EnvConfig.from_kwargs(**semi_active_kwargs(env_id, **self.env_kwargs))
+        # what the planner scores by: the task's reward with the objective's weights
+        self.objective, self.planning = _objective(objective, env_id, self.env_kwargs,
+                                                   self.config)
+        self._weights = (np.array([getattr(CONST.at, k) for k in _WEIGHTS]),
+                         np.array([getattr(self.planning, k) for k in _WEIGHTS], dtype=float))
         self.k = len(self.config.tunable)
         if self.k == 0:
             raise ParameterError("env_kwargs", self.env_kwargs, "a task with a tunable setting")
@@ -125,12 +142,15 @@ class MPCController:
         return plan
 
     def _objectives(self, batch, candidates: np.ndarray, gust) -> np.ndarray:
-        returns, ended = sequence_returns(batch.WS, batch.steps, batch.const, candidates,
-                                          gust)
+        const = batch.const
+        if self.objective:  # the task's constants, the reward weighed as the objective says
+            const = const.copy()
+            const[self._weights[0]] = self._weights[1]
+        returns, ended = sequence_returns(batch.WS, batch.steps, const, candidates, gust)
         # a failure costs at least a full horizon at the failure cost, whatever the step
         # count (the task's terminal cost ends at its horizon; a closed-loop sweep goes on)
         failed = ended < self.horizon_steps
-        return returns - failed * self.config.failure_step_cost * self.horizon_steps
+        return returns - failed * self.planning.failure_step_cost * self.horizon_steps
 
     def act(self, obs, batch) -> np.ndarray:
         """The first command of each row's plan, (n, k) in [-1, 1], from the batch's rows
@@ -170,3 +190,24 @@ class MPCController:
         J_mean = self._objectives(batch, mean[:, None], gust)[:, 0]
         keep_mean = J_mean >= best_J
         return np.where(keep_mean[:, None, None], mean, flown_best)
+
+
+def _objective(objective, env_id: str, env_kwargs: dict,
+               config: EnvConfig) -> tuple[dict, EnvConfig]:
+    """``objective`` checked (a mapping of :data:`OBJECTIVE_KEYS` to values the task accepts
+    for them; one line otherwise) and the task's ``config`` with it: ({}, config) for None."""
+    if objective is None:
+        return {}, config
+    if not isinstance(objective, dict) or not objective:
+        raise ParameterError("objective", objective, "a non-empty mapping of "
+                             + ", ".join(OBJECTIVE_KEYS) + ", or None")
+    for key in objective:
+        if key not in OBJECTIVE_KEYS:
+            raise ParameterError("objective", key, "one of " + ", ".join(OBJECTIVE_KEYS))
+    try:  # the task's own ranges
+        planning = EnvConfig.from_kwargs(**semi_active_kwargs(env_id, **{**env_kwargs,
+                                                                       **objective}))
+    except (TypeError, ValueError) as err:
+        raise ParameterError("objective", objective, "reward weights the task accepts ("
+                             + str(err).splitlines()[0] + ")") from None
+    return dict(objective), planning

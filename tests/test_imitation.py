@@ -400,6 +400,17 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
                     for v in ("mpc-imitation-long", "mpc-imitation-long-memory"))
     assert memory.frame_stack == 8 and "observation" not in memory.env_kwargs
     assert replace(memory, variant=long.variant, frame_stack=long.frame_stack) == long
+    # the teacher's objective: mpc-imitation-long but for the pitch term's weight in its plans
+    long, pitch = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                timesteps=None, n_envs=None, quick=False, variant=v)
+                   for v in ("mpc-imitation-long", "mpc-imitation-long-pitch30"))
+    assert pitch.imitation == {**long.imitation,
+                               "teacher_kwargs": {"objective": {"pitch_weight": 30.0}}}
+    assert replace(pitch, variant=long.variant, imitation=long.imitation) == long
+    quick = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
+                         n_envs=None, quick=True, variant="mpc-imitation-long-pitch30")
+    assert quick.imitation["teacher_kwargs"] == {  # a smoke run's small teacher, the same aim
+        "objective": {"pitch_weight": 30.0}, "samples": 16, "horizon": 0.1}
     # the network-size ablation: mpc-imitation-long but for the actor's width
     long, wide = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
                                timesteps=None, n_envs=None, quick=False, variant=v)

@@ -74,10 +74,30 @@ def test_a_prediction_refuses_actions_outside_the_box(bad):
 
 @pytest.mark.parametrize(("key", "value"), [("horizon", 0.0), ("samples", 3), ("samples", 2.5),
                                             ("method", "ilqr"), ("noise", -1.0),
-                                            ("iterations", 0), ("seed", -1)])
+                                            ("iterations", 0), ("seed", -1),
+                                            ("objective", {"speed": 18.0}),
+                                            ("objective", {"pitch_weight": -1.0}),
+                                            ("objective", {}), ("objective", [1.0])])
 def test_bad_mpc_settings_name_the_parameter(key, value):
     with pytest.raises(ParameterError, match=key):
         MPCController(**{key: value})
+
+
+def test_an_objective_weighs_the_plans_and_leaves_the_task_reward():
+    """objective={"pitch_weight": 10} plans as the MPC of a task with that weight does, the
+    same commands bit for bit, while the env it is flown in keeps the task's reward."""
+    sc = _scenario("test-11", 0.3)
+    settings = {"samples": 16, "horizon": 0.1}
+    weighted = MPCController(**settings, objective={"pitch_weight": 10.0})
+    kwargs = {**mpc_placement(), "pitch_weight": 10.0}
+    task = MPCController(**settings, env_kwargs=kwargs)
+    assert weighted.planning.failure_step_cost == task.config.failure_step_cost == 11.0
+    flown = policy_rollouts(weighted, [sc], weighted.env_kwargs)[0]
+    as_task = policy_rollouts(task, [sc], kwargs)[0]
+    np.testing.assert_array_equal(flown.actions, as_task.actions)
+    np.testing.assert_allclose(10.0 * flown.info("reward_pitch"), as_task.info("reward_pitch"))
+    plain = policy_rollouts(MPCController(**settings), [sc], weighted.env_kwargs)[0]
+    assert not np.array_equal(plain.actions, flown.actions)  # it changed the plans
 
 
 def test_the_mpc_plans_a_damping_only_device():

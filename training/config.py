@@ -198,8 +198,12 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
                                  "imitation")
         from .imitation import QUICK_CAPS, QUICK_IMITATION, Imitation
 
-        if quick:  # a smoke run: a few pairs, a small teacher, a short warm-up
-            imitation = {**imitation, **QUICK_IMITATION,
+        if quick:  # a smoke run: a few pairs, a small teacher (its objective kept), a short
+            # warm-up
+            teacher = imitation.get("teacher_kwargs") or {}
+            if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
+                teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
+            imitation = {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher,
                          **{k: min(int(imitation.get(k, 0)), cap)
                             for k, cap in QUICK_CAPS.items()}}
         imitation = Imitation.from_dict(imitation).as_dict()

@@ -181,6 +181,10 @@ train.py:
         frame_stack: 8
         imitation: *taught-long
         n_timesteps: 0
+      mpc-imitation-long-pitch30:  # mpc-imitation-long, its teacher scoring its plans with
+        # the pitch term weighted 30x (the planner's objective alone: the task's reward stays)
+        imitation: {<<: *taught-long, teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
