@@ -32,9 +32,13 @@ with re-seeded rows, flown or read back by ``--rows-from``, the file also sets e
 against the median of the MPC's seeds (``reseeded``). ``--mpc-samples 256`` flies the MPC
 with that many candidates a step instead (seed 0), an experiment of its own
 (``mpc-samples256``): how much better a teacher that plans twice as wide is, beside the
-yardstick's own spread over its seeds. With experiments, the file also counts each seed's
-scenarios within 2× per quartile of the yardstick's RMS θ (``by_amplitude``): where the bar
-is missed.
+yardstick's own spread over its seeds. ``--mpc-objective pitch_weight=30`` flies the MPC
+scoring its plans by the reward with those weights (``MPCController(objective=...)``; the
+env keeps the task's reward), an experiment of its own (``mpc-pitch30``): a planner aimed
+at the residual pitch rather than the task's return. Wider and re-aimed planners are
+each set against the yardstick and every flown seed against them (``wider``). With
+experiments, the file also counts each seed's scenarios within 2× per quartile of the
+yardstick's RMS θ (``by_amplitude``): where the bar is missed.
 Each flown row of a semi-active policy also records, per scenario, how long the device's
 self-powered store was empty (the share of the steps flown, and the longest spell): when it
 is, the device cannot stiffen until it harvests again.
@@ -63,7 +67,7 @@ from results_file import begin_results, end_results
 from scipy.stats import trim_mean
 
 from baselines import resolve_policy
-from baselines.mpc import MPCController, held_grid
+from baselines.mpc import OBJECTIVE_KEYS, MPCController, held_grid
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
@@ -81,6 +85,7 @@ SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario 
 KEPT = ("steps", "store_empty", "empty_spell")  # what else a row records per scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 WIDER = "mpc-samples"  # mpc-samples<N>: the MPC planning with N candidates (--mpc-samples)
+AIMED = "mpc-"  # mpc-pitch30: the MPC scoring its plans with pitch_weight 30 (--mpc-objective)
 # the yardstick's candidates a step: MPCController's default
 YARDSTICK_SAMPLES = inspect.signature(MPCController).parameters["samples"].default
 
@@ -256,13 +261,15 @@ def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
 
 
 def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
-    """How much lower a wider planner (``--mpc-samples``) holds pitch than the yardstick,
-    and every flown seed against it: per candidate count, its IQM RMS θ and failures beside
-    the yardstick's, the scenarios where the yardstick is more than 2× above it, and per
-    seed of each experiment the scenarios within 2× of it (beside those within 2× of the
-    yardstick). None without such rows."""
+    """How much lower a wider planner (``--mpc-samples``) or an aimed one
+    (``--mpc-objective``) holds pitch than the yardstick, and every flown seed against it:
+    per planner, its candidates a step and objective (None: the task's return), its IQM RMS
+    θ and failures beside the yardstick's, the scenarios where the yardstick is more than
+    2× above it, and per seed of each experiment the scenarios within 2× of it (beside
+    those within 2× of the yardstick). None without such rows."""
     mpc = next(r for r in rows if r["label"] == "mpc")
-    wider = [r for r in rows if str(r.get("experiment", "")).startswith(WIDER)]
+    wider = [r for r in rows if str(r.get("experiment", "")).startswith(WIDER)
+             or "objective" in r]
     if not wider:
         return None
     planners = []
@@ -273,7 +280,9 @@ def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
                                                      <= WITHIN))} for r in seeds]
                   for name, seeds in _experiments(rows).items() if name != w["experiment"]}
         planners.append({"experiment": w["experiment"],
-                         "samples": int(w["experiment"].removeprefix(WIDER)),
+                         "samples": (YARDSTICK_SAMPLES if "objective" in w else
+                                     int(w["experiment"].removeprefix(WIDER))),
+                         "objective": w.get("objective"),
                          "rms_theta_iqm": w["rms_theta_iqm"], "failures": w["failures"],
                          "yardstick_over_2": int(np.sum(np.asarray(mpc["rms_theta"]) / floor
                                                         > WITHIN)),
@@ -342,12 +351,38 @@ def parse_samples(text: str | None) -> list[int]:
     return counts
 
 
-def mpc_variants(seeds: list[int], samples: list[int]) -> list[tuple[str, int, MPCController]]:
+def parse_objective(text: str | None) -> dict | None:
+    """``--mpc-objective``: comma-separated KEY=VALUE reward weights (checked by the
+    controller, before any flight); None when not given."""
+    if text is None:
+        return None
+    valid = ("comma-separated KEY=VALUE reward weights of " + ", ".join(OBJECTIVE_KEYS)
+             + ", e.g. pitch_weight=30")
+    out = {}
+    try:
+        for part in text.split(","):
+            key, _, value = part.partition("=")
+            out[key.strip()] = float(value)
+        MPCController(objective=out)  # the controller's own checks (keys and ranges)
+    except ValueError:
+        raise ParameterError("mpc_objective", text, valid) from None
+    return out
+
+
+def objective_name(objective: dict) -> str:
+    """An aimed planner's experiment: mpc-pitch30 for {"pitch_weight": 30}."""
+    return AIMED + "-".join(f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items())
+
+
+def mpc_variants(seeds: list[int], samples: list[int], objective: dict | None = None
+                 ) -> list[tuple[str, int, MPCController]]:
     """(experiment, seed, controller) of every flight of the MPC other than the yardstick:
-    re-seeded (``--mpc-seeds``: one experiment) and wider (``--mpc-samples``: one each),
-    built before any flight."""
+    re-seeded (``--mpc-seeds``: one experiment), wider (``--mpc-samples``: one each) and
+    aimed (``--mpc-objective``: one), built before any flight."""
+    aimed = [] if objective is None else [(objective_name(objective), 0,
+                                           MPCController(objective=objective))]
     return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
-            *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples)]
+            *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples), *aimed]
 
 
 def parse_rounds(text: str | None) -> list[int] | None:
@@ -438,15 +473,20 @@ def main() -> int:
     p.add_argument("--mpc-samples", default=None,
                    help=f"comma-separated candidate counts (not {YARDSTICK_SAMPLES}): the MPC "
                         "flown with each (seed 0), each an experiment against the yardstick")
+    p.add_argument("--mpc-objective", default=None,
+                   help="comma-separated KEY=VALUE reward weights (e.g. pitch_weight=30): "
+                        "the MPC flown scoring its plans by them (seed 0), an experiment "
+                        "against the yardstick")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
     rounds = parse_rounds(args.rounds)
-    variants = mpc_variants(parse_seeds(args.mpc_seeds), parse_samples(args.mpc_samples))
+    variants = mpc_variants(parse_seeds(args.mpc_seeds), parse_samples(args.mpc_samples),
+                            parse_objective(args.mpc_objective))
     if not args.experiments and not variants:
         raise ParameterError("experiments", "none", "at least one experiment folder (or "
-                             "--mpc-seeds, --mpc-samples)")
+                             "--mpc-seeds, --mpc-samples, --mpc-objective)")
     flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
     flown |= {name for name, _, _ in variants}
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
@@ -488,8 +528,9 @@ def main() -> int:
                      **taught})
     for name, s, controller in variants:  # after the learned rows: the reference stays theirs
         ev = evaluate(controller, args.suite, keep_rollouts=True)
+        aim = {} if not controller.objective else {"objective": controller.objective}
         rows.append({**summary(f"{name} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
-                     "experiment": name, "seed": s})
+                     "experiment": name, "seed": s, **aim})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
            "scenarios": [sc.name for sc in scenarios], "mpc_seconds": round(t_mpc, 1),
            "control_dt": EnvConfig().control_dt,  # the suites' control step [s]

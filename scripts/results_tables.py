@@ -46,7 +46,8 @@ of the median of its seeds)::
     <!-- /results -->
 
 where the yardstick is set against wider planners (``scripts/near_mpc.py
---mpc-samples``: the MPC planning with more candidates a step), and every seed against
+--mpc-samples``: the MPC planning with more candidates a step) or aimed ones
+(``--mpc-objective``: its plans scored by a reweighted reward), and every seed against
 those too::
 
     <!-- results-wider NAME SUITE -->
@@ -404,20 +405,24 @@ def reseeded_table(name: str, suite: str, folder: Path = RESULTS) -> str:
 
 
 def wider_table(name: str, suite: str, folder: Path = RESULTS) -> str:
-    """A near-MPC file with wider planners (``near_mpc.py --mpc-samples``): how much lower
-    each holds pitch than the yardstick, and every experiment's seeds within 2× of each."""
+    """A near-MPC file with wider or aimed planners (``near_mpc.py --mpc-samples``,
+    ``--mpc-objective``): how much lower each holds pitch than the yardstick, and every
+    experiment's seeds within 2× of each."""
     result = _near_mpc_result(name, suite, folder)
     wider = result.get("wider")
     if not wider:
-        raise ParameterError("name", name, "a near_mpc.py --mpc-samples results file")
+        raise ParameterError("name", name, "a near_mpc.py --mpc-samples or --mpc-objective "
+                             "results file")
     k, n = f"{result['within']:g}", wider["n"]
     planners = wider["planners"]
-    lines = [f"| planner | candidates a step | IQM RMS θ [rad] | failures | scenarios where "
-             f"the yardstick is more than {k}× above it |", "| --- | --- | --- | --- | --- |",
-             f"| mpc (the yardstick) | {wider['yardstick_samples']} | "
+    lines = [f"| planner | candidates a step | plans scored by | IQM RMS θ [rad] | failures | "
+             f"scenarios where the yardstick is more than {k}× above it |",
+             "| --- | --- | --- | --- | --- | --- |",
+             f"| mpc (the yardstick) | {wider['yardstick_samples']} | the task's return | "
              f"{wider['yardstick_iqm']:.4f} | {wider['yardstick_failures']}/{n} | — |"]
-    lines += [f"| {p['experiment']} | {p['samples']} | {p['rms_theta_iqm']:.4f} | "
-              f"{p['failures']}/{n} | {p['yardstick_over_2']} of {n} |" for p in planners]
+    lines += [f"| {p['experiment']} | {p['samples']} | {_scored_by(p.get('objective'))} | "
+              f"{p['rms_theta_iqm']:.4f} | {p['failures']}/{n} | "
+              f"{p['yardstick_over_2']} of {n} |" for p in planners]
     wide = {p["experiment"] for p in planners}  # in the first table, not set against each other
     names = [e["experiment"] for e in planners[0]["experiments"] if e["experiment"] not in wide]
     lines += ["", f"| experiment | within {k}× of the yardstick, per seed | "
@@ -431,6 +436,13 @@ def wider_table(name: str, suite: str, folder: Path = RESULTS) -> str:
             ", ".join(str(r["within_wider"]) for r in seeds) + f" of {n}" for seeds in per)
             + " |")
     return _near_mpc_source(lines, name, result)
+
+
+def _scored_by(objective: dict | None) -> str:
+    """What an MPC's plans are scored by: the task's return, or its reward reweighted."""
+    if not objective:
+        return "the task's return"
+    return "the reward with " + ", ".join(f"{k} {v:g}" for k, v in objective.items())
 
 
 def speeds_table(name: str, suite: str, folder: Path = RESULTS) -> str:

@@ -152,6 +152,9 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--mpc-samples", "128"], "mpc_samples"),  # the yardstick itself
     ("near_mpc.py", ["--mpc-samples", "10"], "mpc_samples"),  # fewer than the held corners
     ("near_mpc.py", ["--mpc-samples", "256,x"], "mpc_samples"),
+    ("near_mpc.py", ["--mpc-objective", "pitch_weight"], "mpc_objective"),
+    ("near_mpc.py", ["--mpc-objective", "speed=18"], "mpc_objective"),
+    ("near_mpc.py", ["--mpc-objective", "pitch_weight=-1"], "mpc_objective"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "5",
                      "--mpc-samples", "5000"], "mpc_samples"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
@@ -533,6 +536,12 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     assert [(c.samples, c.seed) for _, _, c in flights] == [(128, 2), (128, 1), (256, 0),
                                                             (64, 0)]
     assert near.mpc_variants([], []) == []
+    ((name, seed, aimed),) = near.mpc_variants([], [], near.parse_objective("pitch_weight=30"))
+    assert (name, seed, aimed.objective, aimed.samples) == ("mpc-pitch30", 0,
+                                                            {"pitch_weight": 30.0}, 128)
+    assert near.objective_name({"pitch_weight": 30.0, "change_weight": 0.001}) == \
+        "mpc-pitch30-change0.001"
+    assert near.parse_objective(None) is None
     # a wider MPC is set against the median of the yardstick's seeds, as a learned row is
     mpc = {"rms_theta": [1.0, 1.0], "return": [-1.0, -1.0], "failed": [False, False]}
     rows = [near.summary("mpc", "k", mpc, mpc)] + [
@@ -572,8 +581,8 @@ def test_a_wider_planner_is_summarised_and_every_seed_set_against_it(monkeypatch
            "wider": wider, "metadata": {"commit": "abc", "cpu_count": 2}}
     (tmp_path / "w.json").write_text(json.dumps(doc))
     table = tables.wider_table("w", "test", tmp_path)
-    assert "| mpc (the yardstick) | 128 | 0.0023 | 0/3 | — |" in table
-    assert "| mpc-samples256 | 256 | 0.0018 | 0/3 | 1 of 3 |" in table
+    assert "| mpc (the yardstick) | 128 | the task's return | 0.0023 | 0/3 | — |" in table
+    assert "| mpc-samples256 | 256 | the task's return | 0.0018 | 0/3 | 1 of 3 |" in table
     assert "| student | 2, 2 of 3 | 1, 1 of 3 |" in table
     two = {**doc, "rows": [*rows, row("mpc-samples512", 0, [0.002, 0.004, 0.001])]}
     two["wider"] = near.wider_summary(two["rows"], ["a", "b", "c"])
@@ -581,6 +590,18 @@ def test_a_wider_planner_is_summarised_and_every_seed_set_against_it(monkeypatch
     table = tables.wider_table("w", "test", tmp_path)
     assert "| student | 2, 2 of 3 | 1, 1 of 3 | 2, 2 of 3 |" in table
     assert "| mpc-samples512 | 512 | " in table and "| mpc-samples512 | 2" not in table
+    # an aimed planner (--mpc-objective): the yardstick's candidates, its objective named
+    aimed = {**row("mpc-pitch30", 0, [0.0005, 0.001, 0.0004]), "objective": {"pitch_weight": 30.0}}
+    three = {**doc, "rows": [*rows, aimed]}
+    three["wider"] = near.wider_summary(three["rows"], ["a", "b", "c"])
+    planner = three["wider"]["planners"][-1]
+    assert (planner["samples"], planner["objective"], planner["yardstick_over_2"]) == (
+        128, {"pitch_weight": 30.0}, 3)
+    (tmp_path / "w.json").write_text(json.dumps(three))
+    table = tables.wider_table("w", "test", tmp_path)
+    assert ("| mpc-pitch30 | 128 | the reward with pitch_weight 30 | 0.0006 | 0/3 | 3 of 3 |"
+            in table)
+    assert "| student | 2, 2 of 3 | 1, 1 of 3 | 0, 0 of 3 |" in table
     del doc["wider"]
     (tmp_path / "w.json").write_text(json.dumps(doc))
     with pytest.raises(tables.ParameterError, match="--mpc-samples"):
