@@ -34,11 +34,11 @@ with that many candidates a step instead (seed 0), an experiment of its own
 (``mpc-samples256``): how much better a teacher that plans twice as wide is, beside the
 yardstick's own spread over its seeds. ``--mpc-objective pitch_weight=30`` flies the MPC
 scoring its plans by the reward with those weights (``MPCController(objective=...)``; the
-env keeps the task's reward), an experiment of its own (``mpc-pitch30``): a planner aimed
-at the residual pitch rather than the task's return. Wider and re-aimed planners are
-each set against the yardstick and every flown seed against them (``wider``). With
-experiments, the file also counts each seed's scenarios within 2× per quartile of the
-yardstick's RMS θ (``by_amplitude``): where the bar is missed.
+env keeps the task's reward), an experiment of its own (``mpc-pitch30``; given again, one
+more each): a planner aimed at the residual pitch rather than the task's return. Wider
+and aimed planners are each set against the yardstick and every flown seed against them
+(``wider``). With experiments, the file also counts each seed's scenarios within 2× per
+quartile of the yardstick's RMS θ (``by_amplitude``): where the bar is missed.
 Each flown row of a semi-active policy also records, per scenario, how long the device's
 self-powered store was empty (the share of the steps flown, and the longest spell): when it
 is, the device cannot stiffen until it harvests again.
@@ -374,15 +374,23 @@ def objective_name(objective: dict) -> str:
     return AIMED + "-".join(f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items())
 
 
-def mpc_variants(seeds: list[int], samples: list[int], objective: dict | None = None
+def parse_objectives(texts: list[str] | None) -> list[dict]:
+    """Every ``--mpc-objective`` (:func:`parse_objective`), their experiments distinct."""
+    objectives = [parse_objective(t) for t in texts or []]
+    names = [objective_name(o) for o in objectives]
+    if len(set(names)) != len(names):
+        raise ParameterError("mpc_objective", ", ".join(texts), "distinct objectives")
+    return objectives
+
+
+def mpc_variants(seeds: list[int], samples: list[int], objectives: list[dict] = ()
                  ) -> list[tuple[str, int, MPCController]]:
     """(experiment, seed, controller) of every flight of the MPC other than the yardstick:
-    re-seeded (``--mpc-seeds``: one experiment), wider (``--mpc-samples``: one each) and
-    aimed (``--mpc-objective``: one), built before any flight."""
-    aimed = [] if objective is None else [(objective_name(objective), 0,
-                                           MPCController(objective=objective))]
+    re-seeded (``--mpc-seeds``: one experiment), wider (``--mpc-samples``) and aimed
+    (``--mpc-objective``: one each), built before any flight."""
     return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
-            *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples), *aimed]
+            *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples),
+            *((objective_name(o), 0, MPCController(objective=o)) for o in objectives)]
 
 
 def parse_rounds(text: str | None) -> list[int] | None:
@@ -473,17 +481,17 @@ def main() -> int:
     p.add_argument("--mpc-samples", default=None,
                    help=f"comma-separated candidate counts (not {YARDSTICK_SAMPLES}): the MPC "
                         "flown with each (seed 0), each an experiment against the yardstick")
-    p.add_argument("--mpc-objective", default=None,
+    p.add_argument("--mpc-objective", action="append", default=None,
                    help="comma-separated KEY=VALUE reward weights (e.g. pitch_weight=30): "
                         "the MPC flown scoring its plans by them (seed 0), an experiment "
-                        "against the yardstick")
+                        "against the yardstick; again for another")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args()
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
     scenarios, version = load_suite(args.suite)  # bad input: one line, before any flight
     rounds = parse_rounds(args.rounds)
     variants = mpc_variants(parse_seeds(args.mpc_seeds), parse_samples(args.mpc_samples),
-                            parse_objective(args.mpc_objective))
+                            parse_objectives(args.mpc_objective))
     if not args.experiments and not variants:
         raise ParameterError("experiments", "none", "at least one experiment folder (or "
                              "--mpc-seeds, --mpc-samples, --mpc-objective)")

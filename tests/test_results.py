@@ -155,6 +155,8 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("near_mpc.py", ["--mpc-objective", "pitch_weight"], "mpc_objective"),
     ("near_mpc.py", ["--mpc-objective", "speed=18"], "mpc_objective"),
     ("near_mpc.py", ["--mpc-objective", "pitch_weight=-1"], "mpc_objective"),
+    ("near_mpc.py", ["--mpc-objective", "pitch_weight=3", "--mpc-objective", "pitch_weight=3.0"],
+     "mpc_objective"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "5",
                      "--mpc-samples", "5000"], "mpc_samples"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
@@ -536,12 +538,14 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     assert [(c.samples, c.seed) for _, _, c in flights] == [(128, 2), (128, 1), (256, 0),
                                                             (64, 0)]
     assert near.mpc_variants([], []) == []
-    ((name, seed, aimed),) = near.mpc_variants([], [], near.parse_objective("pitch_weight=30"))
+    ((name, seed, aimed),) = near.mpc_variants([], [], near.parse_objectives(["pitch_weight=30"]))
     assert (name, seed, aimed.objective, aimed.samples) == ("mpc-pitch30", 0,
                                                             {"pitch_weight": 30.0}, 128)
     assert near.objective_name({"pitch_weight": 30.0, "change_weight": 0.001}) == \
         "mpc-pitch30-change0.001"
-    assert near.parse_objective(None) is None
+    assert near.parse_objective(None) is None and near.parse_objectives(None) == []
+    assert [n for n, _, _ in near.mpc_variants([], [], near.parse_objectives(
+        ["pitch_weight=10", "pitch_weight=30"]))] == ["mpc-pitch10", "mpc-pitch30"]
     # a wider MPC is set against the median of the yardstick's seeds, as a learned row is
     mpc = {"rms_theta": [1.0, 1.0], "return": [-1.0, -1.0], "failed": [False, False]}
     rows = [near.summary("mpc", "k", mpc, mpc)] + [
