@@ -233,7 +233,7 @@ def test_the_command_line_trains_each_entrys_default_variant(tmp_path):
             assert options["default_variant"] in variants, (algo, env)
             defaults[algo, env] = options["default_variant"]
         assert command_line_variant(None, algo, env) == options.get("default_variant")
-    assert defaults == {("ppo", "semi-active"): "mpc-imitation-long"}
+    assert defaults == {("ppo", "semi-active"): "mpc-imitation-long-pitch30"}
     assert command_line_variant(None, None, "semi-active") == "mpc-imitation-long"
     assert command_line_variant(None, None, "design") is None
 

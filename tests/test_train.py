@@ -44,7 +44,7 @@ def test_quick_run_writes_every_output(quick_run):
                                                         "evaluations_stress.json"}
     results = json.loads((quick_run / "results.json").read_text())
     assert results["config"]["algo"] == "ppo" and results["config"]["quick"] is True
-    assert results["config"]["variant"] == "mpc-imitation-long"  # the default recipe
+    assert results["config"]["variant"] == "mpc-imitation-long-pitch30"  # the default recipe
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",
                                          "optimized-passive"}
     assert results["improvement_over_best_passive"]["n"] == 24
@@ -249,7 +249,7 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
 
     experiment = tmp_path / "seeds"
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
-                       n_envs=None, quick=True, variant="mpc-imitation-long")  # the CLI's default
+                       n_envs=None, quick=True, variant="mpc-imitation-long-pitch30")  # the default
     prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
     assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
         ["test"]
@@ -301,7 +301,7 @@ def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
                        n_envs=None, quick=False, variant=command_line_variant(
                            None, None, "semi-active"))  # what `python train.py` trains
     folder = _default_folder(cfg, "seed0", False)
-    assert folder == "runs/ppo-semi-active-mpc-imitation-long-seed0"
+    assert folder == "runs/ppo-semi-active-mpc-imitation-long-pitch30-seed0"
     assert f"`{folder}/`" in (ROOT / "README.md").read_text()
     assert _default_folder(cfg, "seeds0-4", False) == \
         "runs/ppo-semi-active-mpc-imitation-long-seeds0-4"

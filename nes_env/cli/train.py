@@ -54,9 +54,10 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
     p.add_argument("--variant", default=None,
                    help="a named variant of the entry (hyperparameter file, train.py "
                         "section), e.g. damping-only, ideal; default: the entry's "
-                        "default_variant (PPO on the semi-active env: mpc-imitation-long, "
-                        f"taught by the MPC); {NO_VARIANT}: the entry as it is (PPO from scratch, "
-                        "6M steps, as rl_zoo3 trains it)")
+                        "default_variant (PPO on the semi-active env: "
+                        "mpc-imitation-long-pitch30, taught by the MPC); "
+                        f"{NO_VARIANT}: the entry as it is (PPO from scratch, 6M steps, as "
+                        "rl_zoo3 trains it)")
     p.add_argument("--timesteps", type=integer(1, 10**11), default=None,
                    help="override n_timesteps (with --resume: the new total to train to)")
     p.add_argument("--n-envs", type=integer(1, MAX_N_ENVS), default=None,

@@ -55,9 +55,10 @@ nes_env/AirfoilNESDesign-v1: *design
 train.py:
   nes_env/AirfoilNES-v1:
     # what `python train.py` trains: the best recipe measured (docs/results.md) that fits
-    # the default run's 15 minutes on 2 cores (12.3 measured); the entry above as it is,
+    # the default run's 15 minutes on 2 cores (15.1 measured at ad7dfc2, on a day the previous
+    # default, 12.3 at 82267ab, took 16.5); the entry above as it is,
     # PPO from scratch (what the zoo trains): `--variant none`
-    default_variant: mpc-imitation-long
+    default_variant: mpc-imitation-long-pitch30
     eval_freq: 500000
     checkpoint_freq: 1000000
     quick:
