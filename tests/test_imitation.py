@@ -319,6 +319,9 @@ def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
     ({"learning_rate": -1.0}, "imitation.learning_rate"),
     ({"rounds": 50, "envs": 1024, "steps": 1000}, "imitation"),
     ({"teacher_kwargs": [1]}, "imitation.teacher_kwargs"),
+    *[({"teacher_kwargs": kwargs}, "imitation.teacher_kwargs")
+      for kwargs in ({"samples": 3}, {"bogus": 1}, {"seed": 1}, {"env_kwargs": {}},
+                     {"objective": {"speed": 18.0}}, {"objective": {"pitch_weight": -1.0}})],
     ({"inputs": "log"}, "imitation.inputs"),
     ({"edge_envs": 8}, "imitation.edge_speed_range"),
     ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),

@@ -144,9 +144,7 @@ class Imitation:
                                      "None unless edge_envs > 0")
             out["edge_episode_steps"] = check_count("imitation.edge_episode_steps",
                                                     out["edge_episode_steps"], 1, 100_000)
-        kwargs = d.get("teacher_kwargs") or {}
-        if not isinstance(kwargs, dict):
-            raise ParameterError("imitation.teacher_kwargs", kwargs, "a mapping")
+        kwargs = _teacher_kwargs(d.get("teacher_kwargs") or {})
         return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
 
     def as_dict(self) -> dict:
@@ -168,6 +166,29 @@ class Imitation:
             edge["horizon_steps"] = self.edge_episode_steps
         return [(self.envs - self.edge_envs, env_kwargs, None),
                 (self.edge_envs, edge, self.edge_episode_steps)]
+
+
+# the teacher's keywords the run sets itself (its task and its seed's)
+_TEACHER_OWN = ("env_id", "env_kwargs", "seed")
+
+
+def _teacher_kwargs(kwargs) -> dict:
+    """``teacher_kwargs`` checked by the MPC's own rules (a mapping of its keywords, but for
+    the task and the seed, which are the run's), at construction: one line otherwise."""
+    if not isinstance(kwargs, dict):
+        raise ParameterError("imitation.teacher_kwargs", kwargs, "a mapping")
+    for key in _TEACHER_OWN:
+        if key in kwargs:
+            raise ParameterError("imitation.teacher_kwargs", key, "a keyword of the MPC "
+                                 "other than " + ", ".join(_TEACHER_OWN) + " (the run's)")
+    from baselines.mpc import MPCController
+
+    try:
+        MPCController(**kwargs)
+    except (TypeError, ValueError) as err:
+        raise ParameterError("imitation.teacher_kwargs", kwargs, "keywords the MPC accepts ("
+                             + str(err).splitlines()[0] + ")") from None
+    return kwargs
 
 
 # env keywords the edge rows cannot be given in edge_env_kwargs: they have their own keys
