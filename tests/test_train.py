@@ -54,7 +54,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
-    assert "| rl-ppo-mpc-imitation-long |" in table and "best passive baseline" in table
+    assert "| rl-ppo-mpc-imitation-long-pitch30 |" in table and "best passive baseline" in table
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
@@ -304,7 +304,7 @@ def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
     assert folder == "runs/ppo-semi-active-mpc-imitation-long-pitch30-seed0"
     assert f"`{folder}/`" in (ROOT / "README.md").read_text()
     assert _default_folder(cfg, "seeds0-4", False) == \
-        "runs/ppo-semi-active-mpc-imitation-long-seeds0-4"
+        "runs/ppo-semi-active-mpc-imitation-long-pitch30-seeds0-4"
     plain = build_config(algo="sac", env="semi-active", seed=3, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant=None)
     assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"
