@@ -42,7 +42,8 @@ from nes_env.tasks.step import INFO, WORKSPACE
 
 from .configs import named_config
 
-__all__ = ["METHODS", "OBJECTIVE_KEYS", "MPCController", "held_grid", "mpc_placement"]
+__all__ = ["METHODS", "OBJECTIVE_KEYS", "MPCController", "aimed_name", "held_grid",
+           "mpc_placement"]
 
 METHODS = ("mppi", "cem")
 # the reward keywords the planner's objective may weigh in place of the task's
@@ -80,7 +81,9 @@ class MPCController:
     ``seed``: the sampling generator's seed (the same seed, the same plans);
     ``env_kwargs``/``env_id``: the task it acts in (default: the best passive placement in
     ``AirfoilNES-v1``); ``objective``: reward keywords of :data:`OBJECTIVE_KEYS` the plans
-    are scored by in place of the task's (None: the task's return)."""
+    are scored by in place of the task's (None: the task's return); ``name``: what the
+    evaluation calls it (default "mpc", or for an objective :func:`aimed_name`'s, so an
+    aimed planner is never reported as the yardstick)."""
 
     uses_model = True
     stateful = True  # its plans: reset() before a batch of episodes
@@ -88,7 +91,7 @@ class MPCController:
     def __init__(self, *, horizon: float = 0.3, samples: int = 128, method: str = "mppi",
                  iterations: int = 1, noise: float = 0.5, temperature: float = 0.1,
                  elite: float = 0.125, seed: int = 0, env_kwargs: dict | None = None,
-                 env_id: str = SEMI_ACTIVE_ID, name: str = "mpc",
+                 env_id: str = SEMI_ACTIVE_ID, name: str | None = None,
                  objective: dict | None = None):
         if method not in METHODS:
             raise ParameterError("method", method, "one of " + ", ".join(METHODS))
@@ -115,7 +118,7 @@ class MPCController:
         self.seed = check_count("seed", seed, 0, 2**32 - 1)
         # the command's entries the action writes (the workspace holds both settings)
         self._tuned = [("stiffness", "damping").index(t) for t in self.config.tunable]
-        self.__name__ = name
+        self.__name__ = name or (aimed_name(self.objective) if self.objective else "mpc")
         self.reset()
 
     def reset(self) -> None:
@@ -190,6 +193,11 @@ class MPCController:
         J_mean = self._objectives(batch, mean[:, None], gust)[:, 0]
         keep_mean = J_mean >= best_J
         return np.where(keep_mean[:, None, None], mean, flown_best)
+
+
+def aimed_name(objective: dict) -> str:
+    """The name of the MPC aimed by ``objective``: mpc-pitch30 for {"pitch_weight": 30}."""
+    return "mpc-" + "-".join(f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items())
 
 
 def _objective(objective, env_id: str, env_kwargs: dict,

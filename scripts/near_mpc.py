@@ -67,7 +67,7 @@ from results_file import begin_results, end_results
 from scipy.stats import trim_mean
 
 from baselines import resolve_policy
-from baselines.mpc import OBJECTIVE_KEYS, MPCController, held_grid
+from baselines.mpc import OBJECTIVE_KEYS, MPCController, aimed_name, held_grid
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
@@ -85,7 +85,6 @@ SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario 
 KEPT = ("steps", "store_empty", "empty_spell")  # what else a row records per scenario
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 WIDER = "mpc-samples"  # mpc-samples<N>: the MPC planning with N candidates (--mpc-samples)
-AIMED = "mpc-"  # mpc-pitch30: the MPC scoring its plans with pitch_weight 30 (--mpc-objective)
 # the yardstick's candidates a step: MPCController's default
 YARDSTICK_SAMPLES = inspect.signature(MPCController).parameters["samples"].default
 
@@ -370,8 +369,9 @@ def parse_objective(text: str | None) -> dict | None:
 
 
 def objective_name(objective: dict) -> str:
-    """An aimed planner's experiment: mpc-pitch30 for {"pitch_weight": 30}."""
-    return AIMED + "-".join(f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items())
+    """An aimed planner's experiment: its controller's name (mpc-pitch30 for
+    {"pitch_weight": 30})."""
+    return aimed_name(objective)
 
 
 def parse_objectives(texts: list[str] | None) -> list[dict]:

@@ -92,6 +92,7 @@ def test_an_objective_weighs_the_plans_and_leaves_the_task_reward():
     kwargs = {**mpc_placement(), "pitch_weight": 10.0}
     task = MPCController(**settings, env_kwargs=kwargs)
     assert weighted.planning.failure_step_cost == task.config.failure_step_cost == 11.0
+    assert (weighted.__name__, task.__name__) == ("mpc-pitch10", "mpc")  # never the yardstick
     flown = policy_rollouts(weighted, [sc], weighted.env_kwargs)[0]
     as_task = policy_rollouts(task, [sc], kwargs)[0]
     np.testing.assert_array_equal(flown.actions, as_task.actions)
