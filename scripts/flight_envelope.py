@@ -6,6 +6,7 @@ Run::
     python scripts/flight_envelope.py --out results/flight-envelope.json
         [--speeds 17:26:0.5] [--suite test] [--gusts 8] [--duration 10]
         [--experiments runs/ppo-semi-active-seeds0-4] [--yardsticks]
+        [--mpc-objective pitch_weight=30]
 
 At every speed of the grid it flies the ``--gusts`` strongest reset gusts of ``--suite``
 (each scenario's seed, gust and wing, at the sweep's speed) with: the best passive NES; the
@@ -38,6 +39,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from device_limits import BEST_PASSIVE, KNOWS, experiment_seeds
+from near_mpc import parse_objectives
 from results_file import begin_results, end_results
 
 from baselines import resolve_policy
@@ -206,25 +208,30 @@ def envelope(args) -> dict:
             rows.append(sweep.row(label, "what its run's env observes (a learned agent)",
                                   per_speed, seed=s, experiment=Path(folder).name))
     seconds = {"cheap": round(time.perf_counter() - t0, 1)}
-    if args.yardsticks:
+    planners = [*([MPCController()] if args.yardsticks else []),
+                *(MPCController(objective=o) for o in args.objectives)]
+    climbed = {}  # planner → speed → its episodes' actions, where it was flown
+    for planner in planners:
         t1 = time.perf_counter()
-        mpc = MPCController()
-        mpc_actions = {}
+        name = planner.__name__
+        climbed[name] = {}
 
-        def fly_mpc(u):
-            rollouts = fly(mpc, at_speed(gusts, u, args.duration))
-            mpc_actions[u] = [r.actions for r in rollouts]
+        def fly_planner(u, planner=planner, actions=climbed[name]):
+            rollouts = fly(planner, at_speed(gusts, u, args.duration))
+            actions[u] = [r.actions for r in rollouts]
             return rollouts
 
-        rows.append(sweep.row("mpc", KNOWS["mpc"], climb(sweep, fly_mpc)))
-        seconds["mpc"] = round(time.perf_counter() - t1, 1)
+        rows.append(sweep.row(name, KNOWS["mpc"], climb(sweep, fly_planner),
+                              **({"objective": planner.objective} if planner.objective else {})))
+        seconds[name] = round(time.perf_counter() - t1, 1)
+    if args.yardsticks:
+        mpc = planners[0]
         t1 = time.perf_counter()
         oracle_optima = {}
 
         def policy_starts(u):
             begin = {name: acts[u] for name, acts in starts.items()}
-            if u in mpc_actions:
-                begin["mpc"] = mpc_actions[u]
+            begin.update((name, acts[u]) for name, acts in climbed.items() if u in acts)
             return begin
 
         def fly_oracle(u):
@@ -281,6 +288,9 @@ def main(argv=None) -> int:
                    help="train.py --seeds experiment folders of the semi-active task")
     p.add_argument("--yardsticks", action="store_true",
                    help="also MPC and the per-episode optimum (minutes per speed)")
+    p.add_argument("--mpc-objective", action="append", dest="mpc_objective",
+                   help="comma-separated KEY=VALUE reward weights (e.g. pitch_weight=30): the "
+                        "MPC scoring its plans by them, flown as MPC is; again for another")
     p.add_argument("--overwrite", action="store_true")
     args = p.parse_args(argv)
     out = check_output(args.out, overwrite=args.overwrite, name="out", suffix=".json")
@@ -293,6 +303,7 @@ def main(argv=None) -> int:
     check_value("lco_amplitude", args.lco_amplitude, low=1e-4, high=1.0, unit="rad")
     for folder in args.experiments:
         experiment_seeds(folder)
+    args.objectives = parse_objectives(args.mpc_objective)
     head, t0, metadata = begin_results("flight_envelope.py", out, argv)
     doc = {**head, **envelope(args)}
     for row in doc["rows"]:

@@ -84,7 +84,8 @@ def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
 
     out = tmp_path / "flight-envelope.json"
     cmd = [sys.executable, str(ROOT / "scripts" / "flight_envelope.py"), "--out", str(out),
-           "--speeds", "15,24", "--gusts", "1", "--duration", "4", "--window", "1"]
+           "--speeds", "15,24", "--gusts", "1", "--duration", "4", "--window", "1",
+           "--mpc-objective", "pitch_weight=30"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     doc = json.loads(out.read_text())
@@ -93,6 +94,11 @@ def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     passive = by["optimized-passive"]["per_speed"]
     assert [p["kinds"] for p in passive] == [["suppressed"], ["failed"]]
     assert by["optimized-passive"]["envelope_speed"] == 15.0
+    # the aimed planner is its own row, named by its objective, flown upward as MPC is
+    aimed = by["mpc-pitch30"]
+    assert aimed["objective"] == {"pitch_weight": 30.0} and "mpc" not in by
+    assert aimed["per_speed"][0]["speed"] == 15.0 and aimed["envelope_speed"] is not None
+    assert "mpc-pitch30" in doc["seconds"]
     linear = doc["linear_designs"]
     assert linear[0]["k_n0"] == 0.0 and len(linear) > 5
     # a linear spring tuned near the flutter frequency raises the linear flutter speed
@@ -111,6 +117,10 @@ def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     (["--window", "9", "--duration", "10"], "--window"),
     (["--lco-amplitude", "-1"], "--lco-amplitude"),
     (["--experiments", "no-such-folder"], "--experiments"),
+    (["--mpc-objective", "pitch_weight=-1"], "--mpc-objective"),
+    (["--mpc-objective", "speed=3"], "--mpc-objective"),
+    (["--mpc-objective", "pitch_weight=3", "--mpc-objective", "pitch_weight=3.0"],
+     "--mpc-objective"),
 ])
 def test_bad_input_to_the_envelope_script_is_one_line(tmp_path, argv, name):
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_envelope.py"),
