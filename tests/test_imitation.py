@@ -410,6 +410,15 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
     assert pitch.imitation == {**long.imitation,
                                "teacher_kwargs": {"objective": {"pitch_weight": 30.0}}}
     assert replace(pitch, variant=long.variant, imitation=long.imitation) == long
+    # more rounds with the aimed teacher: mpc-imitation-long-pitch30 but for the rounds, and
+    # mpc-imitation-rounds10 but for the teacher's objective
+    rounds, rounds_pitch = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                         timesteps=None, n_envs=None, quick=False, variant=v)
+                            for v in ("mpc-imitation-rounds10", "mpc-imitation-rounds10-pitch30"))
+    assert rounds_pitch.imitation == {**pitch.imitation, "rounds": 10}
+    assert rounds_pitch.imitation == {**rounds.imitation,
+                                      "teacher_kwargs": {"objective": {"pitch_weight": 30.0}}}
+    assert replace(rounds_pitch, variant=pitch.variant, imitation=pitch.imitation) == pitch
     quick = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant="mpc-imitation-long-pitch30")
     assert quick.imitation["teacher_kwargs"] == {  # a smoke run's small teacher, the same aim

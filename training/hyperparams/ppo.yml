@@ -186,6 +186,11 @@ train.py:
         # the pitch term weighted 30x (the planner's objective alone: the task's reward stays)
         imitation: {<<: *taught-long, teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-rounds10-pitch30:  # mpc-imitation-long-pitch30, 9 DAgger rounds (320,000
+        # labels): more rounds once the student, not the teacher, is what limits it
+        imitation: {rounds: 10, envs: 32, steps: 1000,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
