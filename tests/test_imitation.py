@@ -1,7 +1,10 @@
 """Imitation of the MPC before RL: the student's fixed input scaling, the DAgger rounds
 (reproducible, the student flying from round 1), and train.py's checks of the variant."""
 
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -13,6 +16,8 @@ from nes_env.sb3.features import Standardized, SymlogStandardized, set_statistic
 from nes_env.sb3.vec_env import SB3VecEnv
 from training.config import build_config
 from training.imitation import MAX_PAIRS, Imitation, imitate
+
+ROOT = Path(__file__).resolve().parents[1]
 
 ENV = "nes_env/AirfoilNES-v1"
 # a small teacher: the test checks the mechanics, not the teacher's quality
@@ -454,6 +459,23 @@ def test_train_py_teaches_then_fine_tunes_and_reports(tmp_path):
     results = json.loads((run / "results.json").read_text())
     assert json.loads((run / "config.json").read_text())["imitation"]["rounds"] == 2
     assert results["rl"]["n"] == 24  # the test suite, evaluated as any run is
+    # the student's disagreement with its teacher beside the labels' own noise, per phase
+    out = tmp_path / "agreement.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "teacher_agreement.py"),
+                           "--out", str(out), "--policies", str(run),
+                           str(run / "imitation" / "round0.zip"), "--envs", "2", "--steps",
+                           "30", "--transient", "0.1"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(out.read_text())
+    labels = [r["label"] for r in doc["rows"]]
+    assert labels[0].endswith("/run") and labels[1] == labels[0] + "@round0"
+    for row in doc["rows"]:
+        assert row["teacher_kwargs"] == {"samples": 16, "horizon": 0.1}  # the run's teacher
+        phases = [row[p]["pairs"] for p in ("all", "transient", "settled")]
+        assert phases == [60, 20, 40]  # 2 rows of 30 steps, the first 10 of each transient
+        whole = row["all"]
+        assert whole["ratio"] == whole["student_error"]["mean"] / whole["label_noise"]["mean"]
 
 
 def _ppo(seed=0, **kwargs):

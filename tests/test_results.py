@@ -161,6 +161,13 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
                      "--mpc-samples", "5000"], "mpc_samples"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
      "rows_from"),  # the re-seeded MPC read back and flown again
+    ("teacher_agreement.py", ["--policies", "no-such-folder"], "policies"),
+    ("teacher_agreement.py", ["--policies", "{untaught}"], "policies"),  # nothing taught it
+    ("teacher_agreement.py", ["--policies", "x", "--envs", "0"], "envs"),
+    ("teacher_agreement.py", ["--policies", "x", "--steps", "40000"], "steps"),  # > 1M pairs
+    ("teacher_agreement.py", ["--policies", "x", "--teacher-seeds", "7,7"], "teacher_seeds"),
+    ("teacher_agreement.py", ["--policies", "x", "--teacher-seeds", "7"], "teacher_seeds"),
+    ("teacher_agreement.py", ["--policies", "x", "--transient", "-1"], "transient"),
     ("sensor_targets.py", ["--suites", "nope", "--experiments", "x"], "nope"),
     ("sensor_targets.py", ["--full-state", "nobody", "--experiments", "x"], "full_state"),
     ("sensor_targets.py", ["--experiments", "no-such-folder"], "experiments"),
@@ -183,14 +190,37 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
     near = json.loads((ROOT / "results" / "near-mpc-large.json").read_text())
     near["rows"][0]["rms_theta"][0] *= 2.0  # the MPC's scores of another run
     (tmp_path / "other_mpc.json").write_text(json.dumps(near))
+    (tmp_path / "untaught").mkdir()  # a run folder of PPO from scratch
+    (tmp_path / "untaught" / "config.json").write_text(json.dumps({"algo": "ppo"}))
     argv = [str(ROOT / a) if a.startswith("results/") else a.format(
-        old=tmp_path / "old.json", other_mpc=tmp_path / "other_mpc.json") for a in argv]
+        old=tmp_path / "old.json", other_mpc=tmp_path / "other_mpc.json",
+        untaught=tmp_path / "untaught") for a in argv]
     out = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
                            "--out", str(out), *argv], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_teacher_agreement_splits_the_students_error_from_the_labels_noise(monkeypatch):
+    agreement = _scripts_module("teacher_agreement", monkeypatch).agreement
+    rng = np.random.default_rng(0)
+    steps, rows = 400, 8
+    first = rng.uniform(-1, 1, (steps, rows, 2))
+    second = first + rng.normal(0.0, 0.1, first.shape)  # the labels' noise: var 0.01 / 2
+    student = first + np.where(np.arange(steps)[:, None, None] < 100, 0.5, 0.05)
+    since = np.tile((np.arange(steps) % 200)[:, None] * 0.01, (1, rows))  # resets at 2 s
+    out = agreement({"student": student, "first": first, "second": second,
+                     "since_reset": since}, transient=1.0)
+    assert [out[p]["pairs"] for p in ("all", "transient", "settled")] == [3200, 1600, 1600]
+    # the first transient (100 steps off by 0.5) and the second (off by 0.05), half each
+    assert out["transient"]["student_error"]["mean"] == pytest.approx((0.25 + 0.0025) / 2)
+    assert out["settled"]["student_error"]["mean"] == pytest.approx(0.0025)
+    noise = out["all"]["label_noise"]
+    assert noise["low"] < 0.005 < noise["high"] and noise["mean"] == pytest.approx(0.005,
+                                                                                    rel=0.05)
+    assert out["settled"]["ratio"] == pytest.approx(0.5, rel=0.1)
 
 
 def test_near_mpc_flies_each_seeds_student_after_each_round_asked_for(tmp_path,
