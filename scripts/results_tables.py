@@ -92,6 +92,14 @@ on the same sensors, suite by suite)::
     ...
     <!-- /results -->
 
+where taught students are set against their teachers' labels
+(``scripts/teacher_agreement.py``: each student's squared error against its teacher on its
+own states beside the labels' noise, in the reset's transient and after it)::
+
+    <!-- results-agreement NAME all -->
+    ...
+    <!-- /results -->
+
 and where several experiments are compared on one suite — each one's learned policy beside
 the best passive NES they share, and an oracle's row (``scripts/oracle_schedule.py``), each
 with what it knows when it acts::
@@ -147,7 +155,7 @@ BLOCK = re.compile(r"(?P<open><!-- results(?P<compare>-compare)?(?P<limits>-limi
                    r"(?P<envelope>-envelope)?(?P<near>-near-mpc)?(?P<rounds>-rounds)?(?P<floor>-reseeded)?"
                    r"(?P<wider>-wider)?(?P<speeds>-speeds)?(?P<amplitude>-amplitude)?"
                    r"(?P<lost>-lost)?(?P<conditions>-conditions)?"
-                   r"(?P<targets>-targets)? "
+                   r"(?P<targets>-targets)?(?P<agreement>-agreement)? "
                    r"(?P<name>[\w.,-]+) "
                    r"(?P<suite>[\w-]+)(?P<seeds> per-seed)? -->\n)(?P<body>.*?)"
                    r"(?P<close><!-- /results -->)", re.S)
@@ -585,8 +593,38 @@ def targets_table(name: str, folder: Path = RESULTS) -> str:
     return _with_source(lines, name, result, f"the full-state agent: {result['full_state']}")
 
 
+def _error_cells(phase: dict) -> str:
+    """A phase of a teacher-agreement row: the student's error, the labels' noise (each with
+    its interval over the episodes) and their ratio."""
+    ratio = "–" if phase["ratio"] is None else f"{phase['ratio']:.0f}×"
+    cells = [f"{d['mean']:.4f} [{d['low']:.4f}, {d['high']:.4f}]"
+             for d in (phase["student_error"], phase["label_noise"])]
+    return " | ".join([*cells, ratio])
+
+
+def agreement_table(name: str, folder: Path = RESULTS) -> str:
+    """A teacher-agreement file (scripts/teacher_agreement.py): per student, its squared error
+    against its teacher on its own states and the labels' noise, in the reset's transient
+    and in the settled motion after it."""
+    result = load_result(name, folder)
+    lines = ["| student | its teacher's plans scored by | transient: student's error | "
+             "transient: labels' noise | ratio | settled: student's error | settled: labels' "
+             "noise | ratio |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for row in result["rows"]:
+        kwargs = dict(row["teacher_kwargs"])
+        teacher = ", ".join([_scored_by(kwargs.pop("objective", None)),
+                             *(f"{k} {v:g}" for k, v in kwargs.items())])
+        lines.append(f"| {row['label']} | {teacher} | {_error_cells(row['transient'])} | "
+                     f"{_error_cells(row['settled'])} |")
+    return _with_source(lines, name, result, f"{result['envs']} episodes × {result['steps']} "
+                        f"steps a student, the first {result['transient']:g} s after a reset "
+                        f"its transient; teachers' seeds {result['teacher_seeds']}")
+
+
 def render(match: re.Match, folder: Path = RESULTS) -> str:
     """The table a marker asks for, from its results file(s)."""
+    if match["agreement"]:
+        return agreement_table(match["name"], folder)
     if match["targets"]:
         return targets_table(match["name"], folder)
     if match["near"]:

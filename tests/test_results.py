@@ -374,6 +374,32 @@ def test_the_conditions_table_counts_the_wings_lost_under_each(tmp_path):
     assert "how many after a training episode's 10 s" in table
 
 
+def test_the_agreement_table_sets_each_students_error_beside_its_labels_noise(tmp_path):
+    tables = _script()
+
+    def phase(student, noise):
+        return {"pairs": 10, "student_error": {"mean": student, "low": student / 2,
+                                               "high": student * 2},
+                "label_noise": {"mean": noise, "low": 0.0, "high": noise * 2},
+                "ratio": None if noise == 0 else student / noise}
+
+    doc = {"envs": 4, "steps": 300, "transient": 2.0, "teacher_seeds": [7, 8],
+           "rows": [{"label": "exp/seed0", "teacher_kwargs": {"objective": {"pitch_weight": 30.0}},
+                     "transient": phase(0.08, 0.016), "settled": phase(0.015, 0.0004)},
+                    {"label": "exp/seed0@round1", "teacher_kwargs": {"samples": 16},
+                     "transient": phase(0.2, 0.0), "settled": phase(0.06, 0.002)}],
+           "command": "teacher_agreement.py", "metadata": {"commit": "x", "cpu_count": 2}}
+    (tmp_path / "agree.json").write_text(json.dumps(doc))
+    page = "<!-- results-agreement agree all -->\n<!-- /results -->"
+    table = tables.regenerate(page, tmp_path)
+    assert ("| exp/seed0 | the reward with pitch_weight 30 | 0.0800 [0.0400, 0.1600] | "
+            "0.0160 [0.0000, 0.0320] | 5× | 0.0150 [0.0075, 0.0300] | "
+            "0.0004 [0.0000, 0.0008] | 38× |") in table
+    assert "| exp/seed0@round1 | the task's return, samples 16 |" in table
+    assert "| 0.2000 [0.1000, 0.4000] | 0.0000 [0.0000, 0.0000] | – |" in table  # no noise
+    assert "4 episodes × 300 steps a student, the first 2 s after a reset" in table
+
+
 def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_path,
                                                                          monkeypatch):
     tables = _script()
