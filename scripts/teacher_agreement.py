@@ -80,7 +80,7 @@ def planned(policies: list[str]) -> list[tuple[str, object, dict]]:
     return out
 
 
-def fly(resolved, teacher_kwargs: dict, envs: int, steps: int, seed: int,
+def labelled_flight(resolved, teacher_kwargs: dict, envs: int, steps: int, seed: int,
         teacher_seeds: tuple[int, int]) -> dict[str, np.ndarray]:
     """The student's flight: per step and episode row, its action, both teachers' labels and
     the seconds since the row's reset."""
@@ -162,8 +162,8 @@ def main() -> int:
     rows = []
     for label, resolved, teacher in flights:
         t1 = time.perf_counter()
-        result = agreement(fly(resolved, teacher, envs, steps, seed, tuple(teacher_seeds)),
-                           transient)
+        flight = labelled_flight(resolved, teacher, envs, steps, seed, tuple(teacher_seeds))
+        result = agreement(flight, transient)
         rows.append({"label": label, "teacher_kwargs": teacher, **result,
                      "seconds": round(time.perf_counter() - t1, 1)})
         print(f"{label}: " + "; ".join(
