@@ -176,6 +176,15 @@ def best_per_episode(optima: dict[float, list]) -> tuple[list[float], list]:
     return ks, [optima[k][j].rollout for j, k in enumerate(ks)]
 
 
+def starts_at(speed: float, starts: dict, climbed: dict) -> dict:
+    """The commands the optima start from at ``speed``: every policy flown at every speed
+    (``starts``: name → speed → its episodes' actions) and every planner that climbed to
+    it (``climbed``, the same; a planner stops at the first speed it loses)."""
+    begin = {name: acts[speed] for name, acts in starts.items()}
+    begin.update((name, acts[speed]) for name, acts in climbed.items() if speed in acts)
+    return begin
+
+
 def climb(sweep: Sweep, fly_at) -> list[dict]:
     """``fly_at(speed)`` → rollouts, upward from the lowest speed until the first speed not
     every gust is suppressed at (that one included)."""
@@ -230,9 +239,7 @@ def envelope(args) -> dict:
         oracle_optima = {}
 
         def policy_starts(u):
-            begin = {name: acts[u] for name, acts in starts.items()}
-            begin.update((name, acts[u]) for name, acts in climbed.items() if u in acts)
-            return begin
+            return starts_at(u, starts, climbed)
 
         def fly_oracle(u):
             oracle_optima[u] = episode_optimum(at_speed(gusts, u, args.duration),

@@ -78,6 +78,17 @@ def test_the_spring_oracle_picks_per_episode_and_is_never_below_the_springless_o
     assert spring_candidates(row, designs) == {18.0: [35.7], 18.5: [20.0, 35.7]}
 
 
+def test_the_optima_start_from_every_policy_and_every_planner_that_reached_the_speed():
+    from flight_envelope import starts_at
+
+    starts = {"clipped-optimal": {17.0: ["c17"], 18.0: ["c18"]}}
+    climbed = {"mpc": {17.0: ["m17"]}, "mpc-pitch30": {17.0: ["a17"], 18.0: ["a18"]}}
+    assert starts_at(18.0, starts, climbed) == {"clipped-optimal": ["c18"],
+                                                "mpc-pitch30": ["a18"]}
+    assert starts_at(17.0, starts, climbed) == {"clipped-optimal": ["c17"], "mpc": ["m17"],
+                                                "mpc-pitch30": ["a17"]}
+
+
 @pytest.mark.slow
 def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     from results_tables import envelope_plot, envelope_table
