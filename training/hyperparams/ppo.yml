@@ -186,8 +186,9 @@ train.py:
         # the pitch term weighted 30x (the planner's objective alone: the task's reward stays)
         imitation: {<<: *taught-long, teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
-      mpc-imitation-rounds10-pitch30:  # mpc-imitation-long-pitch30, 9 DAgger rounds (320,000
-        # labels): more rounds once the student, not the teacher, is what limits it
+      mpc-imitation-rounds10-pitch30:  # the longer recipe: mpc-imitation-long-pitch30, 9 DAgger
+        # rounds (320,000 labels); more rounds buy more once the student, not the teacher,
+        # is what limits it (docs/results.md)
         imitation: {rounds: 10, envs: 32, steps: 1000,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
