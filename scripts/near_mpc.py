@@ -368,16 +368,10 @@ def parse_objective(text: str | None) -> dict | None:
     return out
 
 
-def objective_name(objective: dict) -> str:
-    """An aimed planner's experiment: its controller's name (mpc-pitch30 for
-    {"pitch_weight": 30})."""
-    return aimed_name(objective)
-
-
 def parse_objectives(texts: list[str] | None) -> list[dict]:
     """Every ``--mpc-objective`` (:func:`parse_objective`), their experiments distinct."""
     objectives = [parse_objective(t) for t in texts or []]
-    names = [objective_name(o) for o in objectives]
+    names = [aimed_name(o) for o in objectives]  # each experiment: its planner's name
     if len(set(names)) != len(names):
         raise ParameterError("mpc_objective", ", ".join(texts), "distinct objectives")
     return objectives
@@ -390,7 +384,7 @@ def mpc_variants(seeds: list[int], samples: list[int], objectives: list[dict] = 
     (``--mpc-objective``: one each), built before any flight."""
     return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
             *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples),
-            *((objective_name(o), 0, MPCController(objective=o)) for o in objectives)]
+            *((aimed_name(o), 0, MPCController(objective=o)) for o in objectives)]
 
 
 def parse_rounds(text: str | None) -> list[int] | None:

@@ -46,6 +46,7 @@ from nes_env.evaluation.statistics import mean_interval
 from nes_env.files import check_output
 from nes_env.params import ParameterError, check_count, check_value
 from nes_env.sb3.models import RUN_CONFIG, read_run_config
+from training.imitation import Imitation
 
 MAX_PAIRS = 1_000_000  # envs × steps per policy: a bounded cost (the teachers plan each)
 
@@ -73,7 +74,8 @@ def planned(policies: list[str]) -> list[tuple[str, object, dict]]:
         if getattr(resolved.policy, "stateful", False):
             raise ParameterError("policies", policy, "a student acting on the observation "
                                  "now (no frame stack)")
-        teacher = dict(read_run_config(run)["imitation"].get("teacher_kwargs") or {})
+        # the run's teacher, read and checked as the run's imitation reads it
+        teacher = dict(Imitation.from_dict(read_run_config(run)["imitation"]).teacher_kwargs)
         label = (f"{run.parent.name}/{run.name}" if Path(policy).suffix != ".zip"
                  else f"{run.parent.name}/{run.name}@{Path(policy).stem}")
         out.append((label, resolved, teacher))

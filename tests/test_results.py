@@ -597,7 +597,9 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     ((name, seed, aimed),) = near.mpc_variants([], [], near.parse_objectives(["pitch_weight=30"]))
     assert (name, seed, aimed.objective, aimed.samples) == ("mpc-pitch30", 0,
                                                             {"pitch_weight": 30.0}, 128)
-    assert near.objective_name({"pitch_weight": 30.0, "change_weight": 0.001}) == \
+    from baselines.mpc import aimed_name  # the experiment's name is its planner's
+
+    assert aimed_name({"pitch_weight": 30.0, "change_weight": 0.001}) == \
         "mpc-pitch30-change0.001"
     assert near.parse_objective(None) is None and near.parse_objectives(None) == []
     assert [n for n, _, _ in near.mpc_variants([], [], near.parse_objectives(
