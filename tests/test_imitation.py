@@ -125,9 +125,9 @@ def test_a_student_with_memory_is_fed_its_stack_as_vecframestack_feeds_it(monkey
     fitted = []
     fit = imitation._fit
 
-    def recording_fit(policy, obs, labels, spec, generator):
+    def recording_fit(policy, obs, labels, spec, generator, weights=None):
         fitted.append(obs.copy())
-        return fit(policy, obs, labels, spec, generator)
+        return fit(policy, obs, labels, spec, generator, weights)
 
     monkeypatch.setattr(imitation, "_teacher", lambda *a: Labels())
     monkeypatch.setattr(imitation, "_fit", recording_fit)
@@ -152,6 +152,75 @@ def test_a_student_with_memory_is_fed_its_stack_as_vecframestack_feeds_it(monkey
     assert fitted[0].shape == (36, 3 * n) and fitted[1].shape == (72, 3 * n)
     # round 1 was flown by the student on its stack: its inputs are new states
     assert not np.array_equal(fitted[1][36:], fitted[0])
+
+
+def test_each_pair_keeps_its_time_since_reset_and_the_settled_pairs_weigh_more(monkeypatch):
+    """since_reset counts each row's control steps since its reset (episodes of 5 steps, on
+    across rounds); with settled_weight the fit is given that weight from settled_after on
+    and 1 before, and without it no weights at all (the loss as before)."""
+    import training.imitation as imitation
+
+    class Labels:
+        def act(self, obs, batch):
+            return np.zeros((len(obs), 2), dtype=np.float32)
+
+    given = []
+    fit = imitation._fit
+
+    def recording_fit(policy, obs, labels, spec, generator, weights=None):
+        given.append(weights)
+        return fit(policy, obs, labels, spec, generator, weights)
+
+    monkeypatch.setattr(imitation, "_teacher", lambda *a: Labels())
+    monkeypatch.setattr(imitation, "_fit", recording_fit)
+    kwargs = {"max_episode_steps": 5}
+    spec = Imitation.from_dict({**SMALL, "settled_weight": 4.0, "settled_after": 0.025})
+    taught = imitate(_model(), spec, ENV, kwargs, seed=3)
+    steps = np.arange(spec.rounds * spec.steps) % 5
+    assert np.allclose(taught.since_reset, np.repeat(steps * 0.01, spec.envs))
+    assert given[0].dtype == np.float32
+    assert given[1].tolist() == np.where(taught.since_reset >= 0.025, 4.0, 1.0).tolist()
+    assert given[0].tolist() == given[1][:len(given[0])].tolist()
+    given.clear()
+    imitate(_model(), Imitation.from_dict(SMALL), ENV, kwargs, seed=3)
+    assert given == [None, None]
+
+
+def test_the_weighted_cloning_loss_is_the_mean_over_the_weighted_pairs():
+    """Equal weights give the plain loss; a pair weighted k counts as k copies of it."""
+    import torch as th
+
+
+    model = _model()
+    obs, labels = _pairs(6)
+    set_statistics(model.policy, obs)
+    obs, labels = th.as_tensor(obs), th.as_tensor(labels)
+    with th.no_grad():
+        _check_weighted_loss(model, obs, labels)
+
+
+def _check_weighted_loss(model, obs, labels):
+    import torch as th
+
+    from training.imitation import cloning_loss
+
+    plain = float(cloning_loss(model.policy, obs, labels))
+    assert np.isclose(float(cloning_loss(model.policy, obs, labels, th.full((6,), 3.0))), plain,
+                      rtol=1e-6)
+    twice = [0, 0, 1, 2, 3, 4, 5]
+    weighted = cloning_loss(model.policy, obs, labels, th.tensor([2.0, 1, 1, 1, 1, 1]))
+    assert np.isclose(float(weighted),
+                      float(cloning_loss(model.policy, obs[twice], labels[twice])), rtol=1e-6)
+
+
+def test_the_settled_variant_is_the_default_recipe_but_for_its_loss_weights():
+    default, settled = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                     timesteps=None, n_envs=None, quick=False, variant=v)
+                        for v in ("mpc-imitation-long-pitch30",
+                                  "mpc-imitation-long-pitch30-settled"))
+    assert settled.imitation == {**default.imitation, "settled_weight": 4.0,
+                                 "settled_after": 2.0}
+    assert replace(settled, variant=default.variant, imitation=default.imitation) == default
 
 
 def test_the_raw_inputs_ablation_needs_no_scaling():
@@ -328,6 +397,9 @@ def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
       for kwargs in ({"samples": 3}, {"bogus": 1}, {"seed": 1}, {"env_kwargs": {}},
                      {"objective": {"speed": 18.0}}, {"objective": {"pitch_weight": -1.0}})],
     ({"inputs": "log"}, "imitation.inputs"),
+    ({"settled_weight": 0.0}, "imitation.settled_weight"),
+    ({"settled_weight": float("nan")}, "imitation.settled_weight"),
+    ({"settled_after": -1.0}, "imitation.settled_after"),
     ({"edge_envs": 8}, "imitation.edge_speed_range"),
     ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),
     ({"envs": 8, "edge_envs": 8, "edge_speed_range": [19.5, 20.0]}, "imitation.edge_envs"),

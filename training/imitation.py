@@ -30,7 +30,11 @@ agent's own network, which then acts on what the env observes in one forward pas
   (``inputs: raw`` feeds the env's observation as it is: an ablation; ``inputs: symlog``
   feeds the standardised entries and their signed logarithm,
   :class:`~nes_env.sb3.features.SymlogStandardized`, so that the small residual motions
-  are inputs of order one).
+  are inputs of order one); ``settled_weight`` weighs the pairs of the settled motion
+  (``settled_after`` seconds or more after their reset) against the transient's, whose
+  larger, less predictable commands otherwise take most of a small network's fit, while the
+  RMS pitch a suite scores is the settled motion's (the fine-tuning's cloning steps weigh
+  every pair alike).
 
 The teacher knows more than the student (the state of its own plan; the gust velocity now
 where there is one) and is used only in training: the student is a plain policy of the run's
@@ -56,7 +60,7 @@ from nes_env.params import ParameterError, check_count, check_value
 from nes_env.tasks.config import RANGES, EnvConfig, check_range
 
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
-           "cloning_loss", "imitate"]
+           "cloning_loss", "imitate", "pair_weights"]
 
 TEACHERS = ("mpc",)
 # raw: the env's observation as it is (an ablation); symlog: the standardised entries and
@@ -86,7 +90,10 @@ class Imitation:
     episodes of ``edge_episode_steps`` control steps (None: the run's time limit; the
     terminal cost then counts to them, as the evaluation's longer scenarios do), with the
     env keywords ``edge_env_kwargs`` on top of the run's (None: the run's; the speeds and
-    the episode length have their own keys and are refused there)."""
+    the episode length have their own keys and are refused there). ``settled_weight``
+    weighs the pairs labelled ``settled_after`` seconds or more after their episode's reset
+    in the cloning loss, against 1 for the transient's before it (1: every pair alike, the
+    loss as before bit for bit)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -102,6 +109,8 @@ class Imitation:
     edge_speed_range: tuple | None = None
     edge_episode_steps: int | None = None
     edge_env_kwargs: tuple | None = None
+    settled_weight: float = 1.0
+    settled_after: float = 2.0
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -129,6 +138,10 @@ class Imitation:
                                  f"at most {MAX_PAIRS}")
         out["learning_rate"] = check_value("imitation.learning_rate", out["learning_rate"],
                                            low=1e-6, high=1.0)
+        out["settled_weight"] = check_value("imitation.settled_weight", out["settled_weight"],
+                                            low=1e-3, high=1e3)
+        out["settled_after"] = check_value("imitation.settled_after", out["settled_after"],
+                                           low=0.0, high=1e3, unit="s")
         out["edge_envs"] = check_count("imitation.edge_envs", out["edge_envs"], 0,
                                        out["envs"] - 1)
         edge = out["edge_speed_range"]
@@ -237,6 +250,7 @@ class Teaching(NamedTuple):
     rows: list
     observations: np.ndarray  # (pairs, n_inputs) float32, as the student is fed them
     actions: np.ndarray       # (pairs, n_actions) float32, the teacher's labels
+    since_reset: np.ndarray   # (pairs,) float64 [s], each pair's time since its reset
 
 
 def actor_parameters(policy) -> list:
@@ -246,20 +260,34 @@ def actor_parameters(policy) -> list:
             *policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
 
 
-def cloning_loss(policy, observations, labels):
-    """The squared error of the policy's clipped Gaussian mean against the labels (tensors)."""
+def cloning_loss(policy, observations, labels, weights=None):
+    """The squared error of the policy's clipped Gaussian mean against the labels (tensors),
+    averaged over the pairs, or weighted by ``weights`` (one a pair) if given."""
     features = policy.extract_features(observations, policy.pi_features_extractor)
     mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
-    return ((mean.clamp(-1.0, 1.0) - labels) ** 2).mean()
+    error = (mean.clamp(-1.0, 1.0) - labels) ** 2
+    if weights is None:
+        return error.mean()
+    return (error.mean(dim=1) * weights).sum() / weights.sum()
 
 
-def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
-    """``epochs`` passes of Adam on :func:`cloning_loss` in shuffled minibatches; the mean
-    loss of the last pass."""
+def pair_weights(spec: Imitation, since_reset: np.ndarray) -> np.ndarray | None:
+    """Each pair's weight in the cloning loss (``settled_weight`` from ``settled_after``
+    seconds after its reset, 1 before); None where every pair weighs alike."""
+    if spec.settled_weight == 1.0:
+        return None
+    return np.where(since_reset >= spec.settled_after, spec.settled_weight, 1.0
+                    ).astype(np.float32)
+
+
+def _fit(policy, obs, labels, spec: Imitation, generator, weights=None) -> float:
+    """``epochs`` passes of Adam on :func:`cloning_loss` in shuffled minibatches (the pairs
+    weighted by ``weights`` if given); the mean loss of the last pass."""
     import torch as th
 
     X = th.as_tensor(obs)
     Y = th.as_tensor(labels)
+    W = None if weights is None else th.as_tensor(weights)
     opt = th.optim.Adam(actor_parameters(policy), lr=spec.learning_rate)
     policy.set_training_mode(True)
     n = len(X)
@@ -269,7 +297,7 @@ def _fit(policy, obs, labels, spec: Imitation, generator) -> float:
         total = 0.0
         for i in range(0, n, spec.batch_size):
             idx = order[i:i + spec.batch_size]
-            loss = cloning_loss(policy, X[idx], Y[idx])
+            loss = cloning_loss(policy, X[idx], Y[idx], None if W is None else W[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -314,10 +342,13 @@ class _Group:
             self.seen = self.stack.reset(self.obs)
         else:
             self.seen = self.obs
+        self.dt = self.venv.task_batch.config.control_dt  # [s]
+        self.elapsed = np.zeros(rows)  # control steps since each row's reset
 
     def step(self, action: np.ndarray) -> int:
         """One control step of the rows; the number that ended by a structural limit."""
         self.obs, _, terminated, truncated, _ = self.venv.step(action)
+        self.elapsed = np.where(terminated | truncated, 0.0, self.elapsed + 1)
         if self.stack is not None:  # an ended row was reset in this step (SB3's autoreset)
             self.seen = _stacked(self.stack, self.obs, terminated | truncated)
         else:
@@ -359,17 +390,19 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     seen = np.concatenate([g.seen for g in groups])
     generator = th.Generator().manual_seed(int(seed))
     student = None
-    O, A, rows = [], [], []
+    O, A, S, rows = [], [], [], []
     for r in range(spec.rounds):
         t0 = time.perf_counter()
         O_r = np.empty((spec.steps, *seen.shape), dtype=np.float32)
         A_r = np.empty((spec.steps, spec.envs, groups[0].venv.single_action_space.shape[0]),
                        dtype=np.float32)
+        S_r = np.empty((spec.steps, spec.envs))
         failures = 0
         for t in range(spec.steps):
             label = np.concatenate([g.teacher.act(g.obs, g.venv.task_batch) for g in groups])
             th.set_num_threads(torch_threads)
             O_r[t], A_r[t] = seen, label
+            S_r[t] = np.concatenate([g.elapsed * g.dt for g in groups])
             action = label if student is None else student(seen)
             for g, lo, hi in zip(groups, bounds[:-1], bounds[1:], strict=True):
                 failures += g.step(np.asarray(action[lo:hi], dtype=np.float32))
@@ -380,10 +413,12 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             disagreement = float(np.mean((student(flat) - A_r.reshape(len(flat), -1)) ** 2))
         O.append(O_r.reshape(-1, O_r.shape[-1]))
         A.append(A_r.reshape(len(O[-1]), -1))
+        S.append(S_r.reshape(-1))
         if r == 0 and spec.inputs != "raw":
             set_statistics(model.policy, O[0])
         th.set_num_threads(torch_threads)
-        loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator)
+        loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator,
+                    pair_weights(spec, np.concatenate(S)))
         student = deterministic_actor(model)
         row = {"round": r, "flown_by": "teacher" if r == 0 else "student",
                "pairs": int(sum(len(o) for o in O)), "loss": loss,
@@ -394,4 +429,4 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
             log(row)
     for g in groups:
         g.venv.close()
-    return Teaching(rows, np.concatenate(O), np.concatenate(A))
+    return Teaching(rows, np.concatenate(O), np.concatenate(A), np.concatenate(S))

@@ -192,6 +192,12 @@ train.py:
         imitation: {rounds: 10, envs: 32, steps: 1000,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-long-pitch30-settled:  # mpc-imitation-long-pitch30, the cloning loss
+        # weighing the settled motion's pairs (2 s or more after their reset) 4x the
+        # transient's: the RMS pitch scored is the settled motion's (docs/results.md)
+        imitation: {<<: *taught-long, settled_weight: 4.0, settled_after: 2.0,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
