@@ -133,16 +133,26 @@ class MPCController:
                         "not called on observations alone")
 
     def _warm_start(self, batch) -> np.ndarray:
-        """(n, H, k): the last plan shifted by a step; a new episode's row holds its
-        current command."""
+        """(n, H, k): the last plan shifted by the control steps flown since it was made
+        (one when the planner acts every step), its last command held to the horizon; a new
+        episode's row holds its current command."""
         n, H = batch.n, self.horizon_steps
         held = np.repeat(batch.WS[:, None, _COMMAND][:, :, self._tuned], H, axis=1)
         if self._plan is None or self._plan.shape[0] != n:
             return held
-        plan = np.concatenate([self._plan[:, 1:], self._plan[:, -1:]], axis=1)
+        ahead = np.clip(np.arange(H)[None, :] + (batch.steps - self._steps)[:, None], 0, H - 1)
+        plan = np.take_along_axis(self._plan, ahead[:, :, None], axis=1)
         fresh = batch.steps <= self._steps  # a row that began a new episode
         plan[fresh] = held[fresh]
         return plan
+
+    def planned(self, batch) -> np.ndarray:
+        """The command each row's last plan holds for now, a step or more after it was made,
+        (n, k) in [-1, 1], without planning anew (a row in a new episode since, or with no
+        plan, holds its current command): the planner replanning every few control steps,
+        its plan flown open loop in between (what a DAgger round with ``label_every`` > 1
+        flies in its first round)."""
+        return self._warm_start(batch)[:, 0].astype(np.float32)
 
     def _objectives(self, batch, candidates: np.ndarray, gust) -> np.ndarray:
         const = batch.const

@@ -186,6 +186,35 @@ def test_each_pair_keeps_its_time_since_reset_and_the_settled_pairs_weigh_more(m
     assert given == [None, None]
 
 
+def test_label_every_labels_every_kth_step_and_the_teacher_flies_its_plan_between(monkeypatch):
+    """label_every 3: a pair every third step of each row (its time since reset kept), the
+    teacher planning at those steps alone and flying its last plan (``planned``) in round
+    0 between them; from round 1 the student flies every step, labelled every third."""
+    import training.imitation as imitation
+
+    calls = []
+
+    class Labels:
+        def act(self, obs, batch):
+            calls.append(("act", int(batch.steps[0])))
+            return np.full((len(obs), 2), 0.5, dtype=np.float32)
+
+        def planned(self, batch):
+            calls.append(("planned", int(batch.steps[0])))
+            return np.full((batch.n, 2), -0.5, dtype=np.float32)
+
+    monkeypatch.setattr(imitation, "_teacher", lambda *a: Labels())
+    spec = Imitation.from_dict({**SMALL, "label_every": 3, "steps": 10})
+    taught = imitate(_model(), spec, ENV, {}, seed=3)
+    kinds = [k for k, _ in calls]
+    assert calls[:10] == [("act" if t % 3 == 0 else "planned", t) for t in range(10)]
+    assert kinds[10:] == ["act"] * 4 and [t for _, t in calls[10:]] == [10, 13, 16, 19]
+    assert taught.observations.shape[0] == 2 * 4 * spec.envs
+    assert np.allclose(taught.since_reset,
+                       np.repeat([0, 0.03, 0.06, 0.09, 0.1, 0.13, 0.16, 0.19], spec.envs))
+    assert np.all(taught.actions == 0.5) and [r["pairs"] for r in taught.rows] == [12, 24]
+
+
 def test_the_weighted_cloning_loss_is_the_mean_over_the_weighted_pairs():
     """Equal weights give the plain loss; a pair weighted k counts as k copies of it."""
     import torch as th
@@ -211,6 +240,15 @@ def _check_weighted_loss(model, obs, labels):
     weighted = cloning_loss(model.policy, obs, labels, th.tensor([2.0, 1, 1, 1, 1, 1]))
     assert np.isclose(float(weighted),
                       float(cloning_loss(model.policy, obs[twice], labels[twice])), rtol=1e-6)
+
+
+def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
+    default, stride = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                    timesteps=None, n_envs=None, quick=False, variant=v)
+                       for v in ("mpc-imitation-long-pitch30",
+                                 "mpc-imitation-long-pitch30-stride4"))
+    assert stride.imitation == {**default.imitation, "envs": 128, "label_every": 4}
+    assert replace(stride, variant=default.variant, imitation=default.imitation) == default
 
 
 def test_the_settled_variant_is_the_default_recipe_but_for_its_loss_weights():
@@ -400,6 +438,8 @@ def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
     ({"settled_weight": 0.0}, "imitation.settled_weight"),
     ({"settled_weight": float("nan")}, "imitation.settled_weight"),
     ({"settled_after": -1.0}, "imitation.settled_after"),
+    ({"label_every": 0}, "imitation.label_every"),
+    ({"rounds": 50, "envs": 1024, "steps": 1000, "label_every": 10}, "imitation"),
     ({"edge_envs": 8}, "imitation.edge_speed_range"),
     ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),
     ({"envs": 8, "edge_envs": 8, "edge_speed_range": [19.5, 20.0]}, "imitation.edge_envs"),

@@ -115,6 +115,27 @@ def test_the_mpc_plans_a_damping_only_device():
     np.testing.assert_array_equal(start[0, 0], command[1:])
 
 
+def test_a_plan_made_steps_ago_is_shifted_by_the_steps_flown_since():
+    """Between plans the planner's warm start and ``planned`` read the last plan that many
+    steps on (its last command held to the horizon); a row reset since holds its command."""
+    mpc = MPCController(samples=12, horizon=0.05)
+    venv = AirfoilNESVectorEnv(num_envs=2, max_episode_steps=6, **mpc.env_kwargs)
+    obs, _ = venv.reset(seed=0)
+    mpc.act(obs, venv.task_batch)
+    plan = mpc._plan.copy()
+    for d in (1, 2, 3):
+        obs, *_ = venv.step(mpc.planned(venv.task_batch))
+        shifted = mpc._warm_start(venv.task_batch)
+        ahead = np.minimum(np.arange(mpc.horizon_steps) + d, mpc.horizon_steps - 1)
+        np.testing.assert_array_equal(shifted, plan[:, ahead])
+        np.testing.assert_array_equal(mpc.planned(venv.task_batch),
+                                      plan[:, min(d, mpc.horizon_steps - 1)].astype(np.float32))
+    for _ in range(3):  # the episodes end at 6 steps and begin anew
+        obs, *_ = venv.step(mpc.planned(venv.task_batch))
+    command = venv.task_batch.WS[:, WORKSPACE.slice("command")]
+    np.testing.assert_array_equal(mpc.planned(venv.task_batch), command.astype(np.float32))
+
+
 def test_the_mpc_is_not_a_function_of_the_observation_alone():
     with pytest.raises(TypeError, match="model"):
         MPCController()(np.zeros((1, 16)))

@@ -12,6 +12,11 @@ agent's own network, which then acts on what the env observes in one forward pas
   every state the student visits with the action it would take there, the pairs are added
   to the data. A cloned policy drifts into states its teacher never visited, and there it
   has nothing to copy; DAgger collects exactly those;
+- ``label_every`` > 1: the teacher labels every that many control steps of each row, and
+  in round 0 flies its last plan open loop in between (``MPCController.planned``). The
+  rows' successive states are nearly alike; at the same teacher time (its cost is per
+  labelled state) ``label_every`` times the rows give as many labels from as many times the
+  episodes;
 - ``edge_envs`` of the ``envs`` rows may fly their episodes at other speeds,
   ``edge_speed_range``, each group of rows its own vector env and teacher: teaching weighted
   to the edge of the envelope, where the students lose the wings the MPC holds, without
@@ -66,16 +71,16 @@ TEACHERS = ("mpc",)
 # raw: the env's observation as it is (an ablation); symlog: the standardised entries and
 # their signed logarithm (nes_env.sb3.features.SymlogStandardized)
 INPUTS = ("standardized", "symlog", "raw")
-# the counts' ranges bound the data a run holds (rounds × envs × steps pairs)
+# the counts' ranges bound the data a run holds (rounds × envs × ⌈steps / label_every⌉ pairs)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536), "critic_warmup": (0, 100_000),
-           "cloning_steps": (0, 10_000)}
+           "cloning_steps": (0, 10_000), "label_every": (1, 100)}
 # what --quick flies instead (an end-to-end smoke run of seconds)
 QUICK_IMITATION = {"rounds": 2, "envs": 4, "steps": 25, "epochs": 2,
                    "teacher_kwargs": {"samples": 16, "horizon": 0.1}}
 # and the caps in a smoke run: a warm-up of 2 rollouts, 4 cloning steps, 1 edge row of its 4
 QUICK_CAPS = {"critic_warmup": 2, "cloning_steps": 4, "edge_envs": 1}
-MAX_PAIRS = 4_000_000  # rounds × envs × steps at most (~200 MB of float32 observations)
+MAX_PAIRS = 4_000_000  # labelled pairs at most (~200 MB of float32 observations)
 
 
 @dataclass(frozen=True)
@@ -93,7 +98,8 @@ class Imitation:
     the episode length have their own keys and are refused there). ``settled_weight``
     weighs the pairs labelled ``settled_after`` seconds or more after their episode's reset
     in the cloning loss, against 1 for the transient's before it (1: every pair alike, the
-    loss as before bit for bit)."""
+    loss as before bit for bit). ``label_every``: the teacher labels every that many control
+    steps of each row's flight (1: every step; the rows fly every step)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -111,6 +117,7 @@ class Imitation:
     edge_env_kwargs: tuple | None = None
     settled_weight: float = 1.0
     settled_after: float = 2.0
+    label_every: int = 1
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -132,9 +139,9 @@ class Imitation:
                                  + ", ".join(INPUTS))
         for key, (low, high) in _COUNTS.items():
             out[key] = check_count(f"imitation.{key}", out[key], low, high)
-        pairs = out["rounds"] * out["envs"] * out["steps"]
+        pairs = out["rounds"] * out["envs"] * -(-out["steps"] // out["label_every"])
         if pairs > MAX_PAIRS:
-            raise ParameterError("imitation", f"rounds × envs × steps = {pairs}",
+            raise ParameterError("imitation", f"rounds × envs × ⌈steps / label_every⌉ = {pairs}",
                                  f"at most {MAX_PAIRS}")
         out["learning_rate"] = check_value("imitation.learning_rate", out["learning_rate"],
                                            low=1e-6, high=1.0)
@@ -393,16 +400,22 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     O, A, S, rows = [], [], [], []
     for r in range(spec.rounds):
         t0 = time.perf_counter()
-        O_r = np.empty((spec.steps, *seen.shape), dtype=np.float32)
-        A_r = np.empty((spec.steps, spec.envs, groups[0].venv.single_action_space.shape[0]),
+        labelled = -(-spec.steps // spec.label_every)
+        O_r = np.empty((labelled, *seen.shape), dtype=np.float32)
+        A_r = np.empty((labelled, spec.envs, groups[0].venv.single_action_space.shape[0]),
                        dtype=np.float32)
-        S_r = np.empty((spec.steps, spec.envs))
+        S_r = np.empty((labelled, spec.envs))
         failures = 0
         for t in range(spec.steps):
-            label = np.concatenate([g.teacher.act(g.obs, g.venv.task_batch) for g in groups])
-            th.set_num_threads(torch_threads)
-            O_r[t], A_r[t] = seen, label
-            S_r[t] = np.concatenate([g.elapsed * g.dt for g in groups])
+            if t % spec.label_every == 0:
+                label = np.concatenate([g.teacher.act(g.obs, g.venv.task_batch)
+                                        for g in groups])
+                th.set_num_threads(torch_threads)
+                j = t // spec.label_every
+                O_r[j], A_r[j] = seen, label
+                S_r[j] = np.concatenate([g.elapsed * g.dt for g in groups])
+            elif student is None:  # the teacher flies its last plan between its labels
+                label = np.concatenate([g.teacher.planned(g.venv.task_batch) for g in groups])
             action = label if student is None else student(seen)
             for g, lo, hi in zip(groups, bounds[:-1], bounds[1:], strict=True):
                 failures += g.step(np.asarray(action[lo:hi], dtype=np.float32))

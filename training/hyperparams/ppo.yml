@@ -198,6 +198,12 @@ train.py:
         imitation: {<<: *taught-long, settled_weight: 4.0, settled_after: 2.0,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-long-pitch30-stride4:  # mpc-imitation-long-pitch30, 4x the rows, each
+        # labelled every 4th step: as many labels at the same teacher time, from 4x the
+        # episodes (a row's neighbouring states are nearly alike; docs/results.md)
+        imitation: {<<: *taught-long, envs: 128, label_every: 4,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
