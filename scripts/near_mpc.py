@@ -156,10 +156,18 @@ def _experiments(rows: list[dict]) -> dict[str, list[dict]]:
     return groups
 
 
-def experiment_scores(rows: list[dict]) -> dict[str, np.ndarray]:
-    """Each experiment's RMS θ, (seeds, scenarios)."""
-    return {name: np.array([r["rms_theta"] for r in seeds])
+def experiment_scores(rows: list[dict], key: str = "rms_theta") -> dict[str, np.ndarray]:
+    """Each experiment's RMS θ (or another per-scenario score, ``key``), (seeds, scenarios)."""
+    return {name: np.array([r[key] for r in seeds])
             for name, seeds in _experiments(rows).items()}
+
+
+def return_improvement(rows: list[dict], name: str, reference: str) -> dict:
+    """P(a seed of experiment ``name`` scores a higher return than one of ``reference`` on
+    a scenario), with its bootstrap interval: the task's own objective beside the RMS θ
+    the summaries compare."""
+    returns = experiment_scores(rows, "return")
+    return improvement_probability(returns[name], returns[reference], lower_is_better=False)
 
 
 def experiment_summaries(rows: list[dict], reference: str | None = None) -> list[dict]:

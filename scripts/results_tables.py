@@ -135,6 +135,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))  # its sibling knows.py, however it is loaded
 
 from knows import BEST_PASSIVE, KNOWS, knows_text  # noqa: E402
+from near_mpc import return_improvement  # noqa: E402
 
 from nes_env.cli.parsing import run_reporting  # noqa: E402
 from nes_env.files import check_output, write_text  # noqa: E402
@@ -370,16 +371,18 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     lines = [f"| {'recipe | ' if several else ''}DAgger rounds (0: cloning alone) | labels | "
              f"teaching, as run [min] per seed | "
              f"IQM RMS θ [rad], seeds × scenarios | failures | scenarios within {k}× of MPC's "
-             f"RMS θ, per seed | P(lower RMS θ than {against}) |",
-             "| --- " * (8 if several else 7) + "|"]
+             f"RMS θ, per seed | P(lower RMS θ than {against}) | P(higher return) |",
+             "| --- " * (9 if several else 8) + "|"]
     for e in rounds:
         minutes = ", ".join(f"{t / 60:.0f}" for t in e["teaching_seconds"])
+        returns = (None if e is reference else
+                   return_improvement(result["rows"], e["experiment"], reference["experiment"]))
         lines.append(f"| {recipe(e) + ' | ' if several else ''}{e['round']} | "
                      f"{e['pairs']:,} | {minutes} | "
                      f"{interval_text(e['rms_theta'], '{:.4f}')} | "
                      f"{e['failures']}/{len(e['seeds']) * e['n']} | "
                      f"{', '.join(str(w) for w in e['within'])} of {e['n']} | "
-                     f"{probability_text(e.get('vs_first'))} |")
+                     f"{probability_text(e.get('vs_first'))} | {probability_text(returns)} |")
     return _near_mpc_source(lines, name, result)
 
 

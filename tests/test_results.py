@@ -457,8 +457,10 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
             near.rows_from(tmp_path / "near.json", suite, version)
     # a round's students: the summary keeps what the teaching had cost, the table sorts
     # the rounds and sets each against the reference round
+    # (round 2's students scoring a higher return on every scenario than round 5's)
     taught = [{**row, "experiment": f"x@round{r}", "round": r, "pairs": 1000 * (r + 1),
-               "teaching_seconds": 60.0 * (r + 1) + row["seed"]}
+               "teaching_seconds": 60.0 * (r + 1) + row["seed"],
+               "return": [x + (1.0 if r == 2 else 0.0) - 10.0 for x in row["return"]]}
               for r, row in ((5, learned[0]), (5, learned[1]), (2, learned[2]), (2, learned[3]))]
     per_round = near.experiment_summaries(taught, "x@round5")
     assert per_round[1]["round"] == 2 and per_round[1]["teaching_seconds"] == [180.0, 181.0]
@@ -468,13 +470,17 @@ def test_the_near_mpc_table_counts_each_policys_scenarios_within_the_bar(tmp_pat
     table = tables.rounds_table("r", "test", tmp_path).splitlines()
     assert "P(lower RMS θ than after 5 rounds)" in table[0]
     assert table[2].startswith("| 2 | 3,000 | 3, 3 | ") and table[3].startswith("| 5 | 6,000 |")
-    assert table[2].endswith("| 1.00 [1.00, 1.00] |") and table[3].endswith("| — |")
+    assert "| P(higher return) |" in table[0]
+    assert near.return_improvement(taught, "x@round2", "x@round5")["probability"] == 1.0
+    assert table[2].endswith("| 1.00 [1.00, 1.00] | 1.00 [1.00, 1.00] |")
+    assert table[3].endswith("| — | — |")
     with pytest.raises(ValueError, match="rounds"):
         tables.rounds_table("n", "test", tmp_path)  # no rounds in it
     # the rounds of two recipes: each row names its recipe, a round's rows side by side
     other = [{**row, "experiment": "y@round2"} for row in taught[2:]]
-    (tmp_path / "r2.json").write_text(json.dumps({**doc, "experiments": near.experiment_summaries(
-        taught + other, "x@round5")}))
+    (tmp_path / "r2.json").write_text(json.dumps({
+        **doc, "rows": doc["rows"] + taught + other,
+        "experiments": near.experiment_summaries(taught + other, "x@round5")}))
     table = tables.rounds_table("r2", "test", tmp_path).splitlines()
     assert table[0].startswith("| recipe | DAgger rounds") and "than x@round5) |" in table[0]
     assert [line.split(" | ")[0:2] for line in table[2:5]] == [["| x", "2"], ["| y", "2"],
