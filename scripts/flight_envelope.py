@@ -238,12 +238,10 @@ def envelope(args) -> dict:
         t1 = time.perf_counter()
         oracle_optima = {}
 
-        def policy_starts(u):
-            return starts_at(u, starts, climbed)
-
         def fly_oracle(u):
             oracle_optima[u] = episode_optimum(at_speed(gusts, u, args.duration),
-                                               policy_starts(u), env_kwargs=mpc.env_kwargs)
+                                               starts_at(u, starts, climbed),
+                                               env_kwargs=mpc.env_kwargs)
             return [o.rollout for o in oracle_optima[u]]
 
         rows.append(sweep.row("oracle", KNOWS["oracle"], climb(sweep, fly_oracle)))
@@ -254,7 +252,7 @@ def envelope(args) -> dict:
 
         def fly_oracle_linear(u):  # per episode the best spring of the speed's candidates
             flights = at_speed(gusts, u, args.duration)
-            begin = policy_starts(u)
+            begin = starts_at(u, starts, climbed)
             if u not in oracle_optima:  # k_n0 = 0 is the oracle above
                 fly_oracle(u)
             begin["oracle"] = [o.rollout.actions for o in oracle_optima[u]]

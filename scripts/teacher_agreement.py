@@ -83,7 +83,7 @@ def planned(policies: list[str]) -> list[tuple[str, object, dict]]:
 
 
 def labelled_flight(resolved, teacher_kwargs: dict, envs: int, steps: int, seed: int,
-        teacher_seeds: tuple[int, int]) -> dict[str, np.ndarray]:
+                    teacher_seeds: tuple[int, int]) -> dict[str, np.ndarray]:
     """The student's flight: per step and episode row, its action, both teachers' labels and
     the seconds since the row's reset."""
     import gymnasium as gym
@@ -95,7 +95,6 @@ def labelled_flight(resolved, teacher_kwargs: dict, envs: int, steps: int, seed:
                               seed=s, **teacher_kwargs) for s in teacher_seeds]
     obs, _ = venv.reset(seed=seed)
     dt = venv.task_batch.config.control_dt  # [s]
-    elapsed = np.zeros(envs)
     n_act = venv.single_action_space.shape[0]
     out = {k: np.empty((steps, envs, n_act)) for k in ("student", "first", "second")}
     out["since_reset"] = np.empty((steps, envs))
@@ -105,9 +104,9 @@ def labelled_flight(resolved, teacher_kwargs: dict, envs: int, steps: int, seed:
             out["first"][t], out["second"][t] = (tch.act(obs, venv.task_batch) for tch in teachers)
             th.set_num_threads(threads)  # the planner's kernels reset the count torch shares
             action = np.asarray(resolved.policy(obs), dtype=np.float32)
-            out["student"][t], out["since_reset"][t] = action, elapsed * dt
-            obs, _, terminated, truncated, _ = venv.step(action)
-            elapsed = np.where(terminated | truncated, 0.0, elapsed + 1)
+            # the batch counts each row's steps since its reset (reset in the step it ends)
+            out["student"][t], out["since_reset"][t] = action, venv.task_batch.steps * dt
+            obs, *_ = venv.step(action)
     finally:
         venv.close()
     return out

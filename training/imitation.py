@@ -350,12 +350,15 @@ class _Group:
         else:
             self.seen = self.obs
         self.dt = self.venv.task_batch.config.control_dt  # [s]
-        self.elapsed = np.zeros(rows)  # control steps since each row's reset
+
+    def since_reset(self) -> np.ndarray:
+        """Each row's seconds since its reset (the batch's step count: an ended row is reset
+        in the step it ends, SB3's autoreset)."""
+        return self.venv.task_batch.steps * self.dt
 
     def step(self, action: np.ndarray) -> int:
         """One control step of the rows; the number that ended by a structural limit."""
         self.obs, _, terminated, truncated, _ = self.venv.step(action)
-        self.elapsed = np.where(terminated | truncated, 0.0, self.elapsed + 1)
         if self.stack is not None:  # an ended row was reset in this step (SB3's autoreset)
             self.seen = _stacked(self.stack, self.obs, terminated | truncated)
         else:
@@ -413,10 +416,11 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
                 th.set_num_threads(torch_threads)
                 j = t // spec.label_every
                 O_r[j], A_r[j] = seen, label
-                S_r[j] = np.concatenate([g.elapsed * g.dt for g in groups])
+                S_r[j] = np.concatenate([g.since_reset() for g in groups])
+                flown = label
             elif student is None:  # the teacher flies its last plan between its labels
-                label = np.concatenate([g.teacher.planned(g.venv.task_batch) for g in groups])
-            action = label if student is None else student(seen)
+                flown = np.concatenate([g.teacher.planned(g.venv.task_batch) for g in groups])
+            action = flown if student is None else student(seen)
             for g, lo, hi in zip(groups, bounds[:-1], bounds[1:], strict=True):
                 failures += g.step(np.asarray(action[lo:hi], dtype=np.float32))
             seen = np.concatenate([g.seen for g in groups])
