@@ -249,6 +249,15 @@ def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
                                  "mpc-imitation-long-pitch30-stride4"))
     assert stride.imitation == {**default.imitation, "envs": 128, "label_every": 4}
     assert replace(stride, variant=default.variant, imitation=default.imitation) == default
+    # the longer recipe with the stride: the stride variant but for its rounds, the longer
+    # recipe but for its rows and stride
+    longer, longer_stride = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                          timesteps=None, n_envs=None, quick=False, variant=v)
+                             for v in ("mpc-imitation-rounds10-pitch30",
+                                       "mpc-imitation-rounds10-pitch30-stride4"))
+    assert longer_stride.imitation == {**stride.imitation, "rounds": 10}
+    assert longer_stride.imitation == {**longer.imitation, "envs": 128, "label_every": 4}
+    assert replace(longer_stride, variant=stride.variant, imitation=stride.imitation) == stride
 
 
 def test_the_settled_variant_is_the_default_recipe_but_for_its_loss_weights():
