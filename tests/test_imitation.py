@@ -15,7 +15,7 @@ from nes_env.params import ParameterError
 from nes_env.sb3.features import Standardized, SymlogStandardized, set_statistics
 from nes_env.sb3.vec_env import SB3VecEnv
 from training.config import build_config
-from training.imitation import MAX_PAIRS, Imitation, imitate
+from training.imitation import MAX_PAIRS, Imitation, fit_rates, imitate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -186,6 +186,37 @@ def test_each_pair_keeps_its_time_since_reset_and_the_settled_pairs_weigh_more(m
     assert given == [None, None]
 
 
+def test_the_cosine_schedule_anneals_each_fit_from_the_rate_to_zero(monkeypatch):
+    """fit_rates: none for the constant schedule (Adam's rate untouched: the fit as before);
+    for cosine one rate a minibatch step, from learning_rate down to near 0; and the fit
+    runs each step at its rate."""
+    import torch as th
+
+    import training.imitation as imitation
+
+    assert fit_rates(Imitation.from_dict({}), 1000) is None
+    spec = Imitation.from_dict({"epochs": 3, "batch_size": 100, "lr_schedule": "cosine",
+                                "learning_rate": 2e-3})
+    rates = fit_rates(spec, 1050)  # 11 minibatches an epoch, the last of 50 pairs
+    assert len(rates) == 33 and rates[0] == 2e-3
+    assert np.all(np.diff(rates) < 0) and 0 < rates[-1] < 1e-5
+    assert np.isclose(rates[len(rates) // 2 + 1], 1e-3, rtol=0.1)  # half way: half
+    seen = []
+    step = th.optim.Adam.step
+
+    def recording_step(self, *args, **kwargs):
+        seen.append(self.param_groups[0]["lr"])
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(th.optim.Adam, "step", recording_step)
+    model = _model()
+    n_obs = model.observation_space.shape[0]
+    obs = np.random.default_rng(0).normal(size=(1050, n_obs)).astype(np.float32)
+    labels = np.zeros((1050, 2), dtype=np.float32)
+    imitation._fit(model.policy, obs, labels, spec, th.Generator().manual_seed(0))
+    assert seen == rates.tolist()
+
+
 def test_label_every_labels_every_kth_step_and_the_teacher_flies_its_plan_between(monkeypatch):
     """label_every 3: a pair every third step of each row (its time since reset kept), the
     teacher planning at those steps alone and flying its last plan (``planned``) in round
@@ -258,6 +289,15 @@ def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
     assert longer_stride.imitation == {**stride.imitation, "rounds": 10}
     assert longer_stride.imitation == {**longer.imitation, "envs": 128, "label_every": 4}
     assert replace(longer_stride, variant=stride.variant, imitation=stride.imitation) == stride
+
+
+def test_the_cosine_variant_is_the_default_recipe_but_for_its_schedule():
+    default, cosine = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                    timesteps=None, n_envs=None, quick=False, variant=v)
+                       for v in ("mpc-imitation-long-pitch30",
+                                 "mpc-imitation-long-pitch30-cosine"))
+    assert cosine.imitation == {**default.imitation, "lr_schedule": "cosine"}
+    assert replace(cosine, variant=default.variant, imitation=default.imitation) == default
 
 
 def test_the_settled_variant_is_the_default_recipe_but_for_its_loss_weights():
@@ -448,6 +488,7 @@ def test_the_edge_rows_fly_their_own_episode_length_across_rounds(monkeypatch):
     ({"settled_weight": float("nan")}, "imitation.settled_weight"),
     ({"settled_after": -1.0}, "imitation.settled_after"),
     ({"label_every": 0}, "imitation.label_every"),
+    ({"lr_schedule": "linear"}, "imitation.lr_schedule"),
     ({"rounds": 50, "envs": 1024, "steps": 1000, "label_every": 10}, "imitation"),
     ({"edge_envs": 8}, "imitation.edge_speed_range"),
     ({"edge_speed_range": [19.5, 20.0]}, "imitation.edge_speed_range"),

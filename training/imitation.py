@@ -30,7 +30,8 @@ agent's own network, which then acts on what the env observes in one forward pas
   students lose most of the stress suite's 20 s flights at its top speeds after their
   tenth second, which 10 s episodes never reach);
 - after each round the student's Gaussian mean is fitted to all pairs so far (squared error
-  of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches), its input scaling
+  of the clipped mean, Adam, ``epochs`` passes in shuffled minibatches, at a constant rate
+  or annealed to 0 over the fit, ``lr_schedule``), its input scaling
   (:class:`~nes_env.sb3.features.Standardized`) set once from round 0's observations
   (``inputs: raw`` feeds the env's observation as it is: an ablation; ``inputs: symlog``
   feeds the standardised entries and their signed logarithm,
@@ -65,12 +66,15 @@ from nes_env.params import ParameterError, check_count, check_value
 from nes_env.tasks.config import RANGES, EnvConfig, check_range
 
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
-           "cloning_loss", "imitate", "pair_weights"]
+           "cloning_loss", "fit_rates", "imitate", "pair_weights"]
 
 TEACHERS = ("mpc",)
 # raw: the env's observation as it is (an ablation); symlog: the standardised entries and
 # their signed logarithm (nes_env.sb3.features.SymlogStandardized)
 INPUTS = ("standardized", "symlog", "raw")
+# constant: every minibatch step of a round's fit at learning_rate; cosine: annealed from it
+# to 0 along a half cosine over the fit's steps (Loshchilov & Hutter 2017, no restarts)
+LR_SCHEDULES = ("constant", "cosine")
 # the counts' ranges bound the data a run holds (rounds × envs × ⌈steps / label_every⌉ pairs)
 _COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536), "critic_warmup": (0, 100_000),
@@ -99,7 +103,10 @@ class Imitation:
     weighs the pairs labelled ``settled_after`` seconds or more after their episode's reset
     in the cloning loss, against 1 for the transient's before it (1: every pair alike, the
     loss as before bit for bit). ``label_every``: the teacher labels every that many control
-    steps of each row's flight (1: every step; the rows fly every step)."""
+    steps of each row's flight (1: every step; the rows fly every step). ``lr_schedule``:
+    each round's fit at ``learning_rate`` throughout ("constant") or annealed from it to 0
+    along a half cosine over the fit's minibatch steps ("cosine": Adam's steps at a
+    constant rate leave the fit at a noise floor of their own)."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -108,6 +115,7 @@ class Imitation:
     epochs: int = 30
     batch_size: int = 256
     learning_rate: float = 1e-3
+    lr_schedule: str = "constant"
     inputs: str = "standardized"
     critic_warmup: int = 0
     cloning_steps: int = 0
@@ -137,6 +145,9 @@ class Imitation:
         if out["inputs"] not in INPUTS:
             raise ParameterError("imitation.inputs", out["inputs"], "one of "
                                  + ", ".join(INPUTS))
+        if out["lr_schedule"] not in LR_SCHEDULES:
+            raise ParameterError("imitation.lr_schedule", out["lr_schedule"], "one of "
+                                 + ", ".join(LR_SCHEDULES))
         for key, (low, high) in _COUNTS.items():
             out[key] = check_count(f"imitation.{key}", out[key], low, high)
         pairs = out["rounds"] * out["envs"] * -(-out["steps"] // out["label_every"])
@@ -287,9 +298,19 @@ def pair_weights(spec: Imitation, since_reset: np.ndarray) -> np.ndarray | None:
                     ).astype(np.float32)
 
 
+def fit_rates(spec: Imitation, n_pairs: int) -> np.ndarray | None:
+    """The learning rate of each minibatch step of a fit to ``n_pairs`` pairs under
+    ``spec.lr_schedule`` (None: constant, Adam's own rate throughout)."""
+    if spec.lr_schedule == "constant":
+        return None
+    steps = spec.epochs * -(-n_pairs // spec.batch_size)
+    return spec.learning_rate * 0.5 * (1.0 + np.cos(np.pi * np.arange(steps) / steps))
+
+
 def _fit(policy, obs, labels, spec: Imitation, generator, weights=None) -> float:
     """``epochs`` passes of Adam on :func:`cloning_loss` in shuffled minibatches (the pairs
-    weighted by ``weights`` if given); the mean loss of the last pass."""
+    weighted by ``weights`` if given), at :func:`fit_rates`; the mean loss of the last
+    pass."""
     import torch as th
 
     X = th.as_tensor(obs)
@@ -298,6 +319,8 @@ def _fit(policy, obs, labels, spec: Imitation, generator, weights=None) -> float
     opt = th.optim.Adam(actor_parameters(policy), lr=spec.learning_rate)
     policy.set_training_mode(True)
     n = len(X)
+    rates = fit_rates(spec, n)
+    step = 0
     last = 0.0
     for _ in range(spec.epochs):
         order = th.randperm(n, generator=generator)
@@ -307,7 +330,11 @@ def _fit(policy, obs, labels, spec: Imitation, generator, weights=None) -> float
             loss = cloning_loss(policy, X[idx], Y[idx], None if W is None else W[idx])
             opt.zero_grad()
             loss.backward()
+            if rates is not None:
+                for group in opt.param_groups:
+                    group["lr"] = float(rates[step])
             opt.step()
+            step += 1
             total += float(loss.detach()) * len(idx)
         last = total / n
     policy.set_training_mode(False)

@@ -204,6 +204,12 @@ train.py:
         imitation: {<<: *taught-long, envs: 128, label_every: 4,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-long-pitch30-cosine:  # mpc-imitation-long-pitch30, each round's fit
+        # annealed from the rate to 0 along a half cosine: at a constant rate its training
+        # loss stays at its fresh states' error, a noise floor of Adam's steps (docs/results.md)
+        imitation: {<<: *taught-long, lr_schedule: cosine,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       mpc-imitation-rounds10-pitch30-stride4:  # the longer recipe's 9 DAgger rounds with the
         # stride's rows: 128 rows a round labelled every 4th step (320,000 labels from 4x the
         # episodes); its first six rounds are mpc-imitation-long-pitch30-stride4's
