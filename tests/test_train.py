@@ -16,7 +16,8 @@ OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "mod
            "best_model.zip", "vecnormalize.pkl", "results.json", "results.md",
            "evaluations_test.json", "evaluations_stress.json",
            "learning_curve.png", "comparison.png", "timeseries.png", "rollouts.rrd",
-           "imitation.csv", "imitation/round0.zip", "imitation/round1.zip")  # the default
+           "imitation.csv", "imitation/round0.zip", "imitation/round1.zip",
+           "imitation/pairs.npz")  # the default
 # recipe is taught by the MPC first (--quick: cloning and one DAgger round)
 
 
@@ -58,6 +59,10 @@ def test_quick_run_writes_every_output(quick_run):
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
+    with np.load(quick_run / "imitation" / "pairs.npz") as pairs:  # every pair taught
+        n = len(pairs["observations"])
+        assert n == 2 * 4 * 25 and pairs["actions"].shape == (n, 2)  # --quick: 2 rounds
+        assert pairs["since_reset"].shape == (n,) and pairs["since_reset"].max() > 0
 
 
 def test_saved_model_reloads_with_the_same_deterministic_actions(quick_run):

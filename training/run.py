@@ -261,7 +261,9 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
                           f"{run_dir}") from None
 
 
-PAIRS_FILE = "imitation/pairs.npz"  # the teacher's pairs, kept for the cloning steps
+# every pair taught (inputs, labels, seconds since the pair's reset): for the cloning steps
+# of a resumed fine-tuning, and to refit a student offline without the teacher's time
+PAIRS_FILE = "imitation/pairs.npz"
 
 
 def _fine_tuning(cfg: RunConfig, run_dir: Path, pairs) -> list:
@@ -288,7 +290,7 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
     """Teach the new model its teacher's actions (:mod:`training.imitation`), write
     ``imitation.csv`` (a row per round), the student after each round
     (``imitation/round<r>.zip``: the rounds' ablation from one run, since a run of R rounds
-    is every shorter one's prefix bit for bit), the pairs when fine-tuning clones them
+    is every shorter one's prefix bit for bit), every pair taught with its time since reset
     (``imitation/pairs.npz``) and a checkpoint at step 0, so that an interrupted run
     resumes with the taught model, not a new one. Returns (inputs, labels) taught."""
     from .imitation import Imitation, imitate
@@ -314,9 +316,9 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
     taught = imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed,
                      log, cfg.torch_threads, cfg.frame_stack)
     pin_torch_threads(cfg.torch_threads)
-    if spec.cloning_steps:
-        with atomic_output(run_dir / PAIRS_FILE, overwrite=True) as tmp:
-            np.savez(tmp, observations=taught.observations, actions=taught.actions)
+    with atomic_output(run_dir / PAIRS_FILE, overwrite=True) as tmp:
+        np.savez(tmp, observations=taught.observations, actions=taught.actions,
+                 since_reset=taught.since_reset)
     _save_checkpoint(run_dir, model, False)
     return taught.observations, taught.actions
 

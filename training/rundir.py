@@ -25,8 +25,8 @@ OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "mod
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
            "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
            "timeseries.png", "rollouts.rrd", "imitation.csv",
-           # the imitation's student after each round (training.run._imitate)
-           "imitation/round[0-9]*.zip",
+           # the imitation's student after each round and its pairs (training.run._imitate)
+           "imitation/round[0-9]*.zip", "imitation/pairs.npz",
            # an experiment over seeds (training.seeds): its file and the report over seeds
            "experiment.json", "aggregate.json", "aggregate.md", "performance_profile.png")
 _SEED_FOLDER = re.compile(r"seed\d+")
