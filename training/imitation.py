@@ -105,8 +105,8 @@ class Imitation:
     loss as before bit for bit). ``label_every``: the teacher labels every that many control
     steps of each row's flight (1: every step; the rows fly every step). ``lr_schedule``:
     each round's fit at ``learning_rate`` throughout ("constant") or annealed from it to 0
-    along a half cosine over the fit's minibatch steps ("cosine": Adam's steps at a
-    constant rate leave the fit at a noise floor of their own)."""
+    along a half cosine over the fit's minibatch steps ("cosine": at a constant rate a
+    taught run's fit stops at a floor of its own, which the annealing lowers)."""
 
     teacher: str = "mpc"
     rounds: int = 4

@@ -206,7 +206,7 @@ train.py:
         n_timesteps: 0
       mpc-imitation-long-pitch30-cosine:  # mpc-imitation-long-pitch30, each round's fit
         # annealed from the rate to 0 along a half cosine: at a constant rate its training
-        # loss stays at its fresh states' error, a noise floor of Adam's steps (docs/results.md)
+        # loss stays at its fresh states' error, a floor the annealing lowers (docs/results.md)
         imitation: {<<: *taught-long, lr_schedule: cosine,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
