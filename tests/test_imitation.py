@@ -291,23 +291,16 @@ def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
     assert replace(longer_stride, variant=stride.variant, imitation=stride.imitation) == stride
 
 
-def test_the_cosine_variant_is_the_default_recipe_but_for_its_schedule():
-    default, cosine = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                    timesteps=None, n_envs=None, quick=False, variant=v)
-                       for v in ("mpc-imitation-long-pitch30",
-                                 "mpc-imitation-long-pitch30-cosine"))
-    assert cosine.imitation == {**default.imitation, "lr_schedule": "cosine"}
-    assert replace(cosine, variant=default.variant, imitation=default.imitation) == default
-
-
-def test_the_settled_variant_is_the_default_recipe_but_for_its_loss_weights():
-    default, settled = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                     timesteps=None, n_envs=None, quick=False, variant=v)
-                        for v in ("mpc-imitation-long-pitch30",
-                                  "mpc-imitation-long-pitch30-settled"))
-    assert settled.imitation == {**default.imitation, "settled_weight": 4.0,
-                                 "settled_after": 2.0}
-    assert replace(settled, variant=default.variant, imitation=default.imitation) == default
+@pytest.mark.parametrize("variant, changed", [
+    ("mpc-imitation-long-pitch30-cosine", {"lr_schedule": "cosine"}),
+    ("mpc-imitation-long-pitch30-settled", {"settled_weight": 4.0, "settled_after": 2.0})])
+def test_a_fit_variant_is_the_default_recipe_but_for_its_fit(variant, changed):
+    """The cosine schedule and the settled weighting change the fit alone."""
+    default, other = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                   timesteps=None, n_envs=None, quick=False, variant=v)
+                      for v in ("mpc-imitation-long-pitch30", variant))
+    assert other.imitation == {**default.imitation, **changed}
+    assert replace(other, variant=default.variant, imitation=default.imitation) == default
 
 
 def test_the_raw_inputs_ablation_needs_no_scaling():
