@@ -55,7 +55,8 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                    help="a named variant of the entry (hyperparameter file, train.py "
                         "section), e.g. damping-only, ideal; default: the entry's "
                         "default_variant (PPO on the semi-active env: "
-                        "mpc-imitation-long-pitch30, taught by the MPC); "
+                        f"{command_line_variant(None, None, 'semi-active')}, taught by the "
+                        "MPC); "
                         f"{NO_VARIANT}: the entry as it is (PPO from scratch, 6M steps, as "
                         "rl_zoo3 trains it)")
     p.add_argument("--timesteps", type=integer(1, 10**11), default=None,

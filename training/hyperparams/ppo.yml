@@ -55,10 +55,10 @@ nes_env/AirfoilNESDesign-v1: *design
 train.py:
   nes_env/AirfoilNES-v1:
     # what `python train.py` trains: the best recipe measured (docs/results.md) that fits
-    # the default run's 15 minutes on 2 cores (15.1 measured at ad7dfc2, on a day the previous
-    # default, 12.3 at 82267ab, took 16.5); the entry above as it is,
+    # the default run's 15 minutes on 2 cores (the previous default's rounds and fit steps,
+    # each fit annealed; README for its time); the entry above as it is,
     # PPO from scratch (what the zoo trains): `--variant none`
-    default_variant: mpc-imitation-long-pitch30
+    default_variant: mpc-imitation-long-pitch30-cosine
     eval_freq: 500000
     checkpoint_freq: 1000000
     quick:
