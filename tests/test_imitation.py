@@ -14,7 +14,7 @@ import nes_env  # noqa: F401  (registers the ids)
 from nes_env.params import ParameterError
 from nes_env.sb3.features import Standardized, SymlogStandardized, set_statistics
 from nes_env.sb3.vec_env import SB3VecEnv
-from training.config import build_config
+from training.config import build_config, command_line_variant
 from training.imitation import MAX_PAIRS, Imitation, fit_rates, imitate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -301,6 +301,20 @@ def test_a_fit_variant_is_the_default_recipe_but_for_its_fit(variant, changed):
                       for v in ("mpc-imitation-long-pitch30", variant))
     assert other.imitation == {**default.imitation, **changed}
     assert replace(other, variant=default.variant, imitation=default.imitation) == default
+
+
+def test_the_longer_annealed_recipe_is_the_default_but_for_its_rounds():
+    """The longer recipe's rounds with the default's annealed fits: the longer recipe but
+    for the schedule, the default (itself annealed) but for the rounds."""
+    default, longer, both = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                                          timesteps=None, n_envs=None, quick=False, variant=v)
+                             for v in (command_line_variant(None, None, "semi-active"),
+                                       "mpc-imitation-rounds10-pitch30",
+                                       "mpc-imitation-rounds10-pitch30-cosine"))
+    assert default.imitation["lr_schedule"] == "cosine"
+    assert both.imitation == {**default.imitation, "rounds": 10}
+    assert both.imitation == {**longer.imitation, "lr_schedule": "cosine"}
+    assert replace(both, variant=default.variant, imitation=default.imitation) == default
 
 
 def test_the_raw_inputs_ablation_needs_no_scaling():

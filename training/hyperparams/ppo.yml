@@ -216,6 +216,12 @@ train.py:
         imitation: {rounds: 10, envs: 128, steps: 1000, label_every: 4,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-rounds10-pitch30-cosine:  # the longer recipe's 9 DAgger rounds, each fit
+        # annealed as the default's: its first six rounds are the default run's (a round's
+        # schedule is its own fit's, whatever the rounds after it)
+        imitation: {rounds: 10, envs: 32, steps: 1000, lr_schedule: cosine,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
