@@ -55,7 +55,8 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
-    assert "| rl-ppo-mpc-imitation-long-pitch30-cosine |" in table and "best passive baseline" in table
+    assert "| rl-ppo-mpc-imitation-long-pitch30-cosine |" in table
+    assert "best passive baseline" in table
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
     assert "env/reward_pitch" in progress and "env/nes_stiffness" in progress
@@ -254,7 +255,8 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
 
     experiment = tmp_path / "seeds"
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
-                       n_envs=None, quick=True, variant="mpc-imitation-long-pitch30-cosine")  # the default
+                       n_envs=None, quick=True,
+                       variant="mpc-imitation-long-pitch30-cosine")  # the default
     prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
     assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
         ["test"]
