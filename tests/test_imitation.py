@@ -25,6 +25,13 @@ SMALL = {"rounds": 2, "envs": 3, "steps": 12, "epochs": 3, "batch_size": 8,
          "teacher_kwargs": {"samples": 12, "horizon": 0.05}}
 
 
+def variant_configs(*variants):
+    """The full (not --quick) configs of PPO on the semi-active task for these variants."""
+    return tuple(build_config(algo=None, env="semi-active", seed=0, device="cpu",
+                              timesteps=None, n_envs=None, quick=False, variant=v)
+                 for v in variants)
+
+
 def _model(seed=0):
     from stable_baselines3 import PPO
 
@@ -274,18 +281,14 @@ def _check_weighted_loss(model, obs, labels):
 
 
 def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
-    default, stride = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                    timesteps=None, n_envs=None, quick=False, variant=v)
-                       for v in ("mpc-imitation-long-pitch30",
-                                 "mpc-imitation-long-pitch30-stride4"))
+    default, stride = variant_configs("mpc-imitation-long-pitch30",
+                                      "mpc-imitation-long-pitch30-stride4")
     assert stride.imitation == {**default.imitation, "envs": 128, "label_every": 4}
     assert replace(stride, variant=default.variant, imitation=default.imitation) == default
     # the longer recipe with the stride: the stride variant but for its rounds, the longer
     # recipe but for its rows and stride
-    longer, longer_stride = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                          timesteps=None, n_envs=None, quick=False, variant=v)
-                             for v in ("mpc-imitation-rounds10-pitch30",
-                                       "mpc-imitation-rounds10-pitch30-stride4"))
+    longer, longer_stride = variant_configs("mpc-imitation-rounds10-pitch30",
+                                            "mpc-imitation-rounds10-pitch30-stride4")
     assert longer_stride.imitation == {**stride.imitation, "rounds": 10}
     assert longer_stride.imitation == {**longer.imitation, "envs": 128, "label_every": 4}
     assert replace(longer_stride, variant=stride.variant, imitation=stride.imitation) == stride
@@ -296,9 +299,7 @@ def test_the_stride_variant_is_the_default_recipe_but_for_its_rows_and_stride():
     ("mpc-imitation-long-pitch30-settled", {"settled_weight": 4.0, "settled_after": 2.0})])
 def test_a_fit_variant_is_the_default_recipe_but_for_its_fit(variant, changed):
     """The cosine schedule and the settled weighting change the fit alone."""
-    default, other = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                   timesteps=None, n_envs=None, quick=False, variant=v)
-                      for v in ("mpc-imitation-long-pitch30", variant))
+    default, other = variant_configs("mpc-imitation-long-pitch30", variant)
     assert other.imitation == {**default.imitation, **changed}
     assert replace(other, variant=default.variant, imitation=default.imitation) == default
 
@@ -306,11 +307,11 @@ def test_a_fit_variant_is_the_default_recipe_but_for_its_fit(variant, changed):
 def test_the_longer_annealed_recipe_is_the_default_but_for_its_rounds():
     """The longer recipe's rounds with the default's annealed fits: the longer recipe but
     for the schedule, the default (itself annealed) but for the rounds."""
-    default, longer, both = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                          timesteps=None, n_envs=None, quick=False, variant=v)
-                             for v in (command_line_variant(None, None, "semi-active"),
-                                       "mpc-imitation-rounds10-pitch30",
-                                       "mpc-imitation-rounds10-pitch30-cosine"))
+    default, longer, both = variant_configs(command_line_variant(None,
+                                            None,
+                                            "semi-active"),
+                                            "mpc-imitation-rounds10-pitch30",
+                                            "mpc-imitation-rounds10-pitch30-cosine")
     assert default.imitation["lr_schedule"] == "cosine"
     assert both.imitation == {**default.imitation, "rounds": 10}
     assert both.imitation == {**longer.imitation, "lr_schedule": "cosine"}
@@ -358,25 +359,19 @@ def test_the_symlog_inputs_resolve_small_motions_and_are_set_and_saved(tmp_path)
 
 
 def test_the_symlog_variant_is_the_long_recipe_but_for_its_inputs():
-    long, symlog = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                 timesteps=None, n_envs=None, quick=False, variant=v)
-                    for v in ("mpc-imitation-long", "mpc-imitation-long-symlog"))
+    long, symlog = variant_configs("mpc-imitation-long", "mpc-imitation-long-symlog")
     assert symlog.imitation == {**long.imitation, "inputs": "symlog"}
     assert replace(symlog, variant=long.variant, imitation=long.imitation) == long
 
 
 def test_the_samples256_variant_is_mpc_imitation_but_for_its_teacher():
-    short, better = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                  timesteps=None, n_envs=None, quick=False, variant=v)
-                     for v in ("mpc-imitation", "mpc-imitation-samples256"))
+    short, better = variant_configs("mpc-imitation", "mpc-imitation-samples256")
     assert better.imitation == {**short.imitation, "teacher_kwargs": {"samples": 256}}
     assert replace(better, variant=short.variant, imitation=short.imitation) == short
 
 
 def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
-    long, wider = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                timesteps=None, n_envs=None, quick=False, variant=v)
-                   for v in ("mpc-imitation-long", "mpc-imitation-long-envelope"))
+    long, wider = variant_configs("mpc-imitation-long", "mpc-imitation-long-envelope")
     assert wider.env_kwargs == {**long.env_kwargs, "speed_range": [16.5, 20.0],
                                 "turbulence": "dryden"}
     assert long.env_kwargs["speed_range"] == [17.0, 19.5] and "turbulence" not in long.env_kwargs
@@ -388,17 +383,13 @@ def test_the_envelope_variant_is_the_long_recipe_but_for_where_it_is_taught():
     ("mpc-imitation-long-turbulence", {"turbulence": "dryden"}),
     ("mpc-imitation-long-turbulence-gust", {"turbulence": "dryden", "observe_gust": True})])
 def test_the_envelope_ingredients_are_tried_apart(variant, changed):
-    long, apart = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                timesteps=None, n_envs=None, quick=False, variant=v)
-                   for v in ("mpc-imitation-long", variant))
+    long, apart = variant_configs("mpc-imitation-long", variant)
     assert apart.env_kwargs == {**long.env_kwargs, **changed}
     assert replace(apart, variant=long.variant, env_kwargs=long.env_kwargs) == long
 
 
 def test_the_edge_variant_is_the_long_recipe_but_for_where_some_rows_are_taught():
-    long, edge = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                               timesteps=None, n_envs=None, quick=False, variant=v)
-                  for v in ("mpc-imitation-long", "mpc-imitation-long-edge"))
+    long, edge = variant_configs("mpc-imitation-long", "mpc-imitation-long-edge")
     assert edge.imitation == {**long.imitation, "edge_envs": 8,
                               "edge_speed_range": [19.5, 20.0]}
     assert replace(edge, variant=long.variant, imitation=long.imitation) == long
@@ -559,36 +550,27 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
             "observation_delay", 0)) == ((0.01, 1) if noisy else (0.0, 0))
     assert rounds == {"mpc-imitation": 3, "mpc-imitation-long": 6}
     # the rounds' ablation: mpc-imitation-long but for the number of rounds
-    long, ten = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                              timesteps=None, n_envs=None, quick=False, variant=v)
-                 for v in ("mpc-imitation-long", "mpc-imitation-rounds10"))
+    long, ten = variant_configs("mpc-imitation-long", "mpc-imitation-rounds10")
     assert ten.imitation == {**long.imitation, "rounds": 10}
     assert replace(ten, variant=long.variant, imitation=long.imitation) == long
     # the memory-depth ablation: sensors-memory-imitation-long but for the stack's length
-    eight, sixteen = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                   timesteps=None, n_envs=None, quick=False, variant=v)
-                      for v in ("sensors-memory-imitation-long",
-                                "sensors-memory16-imitation-long"))
+    eight, sixteen = variant_configs("sensors-memory-imitation-long",
+                                     "sensors-memory16-imitation-long")
     assert (eight.frame_stack, sixteen.frame_stack) == (8, 16)
     assert replace(sixteen, variant=eight.variant, frame_stack=8) == eight
     # memory for the full-state student: mpc-imitation-long but for the stack of 8
-    long, memory = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                 timesteps=None, n_envs=None, quick=False, variant=v)
-                    for v in ("mpc-imitation-long", "mpc-imitation-long-memory"))
+    long, memory = variant_configs("mpc-imitation-long", "mpc-imitation-long-memory")
     assert memory.frame_stack == 8 and "observation" not in memory.env_kwargs
     assert replace(memory, variant=long.variant, frame_stack=long.frame_stack) == long
     # the teacher's objective: mpc-imitation-long but for the pitch term's weight in its plans
-    long, pitch = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                timesteps=None, n_envs=None, quick=False, variant=v)
-                   for v in ("mpc-imitation-long", "mpc-imitation-long-pitch30"))
+    long, pitch = variant_configs("mpc-imitation-long", "mpc-imitation-long-pitch30")
     assert pitch.imitation == {**long.imitation,
                                "teacher_kwargs": {"objective": {"pitch_weight": 30.0}}}
     assert replace(pitch, variant=long.variant, imitation=long.imitation) == long
     # more rounds with the aimed teacher: mpc-imitation-long-pitch30 but for the rounds, and
     # mpc-imitation-rounds10 but for the teacher's objective
-    rounds, rounds_pitch = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                                         timesteps=None, n_envs=None, quick=False, variant=v)
-                            for v in ("mpc-imitation-rounds10", "mpc-imitation-rounds10-pitch30"))
+    rounds, rounds_pitch = variant_configs("mpc-imitation-rounds10",
+                                           "mpc-imitation-rounds10-pitch30")
     assert rounds_pitch.imitation == {**pitch.imitation, "rounds": 10}
     assert rounds_pitch.imitation == {**rounds.imitation,
                                       "teacher_kwargs": {"objective": {"pitch_weight": 30.0}}}
@@ -598,9 +580,7 @@ def test_the_variant_resolves_and_is_refused_where_it_means_nothing(tmp_path):
     assert quick.imitation["teacher_kwargs"] == {  # a smoke run's small teacher, the same aim
         "objective": {"pitch_weight": 30.0}, "samples": 16, "horizon": 0.1}
     # the network-size ablation: mpc-imitation-long but for the actor's width
-    long, wide = (build_config(algo=None, env="semi-active", seed=0, device="cpu",
-                               timesteps=None, n_envs=None, quick=False, variant=v)
-                  for v in ("mpc-imitation-long", "mpc-imitation-long-wide"))
+    long, wide = variant_configs("mpc-imitation-long", "mpc-imitation-long-wide")
     wide_kwargs, long_kwargs = (c.algo_kwargs.pop("policy_kwargs") for c in (wide, long))
     assert wide_kwargs == {**long_kwargs, "net_arch": {"pi": [256, 256], "vf": [64, 64]}}
     assert long_kwargs["net_arch"]["pi"] == [64, 64]
