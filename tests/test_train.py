@@ -236,6 +236,46 @@ def test_bad_arguments(tmp_path, capsys):
     assert not (tmp_path / "y").exists()  # refused before anything was made
 
 
+def test_a_distilled_run_fits_its_student_to_the_pairs_of_the_runs_it_names(
+        quick_run, tmp_path, capsys):
+    """``--variant mpc-distilled-wide --pairs-from RUN``: no teacher flies; the student is
+    fitted to the named run's kept pairs, recorded with their digest, and the run is
+    taught as any other (its pairs kept, a checkpoint at step 0). A source that is not a
+    taught run is refused in one line before any folder is made."""
+    import hashlib
+
+    from nes_env.cli.train import _config_of, build_parser
+    from training.run import _imitate, _new_model, make_vec_env
+
+    args = build_parser().parse_args(["--variant", "mpc-distilled-wide", "--quick",
+                                      "--pairs-from", str(quick_run)])
+    cfg = _config_of(args, 0)
+    assert cfg.imitation["pairs_from"] == [str(quick_run)] and cfg.imitation["epochs"] == 2
+    run_dir = tmp_path / "distilled"
+    run_dir.mkdir()
+    cfg.write(run_dir)
+    model = _new_model(cfg, make_vec_env(cfg, run_dir))
+    obs, labels = _imitate(cfg, run_dir, model, progress=False)
+    with np.load(quick_run / "imitation" / "pairs.npz") as source:
+        assert np.array_equal(obs, source["observations"])
+        assert np.array_equal(labels, source["actions"])
+    (record,) = json.loads((run_dir / "imitation" / "sources.json").read_text())
+    assert record["pairs"] == len(obs) and record["sha256"] == hashlib.sha256(
+        (quick_run / "imitation" / "pairs.npz").read_bytes()).hexdigest()
+    assert (run_dir / "imitation.csv").read_text().splitlines()[1].startswith("0,pooled,")
+    assert (run_dir / "imitation" / "round0.zip").is_file()
+    assert latest_checkpoint(run_dir)[1] == 0  # a resume starts from the fitted student
+    width = model.policy.mlp_extractor.policy_net[0].out_features
+    assert width == 256
+    for bad in (tmp_path / "nothing", run_dir):  # not a run; a distilled run (not taught)
+        assert main(["--variant", "mpc-distilled-wide", "--quick", "--pairs-from", str(bad),
+                     "--run-dir", str(tmp_path / "z")]) == 2
+        err = capsys.readouterr().err
+        assert "imitation.pairs_from" in err and len(err.strip().splitlines()) == 1
+        assert ("a run taught by its teacher" in err) == (bad == run_dir)
+    assert not (tmp_path / "z").exists()
+
+
 def _without_times(results: dict) -> dict:
     return {k: v for k, v in results.items()
             if k not in ("train_seconds", "report_seconds", "wall_seconds")}

@@ -162,7 +162,11 @@ def _merge(entry: dict, override: dict) -> dict:
 
 def build_config(*, algo: str | None, env: str, seed: int, device: str, timesteps: int | None,
                  n_envs: int | None, quick: bool, variant: str | None = None,
-                 hyperparams_dir: Path | None = None, torch_threads: int = 1) -> RunConfig:
+                 hyperparams_dir: Path | None = None, torch_threads: int = 1,
+                 pairs_from: list | None = None) -> RunConfig:
+    """The run a command line asks for, checked. ``pairs_from`` (train.py's --pairs-from):
+    the taught runs whose pairs a distilling variant (its ``imitation.pairs_from``) pools,
+    instead of those it names."""
     if env not in ENV_IDS:
         raise ParameterError("env", env, "one of " + ", ".join(ENV_IDS))
     algo = algo or DEFAULT_ALGO[env]
@@ -189,6 +193,10 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         raise ParameterError("privileged_critic", privileged, "false, or true for PPO on the "
                              "semi-active env")
     imitation = hp.get("imitation")
+    if pairs_from is not None and not (isinstance(imitation, dict) and "pairs_from" in imitation):
+        raise ParameterError("pairs_from", " ".join(map(str, pairs_from)), "given only with "
+                             "a variant that pools taught runs' pairs (imitation.pairs_from, "
+                             "e.g. mpc-distilled-wide)")
     if imitation is not None:
         if algo != "ppo" or env != "semi-active":  # a Gaussian-mean actor of the task
             raise ParameterError("algo", f"{algo} on the {env} env", "ppo on the semi-active "
@@ -198,7 +206,13 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
                                  "imitation")
         from .imitation import QUICK_CAPS, QUICK_IMITATION, Imitation
 
-        if quick:  # a smoke run: a few pairs, a small teacher (its objective kept), a short
+        if pairs_from is not None:
+            imitation = {**imitation, "pairs_from": list(pairs_from)}
+        if quick and imitation.get("pairs_from") is not None:  # no flight: a short fit
+            imitation = {**imitation, "epochs": QUICK_IMITATION["epochs"],
+                         **{k: min(int(imitation.get(k, 0)), cap)
+                            for k, cap in QUICK_CAPS.items() if k != "edge_envs"}}
+        elif quick:  # a smoke run: a few pairs, a small teacher (its objective kept), a short
             # warm-up
             teacher = imitation.get("teacher_kwargs") or {}
             if isinstance(teacher, dict):  # (else refused by from_dict, in one line)

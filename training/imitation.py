@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -106,7 +107,11 @@ class Imitation:
     steps of each row's flight (1: every step; the rows fly every step). ``lr_schedule``:
     each round's fit at ``learning_rate`` throughout ("constant") or annealed from it to 0
     along a half cosine over the fit's minibatch steps ("cosine": at a constant rate a
-    taught run's fit stops at a floor of its own, which the annealing lowers)."""
+    taught run's fit stops at a floor of its own, which the annealing lowers).
+    ``pairs_from``: taught run or experiment folders whose kept pairs
+    (``imitation/pairs.npz``) are pooled instead of flying a teacher: the student is fitted
+    once, afresh, to all of them (:func:`distil`); the flight's keys (``rounds``, ``envs``,
+    ``steps``, ``label_every``, the edge rows, ``teacher_kwargs``) are then refused."""
 
     teacher: str = "mpc"
     rounds: int = 4
@@ -126,6 +131,7 @@ class Imitation:
     settled_weight: float = 1.0
     settled_after: float = 2.0
     label_every: int = 1
+    pairs_from: tuple | None = None
     teacher_kwargs: tuple = ()
 
     @classmethod
@@ -175,6 +181,15 @@ class Imitation:
                                      "None unless edge_envs > 0")
             out["edge_episode_steps"] = check_count("imitation.edge_episode_steps",
                                                     out["edge_episode_steps"], 1, 100_000)
+        out["pairs_from"] = _pairs_from(out["pairs_from"])
+        if out["pairs_from"] is not None:  # no teacher flies: its flight's keys mean nothing
+            flown = [k for k in FLIGHT_KEYS if out[k] != IMITATION_DEFAULTS[k]]
+            if flown or d.get("teacher_kwargs"):
+                key = flown[0] if flown else "teacher_kwargs"
+                raise ParameterError(f"imitation.{key}", out.get(key, d.get(key)),
+                                     "not given with pairs_from (no teacher flies: the "
+                                     "student is fitted to the pooled pairs)")
+            return cls(**out)
         kwargs = _teacher_kwargs(d.get("teacher_kwargs") or {})
         return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
 
@@ -184,6 +199,8 @@ class Imitation:
             out["edge_speed_range"] = list(self.edge_speed_range)
         if self.edge_env_kwargs is not None:
             out["edge_env_kwargs"] = dict(self.edge_env_kwargs)
+        if self.pairs_from is not None:
+            out["pairs_from"] = list(self.pairs_from)
         return out
 
     def groups(self, env_kwargs: dict) -> list[tuple[int, dict, int | None]]:
@@ -253,6 +270,24 @@ def _edge_env_kwargs(value, edge_envs: int) -> tuple | None:
 
 # the keys of ``imitation`` and their defaults (the dataclass's, stated once)
 IMITATION_DEFAULTS = {f.name: f.default for f in fields(Imitation) if f.name != "teacher_kwargs"}
+# the keys of the teacher's flight: refused (away from their defaults) with pairs_from
+FLIGHT_KEYS = ("teacher", "rounds", "envs", "steps", "label_every", "edge_envs",
+               "edge_speed_range", "edge_episode_steps", "edge_env_kwargs")
+MAX_SOURCES = 64  # taught runs pooled at most (each of up to MAX_PAIRS pairs: bounded below)
+
+
+def _pairs_from(value) -> tuple | None:
+    """``pairs_from`` checked for form (None, or 1 to MAX_SOURCES folder paths) and frozen;
+    whether the folders are taught runs of this run's task is :func:`pooled_pairs`'s."""
+    if value is None:
+        return None
+    if isinstance(value, str | Path):
+        value = [value]
+    if (not isinstance(value, list | tuple) or not 1 <= len(value) <= MAX_SOURCES
+            or not all(isinstance(v, str | Path) and str(v) for v in value)):
+        raise ParameterError("imitation.pairs_from", value, f"None, or a list of 1 to "
+                             f"{MAX_SOURCES} taught run or experiment folders")
+    return tuple(str(v) for v in value)
 
 
 def _teacher(spec: Imitation, env_id: str, env_kwargs: dict, seed: int):
@@ -474,3 +509,128 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     for g in groups:
         g.venv.close()
     return Teaching(rows, np.concatenate(O), np.concatenate(A), np.concatenate(S))
+
+
+# every pair a taught run was taught (inputs, labels, seconds since the pair's reset), kept in
+# its folder: for the cloning steps of a resumed fine-tuning, and to fit a student offline
+PAIRS_FILE = "imitation/pairs.npz"
+
+
+class Pool(NamedTuple):
+    """The pairs of several taught runs, pooled (:func:`pooled_pairs`)."""
+
+    observations: np.ndarray  # (pairs, n_inputs) float32, the sources' in order
+    actions: np.ndarray       # (pairs, n_actions) float32
+    since_reset: np.ndarray   # (pairs,) float64 [s]
+    first_flights: np.ndarray  # the rows of observations flown by the teacher (each round 0)
+    sources: list             # {"run", "pairs", "sha256"} per source run folder
+
+
+def _source_runs(folder: Path) -> list[Path]:
+    """A ``pairs_from`` entry's run folders: an experiment's seeds in order, or the run."""
+    from .rundir import EXPERIMENT_FILE, read_experiment, seed_dir
+
+    try:
+        doc = read_experiment(folder)
+        return [folder] if doc is None else [seed_dir(folder, int(s)) for s in doc["seeds"]]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ParameterError("imitation.pairs_from", str(folder), f"a run folder or an "
+                             f"experiment folder with a readable {EXPERIMENT_FILE} "
+                             f"({type(err).__name__})") from None
+
+
+def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: int,
+                 load: bool = True) -> Pool | list[Path]:
+    """The pooled pairs of ``spec.pairs_from``: every source a finished teaching of this
+    task (the env id, its keywords resolved, the frame stack), by its own teacher, with its
+    kept pairs of this task's inputs, at most MAX_PAIRS in all; one line naming the first
+    that is not. ``load=False`` checks the sources (their configurations and the pairs'
+    shapes only, in a moment: at construction) and returns their run folders."""
+    import hashlib
+    import zipfile
+
+    from baselines.configs import env_keywords
+    from nes_env.sb3.models import read_run_config
+
+    runs = [run for folder in spec.pairs_from for run in _source_runs(Path(folder))]
+    if len(set(map(str, runs))) != len(runs):
+        raise ParameterError("imitation.pairs_from", list(spec.pairs_from),
+                             "distinct taught runs (one is named twice)")
+    O, A, S, first, sources, total = [], [], [], [], [], 0
+    for run in runs:
+        def refuse(why: str, run=run):
+            raise ParameterError("imitation.pairs_from", str(run), why) from None
+
+        try:
+            cfg = read_run_config(run)
+            theirs = cfg.get("imitation")
+            theirs = None if theirs is None else Imitation.from_dict(theirs)
+            task = (cfg["env_id"], env_keywords(cfg.get("env_kwargs") or {}),
+                    cfg.get("frame_stack", 1))
+        except (ValueError, KeyError, TypeError) as err:  # RunFolderError: missing, unreadable
+            refuse(f"a train.py run folder with a readable config.json ({err})")
+        if theirs is None or theirs.pairs_from is not None:
+            refuse("a run taught by its teacher (imitation with a teacher's flight)")
+        if task != (env_id, env_kwargs, frame_stack):
+            refuse(f"a run of this task ({env_id}, this run's env keywords and frame stack "
+                   f"{frame_stack})")
+        try:
+            with np.load(run / PAIRS_FILE) as f:
+                n, width = f["observations"].shape if load else _npy_shape(f, "observations")
+                if load:
+                    O.append(f["observations"])
+                    A.append(f["actions"])
+                    S.append(f["since_reset"])
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+            refuse(f"a finished teaching with its pairs ({PAIRS_FILE}: {type(err).__name__})")
+        if sources and sources[0]["inputs"] != width:
+            refuse("pairs of the same inputs as the other sources")
+        flown = theirs.envs * -(-theirs.steps // theirs.label_every)  # its round 0's
+        first.append(np.arange(total, total + min(flown, n)))
+        total += n
+        if total > MAX_PAIRS:
+            refuse(f"sources of at most {MAX_PAIRS} pairs in all")
+        digest = hashlib.sha256((run / PAIRS_FILE).read_bytes()).hexdigest() if load else None
+        sources.append({"run": str(run), "pairs": int(n), "inputs": int(width),
+                        "sha256": digest})
+    if not load:
+        return runs
+    return Pool(np.concatenate(O), np.concatenate(A), np.concatenate(S),
+                np.concatenate(first), sources)
+
+
+def _npy_shape(npz, key: str) -> tuple:
+    """The shape of an array of an open .npz file, from its header alone."""
+    from numpy.lib import format as npy
+
+    with npz.zip.open(f"{key}.npy") as f:
+        read = {(1, 0): npy.read_array_header_1_0,
+                (2, 0): npy.read_array_header_2_0}[npy.read_magic(f)]
+        return read(f)[0]
+
+
+def distil(model, spec: Imitation, pool: Pool, seed: int, log=None,
+           torch_threads: int = 1) -> Teaching:
+    """Fit ``model``'s new policy to the pooled pairs of several taught runs: its input
+    scaling from the pairs their teachers flew (each source's round 0), then one fit
+    (:func:`_fit`: ``epochs``, the schedule, the settled weighting) of all pairs in shuffled
+    minibatches drawn from ``seed``. No teacher flies and no student: the sources' DAgger
+    rounds visited the states of their own students, each a different network, so the pool
+    covers the mistakes of several; a wider network can fit what one small one could not.
+    Returns the pairs fitted and one row (round 0, no flight: ``flown_by`` "pooled")."""
+    import torch as th
+
+    from nes_env.sb3.features import set_statistics
+
+    t0 = time.perf_counter()
+    th.set_num_threads(torch_threads)
+    if spec.inputs != "raw":
+        set_statistics(model.policy, pool.observations[pool.first_flights])
+    generator = th.Generator().manual_seed(int(seed))
+    loss = _fit(model.policy, pool.observations, pool.actions, spec, generator,
+                pair_weights(spec, pool.since_reset))
+    row = {"round": 0, "flown_by": "pooled", "pairs": len(pool.observations), "loss": loss,
+           "disagreement": None, "failures": 0, "seconds": round(time.perf_counter() - t0, 1)}
+    if log is not None:
+        log(row)
+    return Teaching([row], pool.observations, pool.actions, pool.since_reset)

@@ -25,7 +25,10 @@ from nes_env.params import ParameterError
 from nes_env.sb3.models import RUN_CONFIG, algorithm_class, policy_from_model
 
 from .config import RunConfig, resolve_env_kwargs
+from .imitation import PAIRS_FILE
 from .rundir import latest_checkpoint
+
+SOURCES_FILE = "imitation/sources.json"  # a distilled run's pooled runs and their pairs' digests
 
 __all__ = ["Interrupted", "agent_view", "make_vec_env", "normaliser_of", "pin_torch_threads",
            "train", "train_run"]
@@ -261,11 +264,6 @@ def train(cfg: RunConfig, run_dir: Path, *, resume: bool = False, progress: bool
                           f"{run_dir}") from None
 
 
-# every pair taught (inputs, labels, seconds since the pair's reset): for the cloning steps
-# of a resumed fine-tuning, and to refit a student offline without the teacher's time
-PAIRS_FILE = "imitation/pairs.npz"
-
-
 def _fine_tuning(cfg: RunConfig, run_dir: Path, pairs) -> list:
     """The TaughtFineTuning callback of a taught run whose ``imitation`` asks for a critic
     warm-up or cloning steps (none otherwise); a resumed run reads the pairs back."""
@@ -292,8 +290,11 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
     (``imitation/round<r>.zip``: the rounds' ablation from one run, since a run of R rounds
     is every shorter one's prefix bit for bit), every pair taught with its time since reset
     (``imitation/pairs.npz``) and a checkpoint at step 0, so that an interrupted run
-    resumes with the taught model, not a new one. Returns (inputs, labels) taught."""
-    from .imitation import Imitation, imitate
+    resumes with the taught model, not a new one. With ``pairs_from`` no teacher flies: the
+    student is fitted to the pooled pairs of those runs (:func:`training.imitation.distil`),
+    which ``imitation/sources.json`` names with their SHA-256. Returns (inputs, labels)
+    taught."""
+    from .imitation import Imitation, distil, imitate, pooled_pairs
 
     rows = []
     (run_dir / "imitation").mkdir(exist_ok=True)
@@ -313,8 +314,20 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
                   flush=True)
 
     spec = Imitation.from_dict(cfg.imitation)
-    taught = imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed,
-                     log, cfg.torch_threads, cfg.frame_stack)
+    env_kwargs = resolve_env_kwargs(cfg.env_kwargs)
+    if spec.pairs_from is not None:  # no teacher: the pairs of taught runs, pooled
+        pool = pooled_pairs(spec, cfg.env_id, env_kwargs, cfg.frame_stack)
+        fed = model.observation_space.shape[0]
+        if pool.observations.shape[1] != fed:
+            raise ParameterError("imitation.pairs_from", list(spec.pairs_from),
+                                 f"taught runs of this run's inputs ({fed} entries; theirs "
+                                 f"{pool.observations.shape[1]})")
+        write_text(run_dir / SOURCES_FILE, json.dumps(pool.sources, indent=1) + "\n",
+                   overwrite=True)
+        taught = distil(model, spec, pool, cfg.seed, log, cfg.torch_threads)
+    else:
+        taught = imitate(model, spec, cfg.env_id, env_kwargs, cfg.seed, log,
+                         cfg.torch_threads, cfg.frame_stack)
     pin_torch_threads(cfg.torch_threads)
     with atomic_output(run_dir / PAIRS_FILE, overwrite=True) as tmp:
         np.savez(tmp, observations=taught.observations, actions=taught.actions,

@@ -25,11 +25,27 @@ OUTPUTS = ("config.json", "progress.csv", "monitor.csv", "evaluations.csv", "mod
            "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "results.json",
            "results.md", "evaluations_*.json", "learning_curve.png", "comparison.png",
            "timeseries.png", "rollouts.rrd", "imitation.csv",
-           # the imitation's student after each round and its pairs (training.run._imitate)
-           "imitation/round[0-9]*.zip", "imitation/pairs.npz",
+           # the imitation's student after each round and its pairs (training.run._imitate),
+           # a distilled run's sources
+           "imitation/round[0-9]*.zip", "imitation/pairs.npz", "imitation/sources.json",
            # an experiment over seeds (training.seeds): its file and the report over seeds
            "experiment.json", "aggregate.json", "aggregate.md", "performance_profile.png")
 _SEED_FOLDER = re.compile(r"seed\d+")
+EXPERIMENT_FILE = "experiment.json"  # what makes a folder an experiment over seeds
+
+
+def seed_dir(experiment: Path, seed: int) -> Path:
+    """The run folder of one seed of an experiment folder."""
+    return experiment / f"seed{seed}"
+
+
+def read_experiment(folder: Path) -> dict | None:
+    """An experiment folder's file as written (:mod:`training.seeds`), or None if the
+    folder is not one; OSError or ValueError if the file cannot be read."""
+    path = Path(folder) / EXPERIMENT_FILE
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text())
 _CHECKPOINT = re.compile(r"model_(?:replay_buffer_|vecnormalize_)?\d+_steps\.(?:zip|pkl)")
 
 

@@ -32,12 +32,17 @@ from nes_env.params import ParameterError
 from nes_env.sb3.models import RunFolderError
 
 from .config import RunConfig
-from .rundir import latest_checkpoint, prepare_run_folder
+from .rundir import (
+    EXPERIMENT_FILE,
+    latest_checkpoint,
+    prepare_run_folder,
+    read_experiment,
+    seed_dir,
+)
 
 __all__ = ["EXPERIMENT_FILE", "MAX_SEEDS", "SeedFailure", "extend_experiment",
            "load_experiment", "parse_seeds", "prepare_experiment", "run_seeds", "seed_dir"]
 
-EXPERIMENT_FILE = "experiment.json"
 MAX_SEEDS = 100  # a bounded cost: each seed is a full training run
 
 
@@ -61,10 +66,6 @@ def parse_seeds(text: str) -> list[int]:
             or not all(0 <= s < 2**32 for s in seeds)):
         raise ParameterError("seeds", text, valid)
     return seeds
-
-
-def seed_dir(experiment: Path, seed: int) -> Path:
-    return experiment / f"seed{seed}"
 
 
 def prepare_experiment(cfg: RunConfig, seeds: Sequence[int], experiment: Path,
@@ -126,11 +127,10 @@ def extend_experiment(experiment: Path, wanted: Sequence[int]) -> list[int]:
 def load_experiment(experiment: Path) -> tuple[RunConfig, list[int], list[str]] | None:
     """(the configuration, the seeds, the report's suites) of an experiment folder, or None
     if it is not one."""
-    path = experiment / EXPERIMENT_FILE
-    if not path.is_file():
-        return None
     try:
-        doc = json.loads(path.read_text())
+        doc = read_experiment(experiment)
+        if doc is None:
+            return None
         seeds = [int(s) for s in doc["seeds"]]
         suites = [str(s) for s in doc["aggregate_suites"]]
         cfg = RunConfig.from_dict({**doc["config"], "seed": seeds[0]})

@@ -22,7 +22,9 @@ from training.config import (
     RunConfig,
     build_config,
     command_line_variant,
+    resolve_env_kwargs,
 )
+from training.imitation import Imitation, pooled_pairs
 from training.run import Interrupted, train_run
 from training.rundir import latest_checkpoint, prepare_run_folder
 from training.seeds import (
@@ -84,6 +86,10 @@ def build_parser(prog: str = "train.py") -> argparse.ArgumentParser:
                    help="continue an interrupted run from its last checkpoint (or write its "
                         "report); only --timesteps, --no-progress may be given with it (with "
                         "an experiment folder: --seeds adds seeds, --workers, --scheduler)")
+    p.add_argument("--pairs-from", nargs="+", default=None, metavar="FOLDER",
+                   help="with a variant that pools taught runs' pairs (e.g. "
+                        "mpc-distilled-wide): the taught run or experiment folders whose "
+                        "kept pairs its student is fitted to, instead of those it names")
     p.add_argument("--quick", action="store_true", help="end-to-end smoke run (< 2 min)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --run-dir (only a folder train.py made)")
@@ -108,7 +114,8 @@ def _check_device(device: str) -> str:
     return device
 
 
-_RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite", "seeds")
+_RESUME_FIXED = ("algo", "variant", "n_envs", "run_dir", "quick", "overwrite", "seeds",
+                 "pairs_from")
 
 
 def _refuse_fixed_options(args, allowed: str = "--timesteps, --no-progress",
@@ -153,10 +160,15 @@ def _config_of(args, seed: int) -> RunConfig:
     """The configuration the options ask for (the entry's default variant unless one is
     named), checked before anything is made."""
     _check_device(args.device)
-    return build_config(algo=args.algo, env=args.env, seed=seed, device=args.device,
-                        timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
-                        variant=command_line_variant(args.variant, args.algo, args.env),
-                        torch_threads=args.torch_threads)
+    cfg = build_config(algo=args.algo, env=args.env, seed=seed, device=args.device,
+                       timesteps=args.timesteps, n_envs=args.n_envs, quick=args.quick,
+                       variant=command_line_variant(args.variant, args.algo, args.env),
+                       torch_threads=args.torch_threads, pairs_from=args.pairs_from)
+    if cfg.imitation and cfg.imitation["pairs_from"] is not None:  # the sources, now
+        spec = Imitation.from_dict(cfg.imitation)
+        pooled_pairs(spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.frame_stack,
+                     load=False)
+    return cfg
 
 
 def _default_folder(cfg: RunConfig, seeds: str, quick: bool) -> str:

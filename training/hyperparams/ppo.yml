@@ -222,6 +222,14 @@ train.py:
         imitation: {rounds: 10, envs: 32, steps: 1000, lr_schedule: cosine,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-distilled-wide:  # no teacher flies: a 256 x 256 student fitted afresh (30 epochs,
+        # annealed) to the pooled pairs of the default's taught seeds (python train.py
+        # --seeds 0:3 first; --pairs-from names other taught runs), each seed's DAgger
+        # rounds a different student's states
+        imitation: {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seeds0-2],
+                    lr_schedule: cosine}
+        n_timesteps: 0
+        policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
