@@ -61,6 +61,16 @@ def test_the_variant_fits_a_wide_student_to_the_default_experiments_pairs():
     assert _config("mpc-imitation-long-pitch30-cosine").imitation["pairs_from"] is None
 
 
+def test_the_narrow_distilled_variant_differs_only_in_the_actors_width():
+    wide, narrow = _config(), _config("mpc-distilled")
+    assert narrow.imitation == wide.imitation and narrow.env_kwargs == wide.env_kwargs
+    width = {k: v for k, v in wide.algo_kwargs.items() if k != "policy_kwargs"}
+    assert {k: v for k, v in narrow.algo_kwargs.items() if k != "policy_kwargs"} == width
+    default = _config("mpc-imitation-long-pitch30-cosine")  # the taught students' actor
+    assert narrow.algo_kwargs["policy_kwargs"] == default.algo_kwargs["policy_kwargs"]
+    assert wide.algo_kwargs["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "vf": [64, 64]}
+
+
 @pytest.mark.parametrize("bad, match", [
     ({"pairs_from": []}, r"^imitation\.pairs_from = \[\] .*list of 1 to 64"),
     ({"pairs_from": [3]}, r"^imitation\.pairs_from .*taught run or experiment folders"),

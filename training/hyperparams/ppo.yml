@@ -226,10 +226,13 @@ train.py:
         # annealed) to the pooled pairs of the default's taught seeds (python train.py
         # --seeds 0:3 first; --pairs-from names other taught runs), each seed's DAgger
         # rounds a different student's states
-        imitation: {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seeds0-2],
-                    lr_schedule: cosine}
+        imitation: &distilled {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seeds0-2],
+                               lr_schedule: cosine}
         n_timesteps: 0
         policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
+      mpc-distilled:  # mpc-distilled-wide with the default's 64 x 64 actor (the width alone)
+        imitation: *distilled
+        n_timesteps: 0
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
