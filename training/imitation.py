@@ -547,6 +547,7 @@ def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: in
     that is not. ``load=False`` checks the sources (their configurations and the pairs'
     shapes only, in a moment: at construction) and returns their run folders."""
     import hashlib
+    import io
     import zipfile
 
     from baselines.configs import env_keywords
@@ -574,8 +575,9 @@ def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: in
         if task != (env_id, env_kwargs, frame_stack):
             refuse(f"a run of this task ({env_id}, this run's env keywords and frame stack "
                    f"{frame_stack})")
-        try:
-            with np.load(run / PAIRS_FILE) as f:
+        try:  # loaded: the file read once, for its arrays and its digest
+            raw = (run / PAIRS_FILE).read_bytes() if load else None
+            with np.load(io.BytesIO(raw) if load else run / PAIRS_FILE) as f:
                 n, width = f["observations"].shape if load else _npy_shape(f, "observations")
                 if load:
                     O.append(f["observations"])
@@ -590,7 +592,7 @@ def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: in
         total += n
         if total > MAX_PAIRS:
             refuse(f"sources of at most {MAX_PAIRS} pairs in all")
-        digest = hashlib.sha256((run / PAIRS_FILE).read_bytes()).hexdigest() if load else None
+        digest = hashlib.sha256(raw).hexdigest() if load else None
         sources.append({"run": str(run), "pairs": int(n), "inputs": int(width),
                         "sha256": digest})
     if not load:
