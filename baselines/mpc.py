@@ -25,12 +25,21 @@ Its objective is the task's return by default (the yardstick). ``objective`` wei
 reward's terms differently for the planner alone (say ``{"pitch_weight": 10}``): the env it
 flies, and so every score it is judged by, keeps the task's reward.
 
+Its prediction is the task's own step, RK4 step for RK4 step, by default.
+``prediction_substeps`` flies the plans with fewer, longer RK4 steps a control interval
+(the task of ``max_substep`` = control interval / ``prediction_substeps``, its actuator lag
+exact for that step): nearly all of the planner's time is its prediction, so 5 steps of 2 ms
+in place of 10 of 1 ms halve it, at the cost of a model no longer the env's to the last
+bit. For a teacher, whose labels are its only output, not for the yardstick.
+
 It is a *model-based* policy: the evaluation protocol and the closed-loop diagram call
 ``act(obs, batch)`` with the task's :class:`~nes_env.tasks.batch.TaskBatch` (see
 :func:`nes_env.envs.policy.act`); it is not a function of the observation alone.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -52,6 +61,8 @@ OBJECTIVE_KEYS = ("pitch_weight", "plunge_weight", "change_weight", "work_weight
 # the packed constants they set (the failure's step cost follows the weights unless given)
 _WEIGHTS = ("pitch_weight", "plunge_weight", "change_weight", "work_weight",
             "failure_step_cost")
+# the packed constants of the RK4 step (a coarser prediction sets them)
+_STEP = ("dt", "substeps", "actuator_decay")
 _COMMAND = WORKSPACE.slice("command")
 _GUST = INFO.slice("gust_velocity").start
 
@@ -81,9 +92,11 @@ class MPCController:
     ``seed``: the sampling generator's seed (the same seed, the same plans);
     ``env_kwargs``/``env_id``: the task it acts in (default: the best passive placement in
     ``AirfoilNES-v1``); ``objective``: reward keywords of :data:`OBJECTIVE_KEYS` the plans
-    are scored by in place of the task's (None: the task's return); ``name``: what the
-    evaluation calls it (default "mpc", or for an objective :func:`aimed_name`'s, so an
-    aimed planner is never reported as the yardstick)."""
+    are scored by in place of the task's (None: the task's return);
+    ``prediction_substeps``: RK4 steps a control interval in the prediction, 1 to the
+    task's own (None: the task's, an exact prediction in calm air); ``name``: what the
+    evaluation calls it (default "mpc", or for an objective or a coarser prediction
+    :func:`aimed_name`'s, so such a planner is never reported as the yardstick)."""
 
     uses_model = True
     stateful = True  # its plans: reset() before a batch of episodes
@@ -92,7 +105,7 @@ class MPCController:
                  iterations: int = 1, noise: float = 0.5, temperature: float = 0.1,
                  elite: float = 0.125, seed: int = 0, env_kwargs: dict | None = None,
                  env_id: str = SEMI_ACTIVE_ID, name: str | None = None,
-                 objective: dict | None = None):
+                 objective: dict | None = None, prediction_substeps: int | None = None):
         if method not in METHODS:
             raise ParameterError("method", method, "one of " + ", ".join(METHODS))
         self.env_id = env_id
@@ -101,8 +114,10 @@ class MPCController:
         # what the planner scores by: the task's reward with the objective's weights
         self.objective, self.planning = _objective(objective, env_id, self.env_kwargs,
                                                    self.config)
-        self._weights = (np.array([getattr(CONST.at, k) for k in _WEIGHTS]),
-                         np.array([getattr(self.planning, k) for k in _WEIGHTS], dtype=float))
+        self.prediction_substeps = None if prediction_substeps is None else check_count(
+            "prediction_substeps", prediction_substeps, 1, self.config.substeps)
+        self._planned = _planned_constants(self.config, self.planning, self.objective,
+                                           self.prediction_substeps)
         self.k = len(self.config.tunable)
         if self.k == 0:
             raise ParameterError("env_kwargs", self.env_kwargs, "a task with a tunable setting")
@@ -118,7 +133,8 @@ class MPCController:
         self.seed = check_count("seed", seed, 0, 2**32 - 1)
         # the command's entries the action writes (the workspace holds both settings)
         self._tuned = [("stiffness", "damping").index(t) for t in self.config.tunable]
-        self.__name__ = name or (aimed_name(self.objective) if self.objective else "mpc")
+        self.__name__ = name or aimed_name(self.objective, self.prediction_substeps,
+                                           self.config.substeps)
         self.reset()
 
     def reset(self) -> None:
@@ -156,9 +172,9 @@ class MPCController:
 
     def _objectives(self, batch, candidates: np.ndarray, gust) -> np.ndarray:
         const = batch.const
-        if self.objective:  # the task's constants, the reward weighed as the objective says
+        if self._planned is not None:  # the task's constants, reweighed or coarser
             const = const.copy()
-            const[self._weights[0]] = self._weights[1]
+            const[self._planned[0]] = self._planned[1]
         returns, ended = sequence_returns(batch.WS, batch.steps, const, candidates, gust)
         # a failure costs at least a full horizon at the failure cost, whatever the step
         # count (the task's terminal cost ends at its horizon; a closed-loop sweep goes on)
@@ -205,9 +221,34 @@ class MPCController:
         return np.where(keep_mean[:, None, None], mean, flown_best)
 
 
-def aimed_name(objective: dict) -> str:
-    """The name of the MPC aimed by ``objective``: mpc-pitch30 for {"pitch_weight": 30}."""
-    return "mpc-" + "-".join(f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items())
+def aimed_name(objective: dict, prediction_substeps: int | None = None,
+               substeps: int | None = None) -> str:
+    """The name of the MPC aimed by ``objective`` and predicting with
+    ``prediction_substeps`` of the task's ``substeps``: mpc-pitch30 for {"pitch_weight": 30},
+    mpc-pitch30-rk5 with 5 RK4 steps a control interval; "mpc" for the task's own."""
+    parts = [f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items()]
+    if prediction_substeps is not None and prediction_substeps != substeps:
+        parts.append(f"rk{prediction_substeps}")
+    return "-".join(["mpc", *parts])
+
+
+def _planned_constants(config: EnvConfig, planning: EnvConfig, objective: dict,
+                       substeps: int | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The packed constants the planner's prediction sets over the task's (their indices,
+    their values): the objective's reward weights, and for a coarser prediction the RK4
+    step, the steps an interval and the actuator's decay a step of the task of that step
+    (None: the task's own constants)."""
+    names, values = [], []
+    if objective:
+        names += _WEIGHTS
+        values += [getattr(planning, k) for k in _WEIGHTS]
+    if substeps is not None and substeps != config.substeps:
+        coarse = replace(config, max_substep=config.control_dt / substeps).const_array()
+        names += _STEP
+        values += [coarse[getattr(CONST.at, k)] for k in _STEP]
+    if not names:
+        return None
+    return np.array([getattr(CONST.at, k) for k in names]), np.array(values, dtype=float)
 
 
 def _objective(objective, env_id: str, env_kwargs: dict,

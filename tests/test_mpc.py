@@ -14,8 +14,9 @@ from nes_env.evaluation.evaluate import evaluate, passive_rollouts, policy_rollo
 from nes_env.evaluation.metrics import episode_metrics
 from nes_env.evaluation.suites import load_suite
 from nes_env.params import ParameterError
+from nes_env.tasks.config import CONST
 from nes_env.tasks.planning import sequence_returns
-from nes_env.tasks.step import WORKSPACE
+from nes_env.tasks.step import INFO, WORKSPACE
 
 
 def _scenario(name: str, duration: float):
@@ -77,7 +78,10 @@ def test_a_prediction_refuses_actions_outside_the_box(bad):
                                             ("iterations", 0), ("seed", -1),
                                             ("objective", {"speed": 18.0}),
                                             ("objective", {"pitch_weight": -1.0}),
-                                            ("objective", {}), ("objective", [1.0])])
+                                            ("objective", {}), ("objective", [1.0]),
+                                            ("prediction_substeps", 0),
+                                            ("prediction_substeps", 11),
+                                            ("prediction_substeps", 2.5)])
 def test_bad_mpc_settings_name_the_parameter(key, value):
     with pytest.raises(ParameterError, match=key):
         MPCController(**{key: value})
@@ -99,6 +103,34 @@ def test_an_objective_weighs_the_plans_and_leaves_the_task_reward():
     np.testing.assert_allclose(10.0 * flown.info("reward_pitch"), as_task.info("reward_pitch"))
     plain = policy_rollouts(MPCController(**settings), [sc], weighted.env_kwargs)[0]
     assert not np.array_equal(plain.actions, flown.actions)  # it changed the plans
+
+
+def test_a_coarser_prediction_is_the_coarser_task_and_near_the_exact_one():
+    """prediction_substeps=5 scores the plans as the task of 2 ms RK4 steps does, bit for
+    bit (its step, steps an interval and actuator decay), within 1 % of the exact
+    prediction's returns, and names itself so it is never the yardstick."""
+    kwargs = {**mpc_placement(), "turbulence": "dryden"}
+    venv = AirfoilNESVectorEnv(num_envs=3, **kwargs)
+    venv.reset(seed=[1, 2, 3])
+    for _ in range(20):
+        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
+    batch = venv.task_batch
+    cands = np.random.default_rng(0).uniform(-1, 1, size=(3, 16, 30, 2))
+    coarse = MPCController(samples=16, prediction_substeps=5, objective={"pitch_weight": 30})
+    exact = MPCController(samples=16, objective={"pitch_weight": 30})
+    coarse_task = AirfoilNESVectorEnv(num_envs=1, **kwargs, max_substep=0.002,
+                                      pitch_weight=30.0).task_batch.const
+    assert coarse_task[CONST.at.substeps] == 5 and batch.const[CONST.at.substeps] == 10
+    gust = batch.info[:, INFO.slice("gust_velocity").start]
+    J = coarse._objectives(batch, cands, gust)
+    np.testing.assert_array_equal(J, sequence_returns(batch.WS, batch.steps, coarse_task,
+                                                      cands, gust)[0])
+    J_exact = exact._objectives(batch, cands, gust)
+    assert not np.array_equal(J, J_exact)
+    np.testing.assert_allclose(J, J_exact, rtol=0.01)
+    assert (coarse.__name__, exact.__name__) == ("mpc-pitch30-rk5", "mpc-pitch30")
+    assert MPCController(prediction_substeps=5).__name__ == "mpc-rk5"
+    assert MPCController(prediction_substeps=10)._planned is None  # the task's own step
 
 
 def test_the_mpc_plans_a_damping_only_device():

@@ -222,6 +222,12 @@ train.py:
         imitation: {rounds: 10, envs: 32, steps: 1000, lr_schedule: cosine,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
         n_timesteps: 0
+      mpc-imitation-rounds10-pitch30-cosine-rk5:  # the longer recipe annealed, its teacher
+        # predicting with 5 RK4 steps of 2 ms a control interval (the task flies 10 of 1 ms):
+        # about 2/3 of the teacher's time for labels of a model no longer the env's to the bit
+        imitation: {rounds: 10, envs: 32, steps: 1000, lr_schedule: cosine,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
+        n_timesteps: 0
       mpc-distilled-wide:  # no teacher flies: a 256 x 256 student fitted afresh (30 epochs,
         # annealed) to the pooled pairs of the default's taught seeds (python train.py
         # --seeds 0:3 first; --pairs-from names other taught runs), each seed's DAgger
