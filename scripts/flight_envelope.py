@@ -39,7 +39,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from device_limits import BEST_PASSIVE, KNOWS, experiment_seeds
-from near_mpc import parse_objectives
+from near_mpc import aimed_mpc, parse_objectives
 from results_file import begin_results, end_results
 
 from baselines import resolve_policy
@@ -218,7 +218,7 @@ def envelope(args) -> dict:
                                   per_speed, seed=s, experiment=Path(folder).name))
     seconds = {"cheap": round(time.perf_counter() - t0, 1)}
     planners = [*([MPCController()] if args.yardsticks else []),
-                *(MPCController(objective=o) for o in args.objectives)]
+                *map(aimed_mpc, args.objectives)]
     climbed = {}  # planner → speed → its episodes' actions, where it was flown
     for planner in planners:
         t1 = time.perf_counter()

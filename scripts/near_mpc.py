@@ -35,7 +35,9 @@ with that many candidates a step instead (seed 0), an experiment of its own
 yardstick's own spread over its seeds. ``--mpc-objective pitch_weight=30`` flies the MPC
 scoring its plans by the reward with those weights (``MPCController(objective=...)``; the
 env keeps the task's reward), an experiment of its own (``mpc-pitch30``; given again, one
-more each): a planner aimed at the residual pitch rather than the task's return. Wider
+more each): a planner aimed at the residual pitch rather than the task's return;
+``prediction_substeps=5`` among them predicts with 5 RK4 steps a control interval
+(``mpc-pitch30-rk5``: a cheaper teacher's labels). Wider
 and aimed planners are each set against the yardstick and every flown seed against them
 (``wider``). With experiments, the file also counts each seed's scenarios within 2× per
 quartile of the yardstick's RMS θ (``by_amplitude``): where the bar is missed.
@@ -67,7 +69,7 @@ from results_file import begin_results, end_results
 from scipy.stats import trim_mean
 
 from baselines import resolve_policy
-from baselines.mpc import OBJECTIVE_KEYS, MPCController, aimed_name, held_grid
+from baselines.mpc import OBJECTIVE_KEYS, MPCController, held_grid
 from nes_env.cli.parsing import run_reporting
 from nes_env.evaluation.evaluate import evaluate
 from nes_env.evaluation.statistics import improvement_probability, iqm_interval
@@ -83,6 +85,7 @@ WITHIN = 2.0  # the bar: RMS θ at most this multiple of the MPC's on the same s
 REFERENCES = ("optimized-passive", "clipped-optimal")
 SCORES = ("rms_theta", "return", "failed")  # what a row is judged by, scenario by scenario
 KEPT = ("steps", "store_empty", "empty_spell")  # what else a row records per scenario
+PREDICTION = "prediction_substeps"  # the planner keyword --mpc-objective takes beside weights
 RESEEDED = "mpc-reseeded"  # the MPC flown with other sampling seeds (--mpc-seeds)
 WIDER = "mpc-samples"  # mpc-samples<N>: the MPC planning with N candidates (--mpc-samples)
 # the yardstick's candidates a step: MPCController's default
@@ -267,6 +270,11 @@ def reseeded_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
                             for name, seeds in groups.items()]}
 
 
+def _aimed(row: dict) -> bool:
+    """A row of an ``--mpc-objective`` planner (reweighed, or predicting more coarsely)."""
+    return "objective" in row or PREDICTION in row
+
+
 def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
     """How much lower a wider planner (``--mpc-samples``) or an aimed one
     (``--mpc-objective``) holds pitch than the yardstick, and every flown seed against it:
@@ -275,8 +283,7 @@ def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
     2× above it, and per seed of each experiment the scenarios within 2× of it (beside
     those within 2× of the yardstick). None without such rows."""
     mpc = next(r for r in rows if r["label"] == "mpc")
-    wider = [r for r in rows if str(r.get("experiment", "")).startswith(WIDER)
-             or "objective" in r]
+    wider = [r for r in rows if str(r.get("experiment", "")).startswith(WIDER) or _aimed(r)]
     if not wider:
         return None
     planners = []
@@ -287,9 +294,10 @@ def wider_summary(rows: list[dict], scenarios: list[str]) -> dict | None:
                                                      <= WITHIN))} for r in seeds]
                   for name, seeds in _experiments(rows).items() if name != w["experiment"]}
         planners.append({"experiment": w["experiment"],
-                         "samples": (YARDSTICK_SAMPLES if "objective" in w else
+                         "samples": (YARDSTICK_SAMPLES if _aimed(w) else
                                      int(w["experiment"].removeprefix(WIDER))),
                          "objective": w.get("objective"),
+                         **({PREDICTION: w[PREDICTION]} if PREDICTION in w else {}),
                          "rms_theta_iqm": w["rms_theta_iqm"], "failures": w["failures"],
                          "yardstick_over_2": int(np.sum(np.asarray(mpc["rms_theta"]) / floor
                                                         > WITHIN)),
@@ -359,29 +367,45 @@ def parse_samples(text: str | None) -> list[int]:
 
 
 def parse_objective(text: str | None) -> dict | None:
-    """``--mpc-objective``: comma-separated KEY=VALUE reward weights (checked by the
-    controller, before any flight); None when not given."""
+    """``--mpc-objective``: comma-separated KEY=VALUE reward weights, and optionally the
+    planner's ``prediction_substeps`` (checked by the controller, before any flight); None
+    when not given."""
     if text is None:
         return None
     valid = ("comma-separated KEY=VALUE reward weights of " + ", ".join(OBJECTIVE_KEYS)
-             + ", e.g. pitch_weight=30")
+             + " and optionally prediction_substeps, e.g. pitch_weight=30")
     out = {}
     try:
         for part in text.split(","):
             key, _, value = part.partition("=")
-            out[key.strip()] = float(value)
-        MPCController(objective=out)  # the controller's own checks (keys and ranges)
+            key = key.strip()
+            number = float(value)
+            if key == PREDICTION:
+                if not number.is_integer():
+                    raise ValueError(value)
+                number = int(number)
+            out[key] = number
+        aimed_mpc(out)  # the controller's own checks (keys and ranges)
     except ValueError:
         raise ParameterError("mpc_objective", text, valid) from None
     return out
 
 
+def aimed_mpc(objective: dict) -> MPCController:
+    """The MPC of an ``--mpc-objective``: its reward weights (None: the task's return) and
+    its ``prediction_substeps`` where given (seed 0)."""
+    weights = {k: v for k, v in objective.items() if k != PREDICTION}
+    return MPCController(objective=weights or None,
+                         prediction_substeps=objective.get(PREDICTION))
+
+
 def parse_objectives(texts: list[str] | None) -> list[dict]:
     """Every ``--mpc-objective`` (:func:`parse_objective`), their experiments distinct."""
     objectives = [parse_objective(t) for t in texts or []]
-    names = [aimed_name(o) for o in objectives]  # each experiment: its planner's name
-    if len(set(names)) != len(names):
-        raise ParameterError("mpc_objective", ", ".join(texts), "distinct objectives")
+    names = [aimed_mpc(o).__name__ for o in objectives]  # each experiment: its planner's name
+    if len(set(names)) != len(names) or "mpc" in names:
+        raise ParameterError("mpc_objective", ", ".join(texts), "distinct objectives, "
+                             "none the yardstick's")
     return objectives
 
 
@@ -392,7 +416,7 @@ def mpc_variants(seeds: list[int], samples: list[int], objectives: list[dict] = 
     (``--mpc-objective``: one each), built before any flight."""
     return [*((RESEEDED, s, MPCController(seed=s)) for s in seeds),
             *((f"{WIDER}{n}", 0, MPCController(samples=n)) for n in samples),
-            *((aimed_name(o), 0, MPCController(objective=o)) for o in objectives)]
+            *((c.__name__, 0, c) for c in map(aimed_mpc, objectives))]
 
 
 def parse_rounds(text: str | None) -> list[int] | None:
@@ -539,6 +563,8 @@ def main() -> int:
     for name, s, controller in variants:  # after the learned rows: the reference stays theirs
         ev = evaluate(controller, args.suite, keep_rollouts=True)
         aim = {} if not controller.objective else {"objective": controller.objective}
+        if controller.prediction_substeps is not None:
+            aim["prediction_substeps"] = controller.prediction_substeps
         rows.append({**summary(f"{name} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
                      "experiment": name, "seed": s, **aim})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,

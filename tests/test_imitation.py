@@ -318,6 +318,14 @@ def test_the_longer_annealed_recipe_is_the_default_but_for_its_rounds():
     assert replace(both, variant=default.variant, imitation=default.imitation) == default
 
 
+def test_the_rk5_variant_is_the_longer_annealed_recipe_but_for_its_teachers_prediction():
+    longer, rk5 = variant_configs("mpc-imitation-rounds10-pitch30-cosine",
+                                  "mpc-imitation-rounds10-pitch30-cosine-rk5")
+    teacher = {**longer.imitation["teacher_kwargs"], "prediction_substeps": 5}
+    assert rk5.imitation == {**longer.imitation, "teacher_kwargs": teacher}
+    assert replace(rk5, variant=longer.variant, imitation=longer.imitation) == longer
+
+
 def test_the_raw_inputs_ablation_needs_no_scaling():
     from stable_baselines3 import PPO
 

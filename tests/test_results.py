@@ -610,6 +610,15 @@ def test_near_mpc_flies_the_mpc_reseeded_and_wider_as_experiments_of_their_own(m
     assert near.parse_objective(None) is None and near.parse_objectives(None) == []
     assert [n for n, _, _ in near.mpc_variants([], [], near.parse_objectives(
         ["pitch_weight=10", "pitch_weight=30"]))] == ["mpc-pitch10", "mpc-pitch30"]
+    # a coarser prediction: its own experiment, with or without weights
+    flights = near.mpc_variants([], [], near.parse_objectives(
+        ["pitch_weight=30,prediction_substeps=5", "prediction_substeps=4"]))
+    assert [(n, c.objective, c.prediction_substeps) for n, _, c in flights] == [
+        ("mpc-pitch30-rk5", {"pitch_weight": 30.0}, 5), ("mpc-rk4", {}, 4)]
+    for bad in (["prediction_substeps=10"], ["prediction_substeps=2.5"],
+                ["prediction_substeps=0"], ["pitch_weight=30", "pitch_weight=30.0"]):
+        with pytest.raises(near.ParameterError, match="mpc_objective"):
+            near.parse_objectives(bad)
     # a wider MPC is set against the median of the yardstick's seeds, as a learned row is
     mpc = {"rms_theta": [1.0, 1.0], "return": [-1.0, -1.0], "failed": [False, False]}
     rows = [near.summary("mpc", "k", mpc, mpc)] + [
