@@ -24,15 +24,22 @@ def _scenario(name: str, duration: float):
     return replace(next(s for s in scenarios if s.name == name), duration=duration)
 
 
+TURBULENT = {**mpc_placement(), "turbulence": "dryden"}
+
+
+def _turbulent_rows(steps: int):
+    """Three rows of the MPC's task in Dryden turbulence, ``steps`` steps into a flight."""
+    venv = AirfoilNESVectorEnv(num_envs=3, **TURBULENT)
+    venv.reset(seed=[1, 2, 3])
+    for _ in range(steps):
+        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
+    return venv.task_batch
+
+
 def test_a_prediction_is_the_env_flying_that_sequence_bit_for_bit():
     """sequence_returns from a vector env's rows = the env stepped with those actions, and
     the rows it predicted from are left as they were."""
-    kwargs = {**mpc_placement(), "turbulence": "dryden"}
-    venv = AirfoilNESVectorEnv(num_envs=3, **kwargs)
-    venv.reset(seed=[1, 2, 3])
-    for _ in range(5):
-        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
-    batch = venv.task_batch
+    batch = _turbulent_rows(5)
     rng = np.random.default_rng(0)
     seqs = rng.uniform(-1, 1, size=(3, 4, 7, 2)).astype(np.float32).astype(np.float64)
     before = batch.WS.copy()
@@ -109,16 +116,11 @@ def test_a_coarser_prediction_is_the_coarser_task_and_near_the_exact_one():
     """prediction_substeps=5 scores the plans as the task of 2 ms RK4 steps does, bit for
     bit (its step, steps an interval and actuator decay), within 1 % of the exact
     prediction's returns, and names itself so it is never the yardstick."""
-    kwargs = {**mpc_placement(), "turbulence": "dryden"}
-    venv = AirfoilNESVectorEnv(num_envs=3, **kwargs)
-    venv.reset(seed=[1, 2, 3])
-    for _ in range(20):
-        venv.step(np.full((3, 2), 0.3, dtype=np.float32))
-    batch = venv.task_batch
+    batch = _turbulent_rows(20)
     cands = np.random.default_rng(0).uniform(-1, 1, size=(3, 16, 30, 2))
     coarse = MPCController(samples=16, prediction_substeps=5, objective={"pitch_weight": 30})
     exact = MPCController(samples=16, objective={"pitch_weight": 30})
-    coarse_task = AirfoilNESVectorEnv(num_envs=1, **kwargs, max_substep=0.002,
+    coarse_task = AirfoilNESVectorEnv(num_envs=1, **TURBULENT, max_substep=0.002,
                                       pitch_weight=30.0).task_batch.const
     assert coarse_task[CONST.at.substeps] == 5 and batch.const[CONST.at.substeps] == 10
     gust = batch.info[:, INFO.slice("gust_velocity").start]
