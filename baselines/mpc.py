@@ -28,9 +28,10 @@ flies, and so every score it is judged by, keeps the task's reward.
 Its prediction is the task's own step, RK4 step for RK4 step, by default.
 ``prediction_substeps`` flies the plans with fewer, longer RK4 steps a control interval
 (the task of ``max_substep`` = control interval / ``prediction_substeps``, its actuator lag
-exact for that step): nearly all of the planner's time is its prediction, so 5 steps of 2 ms
-in place of 10 of 1 ms halve it, at the cost of a model no longer the env's to the last
-bit. For a teacher, whose labels are its only output, not for the yardstick.
+exact for that step): nearly all of the planner's time is its prediction, and 5 steps of
+2 ms in place of 10 of 1 ms took 0.7x the time (a teacher's rounds, docs/results.md), at
+the cost of a model no longer the env's to the last bit. For a teacher, whose labels are
+its only output, not for the yardstick.
 
 It is a *model-based* policy: the evaluation protocol and the closed-loop diagram call
 ``act(obs, batch)`` with the task's :class:`~nes_env.tasks.batch.TaskBatch` (see
@@ -94,7 +95,7 @@ class MPCController:
     ``AirfoilNES-v1``); ``objective``: reward keywords of :data:`OBJECTIVE_KEYS` the plans
     are scored by in place of the task's (None: the task's return);
     ``prediction_substeps``: RK4 steps a control interval in the prediction, 1 to the
-    task's own (None: the task's, an exact prediction in calm air); ``name``: what the
+    task's own (None or the task's own: the exact prediction, kept as None); ``name``: what the
     evaluation calls it (default "mpc", or for an objective or a coarser prediction
     :func:`aimed_name`'s, so such a planner is never reported as the yardstick)."""
 
@@ -114,8 +115,11 @@ class MPCController:
         # what the planner scores by: the task's reward with the objective's weights
         self.objective, self.planning = _objective(objective, env_id, self.env_kwargs,
                                                    self.config)
-        self.prediction_substeps = None if prediction_substeps is None else check_count(
-            "prediction_substeps", prediction_substeps, 1, self.config.substeps)
+        if prediction_substeps is not None:  # the task's own count is the exact prediction
+            prediction_substeps = check_count("prediction_substeps", prediction_substeps, 1,
+                                              self.config.substeps)
+        self.prediction_substeps = (None if prediction_substeps == self.config.substeps
+                                    else prediction_substeps)
         self._planned = _planned_constants(self.config, self.planning, self.objective,
                                            self.prediction_substeps)
         self.k = len(self.config.tunable)
@@ -133,8 +137,7 @@ class MPCController:
         self.seed = check_count("seed", seed, 0, 2**32 - 1)
         # the command's entries the action writes (the workspace holds both settings)
         self._tuned = [("stiffness", "damping").index(t) for t in self.config.tunable]
-        self.__name__ = name or aimed_name(self.objective, self.prediction_substeps,
-                                           self.config.substeps)
+        self.__name__ = name or aimed_name(self.objective, self.prediction_substeps)
         self.reset()
 
     def reset(self) -> None:
@@ -221,13 +224,12 @@ class MPCController:
         return np.where(keep_mean[:, None, None], mean, flown_best)
 
 
-def aimed_name(objective: dict, prediction_substeps: int | None = None,
-               substeps: int | None = None) -> str:
+def aimed_name(objective: dict, prediction_substeps: int | None = None) -> str:
     """The name of the MPC aimed by ``objective`` and predicting with
-    ``prediction_substeps`` of the task's ``substeps``: mpc-pitch30 for {"pitch_weight": 30},
-    mpc-pitch30-rk5 with 5 RK4 steps a control interval; "mpc" for the task's own."""
+    ``prediction_substeps`` RK4 steps a control interval (None: the task's own):
+    mpc-pitch30 for {"pitch_weight": 30}, mpc-pitch30-rk5 with 5 steps; "mpc" for neither."""
     parts = [f"{k.removesuffix('_weight')}{v:g}" for k, v in objective.items()]
-    if prediction_substeps is not None and prediction_substeps != substeps:
+    if prediction_substeps is not None:
         parts.append(f"rk{prediction_substeps}")
     return "-".join(["mpc", *parts])
 
@@ -237,12 +239,12 @@ def _planned_constants(config: EnvConfig, planning: EnvConfig, objective: dict,
     """The packed constants the planner's prediction sets over the task's (their indices,
     their values): the objective's reward weights, and for a coarser prediction the RK4
     step, the steps an interval and the actuator's decay a step of the task of that step
-    (None: the task's own constants)."""
+    (None: the task's own constants). ``substeps`` None: the task's own step."""
     names, values = [], []
     if objective:
         names += _WEIGHTS
         values += [getattr(planning, k) for k in _WEIGHTS]
-    if substeps is not None and substeps != config.substeps:
+    if substeps is not None:
         coarse = replace(config, max_substep=config.control_dt / substeps).const_array()
         names += _STEP
         values += [coarse[getattr(CONST.at, k)] for k in _STEP]
