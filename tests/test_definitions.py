@@ -233,8 +233,9 @@ def test_the_command_line_trains_each_entrys_default_variant(tmp_path):
             assert options["default_variant"] in variants, (algo, env)
             defaults[algo, env] = options["default_variant"]
         assert command_line_variant(None, algo, env) == options.get("default_variant")
-    assert defaults == {("ppo", "semi-active"): "mpc-imitation-long-pitch30-cosine"}
-    assert command_line_variant(None, None, "semi-active") == "mpc-imitation-long-pitch30-cosine"
+    default = "mpc-imitation-long-pitch30-cosine-rk5"
+    assert defaults == {("ppo", "semi-active"): default}
+    assert command_line_variant(None, None, "semi-active") == default
     assert command_line_variant(None, None, "design") is None
 
     def config(*argv):
@@ -244,7 +245,7 @@ def test_the_command_line_trains_each_entrys_default_variant(tmp_path):
         return cfg
 
     taught = config()
-    assert taught.variant == "mpc-imitation-long-pitch30-cosine" and taught.imitation["rounds"] == 6
+    assert taught.variant == default and taught.imitation["rounds"] == 6
     scratch = config("--variant", "none")
     assert scratch.variant is None and scratch.imitation is None
     assert scratch.n_timesteps == 6_000_000

@@ -304,18 +304,16 @@ def test_a_fit_variant_is_the_default_recipe_but_for_its_fit(variant, changed):
     assert replace(other, variant=default.variant, imitation=default.imitation) == default
 
 
-def test_the_longer_annealed_recipe_is_the_default_but_for_its_rounds():
-    """The longer recipe's rounds with the default's annealed fits: the longer recipe but
-    for the schedule, the default (itself annealed) but for the rounds."""
-    default, longer, both = variant_configs(command_line_variant(None,
-                                            None,
-                                            "semi-active"),
-                                            "mpc-imitation-rounds10-pitch30",
-                                            "mpc-imitation-rounds10-pitch30-cosine")
-    assert default.imitation["lr_schedule"] == "cosine"
-    assert both.imitation == {**default.imitation, "rounds": 10}
+def test_the_longer_annealed_recipe_is_the_exact_teachers_annealed_recipe_but_for_its_rounds():
+    """The longer recipe's rounds with annealed fits: the longer recipe but for the
+    schedule, the six-round annealed recipe of the exact teacher but for the rounds."""
+    annealed, longer, both = variant_configs("mpc-imitation-long-pitch30-cosine",
+                                             "mpc-imitation-rounds10-pitch30",
+                                             "mpc-imitation-rounds10-pitch30-cosine")
+    assert annealed.imitation["lr_schedule"] == "cosine"
+    assert both.imitation == {**annealed.imitation, "rounds": 10}
     assert both.imitation == {**longer.imitation, "lr_schedule": "cosine"}
-    assert replace(both, variant=default.variant, imitation=default.imitation) == default
+    assert replace(both, variant=annealed.variant, imitation=annealed.imitation) == annealed
 
 
 def test_the_rk5_variant_is_the_longer_annealed_recipe_but_for_its_teachers_prediction():
@@ -324,6 +322,20 @@ def test_the_rk5_variant_is_the_longer_annealed_recipe_but_for_its_teachers_pred
     teacher = {**longer.imitation["teacher_kwargs"], "prediction_substeps": 5}
     assert rk5.imitation == {**longer.imitation, "teacher_kwargs": teacher}
     assert replace(rk5, variant=longer.variant, imitation=longer.imitation) == longer
+
+
+def test_the_default_is_the_exact_teachers_recipe_taught_by_the_rk5_teacher():
+    """What `python train.py` trains: the six annealed rounds of the exact teacher's
+    recipe with the teacher predicting in 2 ms steps, so its students are the first six
+    rounds of the rk5 variant's (a round's schedule is its own fit's)."""
+    default, exact, rk5 = variant_configs(command_line_variant(None, None, "semi-active"),
+                                          "mpc-imitation-long-pitch30-cosine",
+                                          "mpc-imitation-rounds10-pitch30-cosine-rk5")
+    assert default.variant == "mpc-imitation-long-pitch30-cosine-rk5"
+    teacher = {**exact.imitation["teacher_kwargs"], "prediction_substeps": 5}
+    assert default.imitation == {**exact.imitation, "teacher_kwargs": teacher}
+    assert default.imitation == {**rk5.imitation, "rounds": 6}
+    assert replace(default, variant=exact.variant, imitation=exact.imitation) == exact
 
 
 def test_the_raw_inputs_ablation_needs_no_scaling():

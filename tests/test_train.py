@@ -45,7 +45,7 @@ def test_quick_run_writes_every_output(quick_run):
                                                         "evaluations_stress.json"}
     results = json.loads((quick_run / "results.json").read_text())
     assert results["config"]["algo"] == "ppo" and results["config"]["quick"] is True
-    assert results["config"]["variant"] == "mpc-imitation-long-pitch30-cosine"  # the default recipe
+    assert results["config"]["variant"] == "mpc-imitation-long-pitch30-cosine-rk5"  # the default
     assert set(results["baselines"]) >= {"no-nes", "paper-5pct-front", "tmd-5pct",
                                          "optimized-passive"}
     assert results["improvement_over_best_passive"]["n"] == 24
@@ -55,7 +55,7 @@ def test_quick_run_writes_every_output(quick_run):
     assert set(stress["vs_semi_active_laws"]) == set(results["vs_semi_active_laws"])
     assert results["wall_seconds"] > 0
     table = (quick_run / "results.md").read_text()
-    assert "| rl-ppo-mpc-imitation-long-pitch30-cosine |" in table
+    assert "| rl-ppo-mpc-imitation-long-pitch30-cosine-rk5 |" in table
     assert "best passive baseline" in table
     assert "## The stress suite" in table and "paired over 24 stress episodes" in table
     progress = (quick_run / "progress.csv").read_text().splitlines()[0]
@@ -296,7 +296,7 @@ def test_seeds_on_a_local_cluster_reproduce_a_lone_run_and_survive_a_failed_seed
     experiment = tmp_path / "seeds"
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
                        n_envs=None, quick=True,
-                       variant="mpc-imitation-long-pitch30-cosine")  # the default
+                       variant="mpc-imitation-long-pitch30-cosine-rk5")  # the default
     prepare_experiment(cfg, [0, 1, 2], experiment, overwrite=False, suites=("test",))
     assert json.loads((experiment / "experiment.json").read_text())["aggregate_suites"] == \
         ["test"]
@@ -348,10 +348,10 @@ def test_a_run_without_run_dir_writes_the_folder_the_readme_names():
                        n_envs=None, quick=False, variant=command_line_variant(
                            None, None, "semi-active"))  # what `python train.py` trains
     folder = _default_folder(cfg, "seed0", False)
-    assert folder == "runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seed0"
+    assert folder == "runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seed0"
     assert f"`{folder}/`" in (ROOT / "README.md").read_text()
     assert _default_folder(cfg, "seeds0-4", False) == \
-        "runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seeds0-4"
+        "runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seeds0-4"
     plain = build_config(algo="sac", env="semi-active", seed=3, device="cpu", timesteps=None,
                          n_envs=None, quick=True, variant=None)
     assert _default_folder(plain, "seed3", True) == "runs/sac-semi-active-seed3-quick"

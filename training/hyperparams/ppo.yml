@@ -55,10 +55,11 @@ nes_env/AirfoilNESDesign-v1: *design
 train.py:
   nes_env/AirfoilNES-v1:
     # what `python train.py` trains: the best recipe measured (docs/results.md) that fits
-    # the default run's 15 minutes on 2 cores (the previous default's rounds and fit steps,
-    # each fit annealed; README for its time); the entry above as it is,
+    # the default run's 15 minutes on 2 cores (the previous default's rounds, labels and
+    # annealed fits, its teacher predicting in 2 ms RK4 steps: the exact teacher's run took
+    # 18.6 minutes; README for its time); the entry above as it is,
     # PPO from scratch (what the zoo trains): `--variant none`
-    default_variant: mpc-imitation-long-pitch30-cosine
+    default_variant: mpc-imitation-long-pitch30-cosine-rk5
     eval_freq: 500000
     checkpoint_freq: 1000000
     quick:
@@ -209,6 +210,13 @@ train.py:
         # loss stays at its fresh states' error, a floor the annealing lowers (docs/results.md)
         imitation: {<<: *taught-long, lr_schedule: cosine,
                     teacher_kwargs: {objective: {pitch_weight: 30.0}}}
+        n_timesteps: 0
+      mpc-imitation-long-pitch30-cosine-rk5:  # the default: mpc-imitation-long-pitch30-cosine
+        # taught by the same teacher predicting with 5 RK4 steps of 2 ms a control interval
+        # (the task flies 10 of 1 ms): 0.7x the teaching time; its rounds are the first six of
+        # mpc-imitation-rounds10-pitch30-cosine-rk5
+        imitation: {<<: *taught-long, lr_schedule: cosine,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
         n_timesteps: 0
       mpc-imitation-rounds10-pitch30-stride4:  # the longer recipe's 9 DAgger rounds with the
         # stride's rows: 128 rows a round labelled every 4th step (320,000 labels from 4x the
