@@ -9,8 +9,9 @@ with a note on a CPU kind the file does not know) or ``add`` (this kind's finger
 
 Two cases, the seed-0 run of ``python train.py``'s default variant: the PPO policy's
 parameters as SB3 initialises them (orthogonal initialisation: LAPACK's QR in torch's
-MKL), and the student after a smoke-sized imitation (the MPC's labels, the cloning fit's
-Adam steps). Unlike the env's rollouts (``golden_rollouts.py``), training is bit for bit
+MKL), and the student after the smoke-sized imitation ``--quick`` teaches (the labels of
+the variant's MPC, its objective and prediction kept; the cloning fit's Adam steps).
+Unlike the env's rollouts (``golden_rollouts.py``), training is bit for bit
 per CPU kind only: torch's MKL chooses its code path by CPU, and no setting of it
 reproduces another kind's default (:mod:`nes_env.portable`). A kind is the CPU's model
 name and the SIMD features that select numerical code paths.
@@ -56,7 +57,7 @@ def _digest(policy) -> str:
 def compute() -> dict[str, str]:
     """The cases' SHA-256 (module doc)."""
     from training.config import build_config, command_line_variant, resolve_env_kwargs
-    from training.imitation import QUICK_IMITATION, Imitation, imitate
+    from training.imitation import Imitation, imitate, quick_imitation
     from training.run import _new_model, make_vec_env, pin_torch_threads
 
     cfg = build_config(algo=None, env="semi-active", seed=0, device="cpu", timesteps=None,
@@ -68,7 +69,7 @@ def compute() -> dict[str, str]:
         venv = make_vec_env(cfg, Path(tmp))
         model = _new_model(cfg, venv)
         out = {"initial policy": _digest(model.policy)}
-        spec = Imitation.from_dict({**cfg.imitation, **QUICK_IMITATION})
+        spec = Imitation.from_dict(quick_imitation(cfg.imitation))  # what --quick teaches
         imitate(model, spec, cfg.env_id, resolve_env_kwargs(cfg.env_kwargs), cfg.seed,
                 torch_threads=cfg.torch_threads, frame_stack=cfg.frame_stack)
         out["student after a smoke-sized imitation"] = _digest(model.policy)

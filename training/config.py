@@ -204,22 +204,12 @@ def build_config(*, algo: str | None, env: str, seed: int, device: str, timestep
         if privileged:  # the student is the actor of the env's observation alone
             raise ParameterError("privileged_critic", privileged, "false for a run with "
                                  "imitation")
-        from .imitation import QUICK_CAPS, QUICK_IMITATION, Imitation
+        from .imitation import Imitation, quick_imitation
 
         if pairs_from is not None:
             imitation = {**imitation, "pairs_from": list(pairs_from)}
-        if quick and imitation.get("pairs_from") is not None:  # no flight: a short fit
-            imitation = {**imitation, "epochs": QUICK_IMITATION["epochs"],
-                         **{k: min(int(imitation.get(k, 0)), cap)
-                            for k, cap in QUICK_CAPS.items() if k != "edge_envs"}}
-        elif quick:  # a smoke run: a few pairs, a small teacher (its objective kept), a short
-            # warm-up
-            teacher = imitation.get("teacher_kwargs") or {}
-            if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
-                teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
-            imitation = {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher,
-                         **{k: min(int(imitation.get(k, 0)), cap)
-                            for k, cap in QUICK_CAPS.items()}}
+        if quick:
+            imitation = quick_imitation(imitation)
         imitation = Imitation.from_dict(imitation).as_dict()
     zoo = {k: hp.pop(k) for k in _ZOO_KEYS if k in hp}
     own = {k: hp.pop(k) for k in _TRAIN_KEYS if k in hp}  # a variant's own, e.g. eval_freq

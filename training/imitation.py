@@ -67,7 +67,7 @@ from nes_env.params import ParameterError, check_count, check_value
 from nes_env.tasks.config import RANGES, EnvConfig, check_range
 
 __all__ = ["IMITATION_DEFAULTS", "QUICK_IMITATION", "Imitation", "Teaching", "actor_parameters",
-           "cloning_loss", "fit_rates", "imitate", "pair_weights"]
+           "cloning_loss", "fit_rates", "imitate", "pair_weights", "quick_imitation"]
 
 TEACHERS = ("mpc",)
 # raw: the env's observation as it is (an ablation); symlog: the standardised entries and
@@ -85,6 +85,22 @@ QUICK_IMITATION = {"rounds": 2, "envs": 4, "steps": 25, "epochs": 2,
                    "teacher_kwargs": {"samples": 16, "horizon": 0.1}}
 # and the caps in a smoke run: a warm-up of 2 rollouts, 4 cloning steps, 1 edge row of its 4
 QUICK_CAPS = {"critic_warmup": 2, "cloning_steps": 4, "edge_envs": 1}
+
+
+def quick_imitation(imitation: dict) -> dict:
+    """What ``--quick`` teaches in place of a variant's ``imitation`` mapping: for a pooled
+    fit (``pairs_from``), no flight and a short fit; else a smoke run of a few pairs, a
+    small teacher (its other keywords, the objective and the prediction, kept) and a short
+    warm-up. Checked later by :meth:`Imitation.from_dict`."""
+    if imitation.get("pairs_from") is not None:
+        return {**imitation, "epochs": QUICK_IMITATION["epochs"],
+                **{k: min(int(imitation.get(k, 0)), cap)
+                   for k, cap in QUICK_CAPS.items() if k != "edge_envs"}}
+    teacher = imitation.get("teacher_kwargs") or {}
+    if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
+        teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
+    return {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher,
+            **{k: min(int(imitation.get(k, 0)), cap) for k, cap in QUICK_CAPS.items()}}
 MAX_PAIRS = 4_000_000  # labelled pairs at most (~200 MB of float32 observations)
 
 
