@@ -237,9 +237,10 @@ train.py:
                     teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
         n_timesteps: 0
       mpc-distilled-wide:  # no teacher flies: a 256 x 256 student fitted afresh (30 epochs,
-        # annealed) to the pooled pairs of the default's taught seeds (python train.py
-        # --seeds 0:3 first; --pairs-from names other taught runs), each seed's DAgger
-        # rounds a different student's states
+        # annealed) to the pooled pairs of the exact teacher's annealed recipe's seeds
+        # (python train.py --variant mpc-imitation-long-pitch30-cosine --seeds 0:3 first;
+        # --pairs-from names other taught runs), each seed's DAgger rounds a different
+        # student's states
         imitation: &distilled {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-seeds0-2],
                                lr_schedule: cosine}
         n_timesteps: 0
