@@ -564,7 +564,7 @@ def main() -> int:
         ev = evaluate(controller, args.suite, keep_rollouts=True)
         aim = {} if not controller.objective else {"objective": controller.objective}
         if controller.prediction_substeps is not None:
-            aim["prediction_substeps"] = controller.prediction_substeps
+            aim[PREDICTION] = controller.prediction_substeps
         rows.append({**summary(f"{name} seed {s}", KNOWS["mpc"], _metrics(ev), mpc),
                      "experiment": name, "seed": s, **aim})
     doc = {**head, "suite": args.suite, "suite_version": version, "within": WITHIN,
