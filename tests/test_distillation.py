@@ -79,10 +79,96 @@ def test_the_narrow_distilled_variant_differs_only_in_the_actors_width():
      r"^imitation\.teacher_kwargs .*not given with pairs_from"),
     ({"pairs_from": ["a"], "edge_envs": 2, "edge_speed_range": [19.5, 20.0]},
      r"^imitation\.edge_envs = 2 "),
+    ({"dagger_rounds": 2}, r"^imitation\.dagger_rounds = 2 .*0 unless pairs_from"),
+    ({"pairs_from": ["a"], "dagger_rounds": 51}, r"^imitation\.dagger_rounds = 51 .*\[0, 50\]"),
+    ({"pairs_from": ["a"], "dagger_rounds": 2, "rounds": 6},
+     r"^imitation\.rounds = 6 .*imitation\.dagger_rounds"),
+    ({"pairs_from": ["a"], "dagger_rounds": 2, "teacher_kwargs": {"samples": 3}},
+     r"^imitation\.teacher_kwargs .*keywords the MPC accepts"),
+    ({"pairs_from": ["a"], "dagger_rounds": 50, "envs": 1024, "steps": 1000},
+     r"^imitation = .* at most 4000000"),
 ])
 def test_bad_pairs_from_settings_are_one_line(bad, match):
     with pytest.raises(ParameterError, match=match):
         Imitation.from_dict(bad)
+
+
+def test_the_dagger_variant_pools_the_defaults_seeds_and_flies_the_defaults_teacher():
+    cfg, wide = _config("mpc-distilled-wide-dagger"), _config()
+    default = _config("mpc-imitation-long-pitch30-cosine-rk5")  # the default run
+    spec = Imitation.from_dict(cfg.imitation)
+    default_experiment = "runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seeds0-2"
+    assert spec.pairs_from == (default_experiment,)
+    assert spec.dagger_rounds == 2 and cfg.n_timesteps == 0
+    taught = Imitation.from_dict(default.imitation)  # its rounds' flight and teacher
+    assert (spec.envs, spec.steps, spec.label_every, spec.teacher_kwargs) == (
+        taught.envs, taught.steps, taught.label_every, taught.teacher_kwargs)
+    # the wide student's fit
+    assert {k: v for k, v in cfg.imitation.items() if k in ("epochs", "batch_size",
+            "learning_rate", "lr_schedule", "inputs")} == {
+        k: v for k, v in wide.imitation.items() if k in ("epochs", "batch_size",
+            "learning_rate", "lr_schedule", "inputs")}
+    assert cfg.algo_kwargs["policy_kwargs"] == wide.algo_kwargs["policy_kwargs"]
+    assert cfg.env_kwargs == default.env_kwargs
+    quick = Imitation.from_dict(_config("mpc-distilled-wide-dagger", quick=True).imitation)
+    assert (quick.dagger_rounds, quick.envs, quick.steps, quick.epochs) == (1, 4, 25, 2)
+    assert dict(quick.teacher_kwargs)["prediction_substeps"] == 5  # its teacher's, small
+
+
+def test_a_pooled_student_flies_its_dagger_rounds_and_reproduces(tmp_path):
+    """After the pooled fit the pooled student flies each round (from the first), its
+    teacher labels, the pairs join the pool's and all are fitted again; the input scaling
+    stays the pool's; the flights are drawn apart from a source of the same seed; the same
+    seed gives the same student."""
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from nes_env.sb3.features import Standardized
+    from nes_env.sb3.vec_env import SB3VecEnv
+    from training.imitation import POOLED_SEED_OFFSET, Pool, imitate
+
+    env = "nes_env/AirfoilNES-v1"
+    small = {"epochs": 2, "batch_size": 8, "lr_schedule": "cosine"}
+    teacher = {"samples": 12, "horizon": 0.05}
+
+    def model(seed=0):
+        th.set_num_threads(1)  # as train.py builds its models (pinned first)
+        return PPO("MlpPolicy", SB3VecEnv(gym.make_vec(env, num_envs=2)), seed=seed,
+                   device="cpu", n_steps=16, batch_size=16,
+                   policy_kwargs={"features_extractor_class": Standardized,
+                                  "net_arch": {"pi": [32, 32], "vf": [8]}})
+
+    source = imitate(model(1), Imitation.from_dict({"rounds": 2, "envs": 3, "steps": 12,
+                                                    **small, "teacher_kwargs": teacher}),
+                     env, {}, seed=0)  # a taught run of seed 0: 72 pairs, round 0's 36
+    pool = Pool(source.observations, source.actions, source.since_reset, np.arange(36), [])
+    spec = Imitation.from_dict({"pairs_from": ["a"], "dagger_rounds": 2, "envs": 3,
+                                "steps": 12, **small, "teacher_kwargs": teacher})
+
+    def taught(seed):
+        student, rows = model(seed), []
+        fitted = distil(student, spec, pool, seed, rows.append)
+        centre = student.policy.features_extractor.centre.numpy().copy()
+        out = imitate(student, spec, env, {}, seed, rows.append, pooled=fitted)
+        assert np.array_equal(student.policy.features_extractor.centre.numpy(), centre)
+        return student, rows, out
+
+    student, rows, out = taught(0)
+    assert out.rows == rows and [(r["round"], r["flown_by"], r["pairs"]) for r in rows] == [
+        (0, "pooled", 72), (1, "student", 108), (2, "student", 144)]
+    assert rows[1]["disagreement"] is not None  # the pooled student flew round 1
+    assert np.array_equal(out.observations[:72], pool.observations)
+    assert np.array_equal(out.actions[:72], pool.actions)
+    resets = gym.make_vec(env, num_envs=3, vectorization_mode="vector_entry_point")
+    first = resets.reset(seed=POOLED_SEED_OFFSET)[0]
+    assert np.array_equal(out.observations[72:75], first)  # not the source's own resets
+    assert not np.array_equal(first, source.observations[:3])
+    again, again_rows, _ = taught(0)
+    assert [r["loss"] for r in again_rows] == [r["loss"] for r in rows]
+    weights = [np.concatenate([p.detach().numpy().ravel() for p in actor_parameters(m.policy)])
+               for m in (student, again)]
+    assert np.array_equal(*weights)
 
 
 def test_pairs_from_is_refused_for_a_variant_that_flies_its_teacher():

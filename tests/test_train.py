@@ -276,6 +276,34 @@ def test_a_distilled_run_fits_its_student_to_the_pairs_of_the_runs_it_names(
     assert not (tmp_path / "z").exists()
 
 
+def test_a_distilled_run_with_dagger_rounds_flies_them_after_its_pooled_fit(
+        quick_run, tmp_path):
+    """``--variant mpc-distilled-wide-dagger``: the pooled fit (round 0), then a DAgger
+    round the pooled student flies (``--quick``: one of 4 rows × 25 steps), its pairs kept
+    after the pool's, a student saved after each."""
+    from nes_env.cli.train import _config_of, build_parser
+    from training.run import _imitate, _new_model, make_vec_env
+
+    args = build_parser().parse_args(["--variant", "mpc-distilled-wide-dagger", "--quick",
+                                      "--pairs-from", str(quick_run)])
+    cfg = _config_of(args, 0)
+    assert cfg.imitation["dagger_rounds"] == 1 and cfg.imitation["envs"] == 4
+    run_dir = tmp_path / "dagger"
+    run_dir.mkdir()
+    cfg.write(run_dir)
+    model = _new_model(cfg, make_vec_env(cfg, run_dir))
+    obs, labels = _imitate(cfg, run_dir, model, progress=False)
+    with np.load(quick_run / "imitation" / "pairs.npz") as source:
+        n = len(source["observations"])
+        assert np.array_equal(obs[:n], source["observations"])
+        assert np.array_equal(labels[:n], source["actions"])
+    assert len(obs) == n + 4 * 25
+    lines = (run_dir / "imitation.csv").read_text().splitlines()[1:]
+    assert [line.split(",")[:3] for line in lines] == [["0", "pooled", str(n)],
+                                                      ["1", "student", str(n + 100)]]
+    assert (run_dir / "imitation" / "round1.zip").is_file()
+
+
 def _without_times(results: dict) -> dict:
     return {k: v for k, v in results.items()
             if k not in ("train_seconds", "report_seconds", "wall_seconds")}

@@ -50,6 +50,10 @@ first fits its critic alone for ``critic_warmup`` rollouts, the taught actor fro
 untrained critic's advantages otherwise pull the actor off what it was taught), and after
 each of its updates takes ``cloning_steps`` minibatch steps of the same cloning loss on
 the teacher's pairs (the auxiliary phase of phasic policy gradient, Cobbe et al. 2021).
+A student fitted to the pooled pairs of several taught runs (``pairs_from``,
+:func:`distil`) flies states none of its sources' students flew; ``dagger_rounds`` more
+rounds label those: the pooled student flies, the teacher labels, all pairs so far (the
+pool's and the new) are fitted again, as in rounds 1 … above.
 Every draw is seeded by the run's seed, torch runs on the run's fixed thread count: the same
 command gives the same student.
 """
@@ -77,7 +81,8 @@ INPUTS = ("standardized", "symlog", "raw")
 # to 0 along a half cosine over the fit's steps (Loshchilov & Hutter 2017, no restarts)
 LR_SCHEDULES = ("constant", "cosine")
 # the counts' ranges bound the data a run holds (rounds × envs × ⌈steps / label_every⌉ pairs)
-_COUNTS = {"rounds": (1, 50), "envs": (1, 1024), "steps": (1, 100_000),
+_COUNTS = {"rounds": (1, 50), "dagger_rounds": (0, 50), "envs": (1, 1024),
+           "steps": (1, 100_000),
            "epochs": (1, 1000), "batch_size": (1, 65_536), "critic_warmup": (0, 100_000),
            "cloning_steps": (0, 10_000), "label_every": (1, 100)}
 # what --quick flies instead (an end-to-end smoke run of seconds)
@@ -92,15 +97,17 @@ def quick_imitation(imitation: dict) -> dict:
     fit (``pairs_from``), no flight and a short fit; else a smoke run of a few pairs, a
     small teacher (its other keywords, the objective and the prediction, kept) and a short
     warm-up. Checked later by :meth:`Imitation.from_dict`."""
-    if imitation.get("pairs_from") is not None:
-        return {**imitation, "epochs": QUICK_IMITATION["epochs"],
-                **{k: min(int(imitation.get(k, 0)), cap)
-                   for k, cap in QUICK_CAPS.items() if k != "edge_envs"}}
     teacher = imitation.get("teacher_kwargs") or {}
     if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
         teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
-    return {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher,
-            **{k: min(int(imitation.get(k, 0)), cap) for k, cap in QUICK_CAPS.items()}}
+    caps = {k: min(int(imitation.get(k, 0)), cap) for k, cap in QUICK_CAPS.items()}
+    if imitation.get("pairs_from") is not None:  # no flight, or one DAgger round of a few
+        if not imitation.get("dagger_rounds"):
+            return {**imitation, "epochs": QUICK_IMITATION["epochs"],
+                    **{k: v for k, v in caps.items() if k != "edge_envs"}}
+        flight = {k: v for k, v in QUICK_IMITATION.items() if k != "rounds"}
+        return {**imitation, **flight, "dagger_rounds": 1, "teacher_kwargs": teacher, **caps}
+    return {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher, **caps}
 MAX_PAIRS = 4_000_000  # labelled pairs at most (~200 MB of float32 observations)
 
 
@@ -127,10 +134,14 @@ class Imitation:
     ``pairs_from``: taught run or experiment folders whose kept pairs
     (``imitation/pairs.npz``) are pooled instead of flying a teacher: the student is fitted
     once, afresh, to all of them (:func:`distil`); the flight's keys (``rounds``, ``envs``,
-    ``steps``, ``label_every``, the edge rows, ``teacher_kwargs``) are then refused."""
+    ``steps``, ``label_every``, the edge rows, ``teacher_kwargs``) are then refused, unless
+    ``dagger_rounds`` > 0: that many DAgger rounds of that flight follow the pooled fit
+    (the pooled student flies first; ``rounds`` is still refused: it counts a teaching's
+    own rounds, round 0 its teacher's flight)."""
 
     teacher: str = "mpc"
     rounds: int = 4
+    dagger_rounds: int = 0
     envs: int = 32
     steps: int = 1000
     epochs: int = 30
@@ -161,6 +172,7 @@ class Imitation:
                 [*IMITATION_DEFAULTS, "teacher_kwargs"]))
         out = {**IMITATION_DEFAULTS, **{k: v for k, v in d.items() if k != "teacher_kwargs"}}
         out["edge_env_kwargs"] = _edge_env_kwargs(out["edge_env_kwargs"], out["edge_envs"])
+        out["pairs_from"] = _pairs_from(out["pairs_from"])
         if out["teacher"] not in TEACHERS:
             raise ParameterError("imitation.teacher", out["teacher"], "one of "
                                  + ", ".join(TEACHERS))
@@ -172,7 +184,8 @@ class Imitation:
                                  + ", ".join(LR_SCHEDULES))
         for key, (low, high) in _COUNTS.items():
             out[key] = check_count(f"imitation.{key}", out[key], low, high)
-        pairs = out["rounds"] * out["envs"] * -(-out["steps"] // out["label_every"])
+        flights = out["dagger_rounds"] if out["pairs_from"] is not None else out["rounds"]
+        pairs = flights * out["envs"] * -(-out["steps"] // out["label_every"])
         if pairs > MAX_PAIRS:
             raise ParameterError("imitation", f"rounds × envs × ⌈steps / label_every⌉ = {pairs}",
                                  f"at most {MAX_PAIRS}")
@@ -197,15 +210,24 @@ class Imitation:
                                      "None unless edge_envs > 0")
             out["edge_episode_steps"] = check_count("imitation.edge_episode_steps",
                                                     out["edge_episode_steps"], 1, 100_000)
-        out["pairs_from"] = _pairs_from(out["pairs_from"])
-        if out["pairs_from"] is not None:  # no teacher flies: its flight's keys mean nothing
+        if out["pairs_from"] is None and out["dagger_rounds"]:
+            raise ParameterError("imitation.dagger_rounds", out["dagger_rounds"],
+                                 "0 unless pairs_from is given (the rounds after a pooled "
+                                 "fit; a teaching's own are imitation.rounds)")
+        if out["pairs_from"] is not None and not out["dagger_rounds"]:
+            # no teacher flies: its flight's keys mean nothing
             flown = [k for k in FLIGHT_KEYS if out[k] != IMITATION_DEFAULTS[k]]
             if flown or d.get("teacher_kwargs"):
                 key = flown[0] if flown else "teacher_kwargs"
                 raise ParameterError(f"imitation.{key}", out.get(key, d.get(key)),
                                      "not given with pairs_from (no teacher flies: the "
-                                     "student is fitted to the pooled pairs)")
+                                     "student is fitted to the pooled pairs), unless "
+                                     "dagger_rounds > 0")
             return cls(**out)
+        if out["pairs_from"] is not None and out["rounds"] != IMITATION_DEFAULTS["rounds"]:
+            raise ParameterError("imitation.rounds", out["rounds"], "not given with "
+                                 "pairs_from (the rounds after the pooled fit are "
+                                 "imitation.dagger_rounds)")
         kwargs = _teacher_kwargs(d.get("teacher_kwargs") or {})
         return cls(**out, teacher_kwargs=tuple(sorted(kwargs.items())))
 
@@ -402,6 +424,9 @@ def _stacked(stack, obs: np.ndarray, done: np.ndarray) -> np.ndarray:
 # the edge rows' draws (their env's resets, their teacher's sampling) start this far from
 # the run's seed, apart from any other seed's run
 EDGE_SEED_OFFSET = 100_003
+# a pooled student's DAgger flights start this far from the run's seed: apart from those of
+# a source taught with the same seed (its round 0 flew those resets)
+POOLED_SEED_OFFSET = 200_009
 
 
 class _Group:
@@ -445,7 +470,8 @@ class _Group:
 
 
 def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
-            log=None, torch_threads: int = 1, frame_stack: int = 1) -> Teaching:
+            log=None, torch_threads: int = 1, frame_stack: int = 1,
+            pooled: Teaching | None = None) -> Teaching:
     """Teach ``model``'s policy (an SB3 ActorCriticPolicy; with a Standardized extractor,
     or a SymlogStandardized one for ``spec.inputs`` "symlog", unless it is "raw")
     the teacher's actions in the task ``env_id`` with ``env_kwargs`` (module doc). The
@@ -458,13 +484,18 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     structural limit and the seconds it took; ``log(row)`` is called after each round. torch runs on
     ``torch_threads`` threads throughout (set again after every teacher call: the
     planner's parallel kernels reset the OpenMP count torch shares), so the student does
-    not depend on the machine's cores."""
+    not depend on the machine's cores. ``pooled``: what :func:`distil` fitted the model to;
+    the ``spec.dagger_rounds`` rounds 1 … that follow it are flown by the model from the
+    start, their pairs added to the pool's, their flights drawn from the seed
+    ``seed + POOLED_SEED_OFFSET``, apart from a taught run of the same seed among the
+    sources."""
     import torch as th
 
     from nes_env.sb3.acting import deterministic_actor
     from nes_env.sb3.features import set_statistics
 
-    groups = [_Group(spec, env_id, kwargs, rows, int(seed) + EDGE_SEED_OFFSET * k, frame_stack,
+    flights = int(seed) + (0 if pooled is None else POOLED_SEED_OFFSET)
+    groups = [_Group(spec, env_id, kwargs, rows, flights + EDGE_SEED_OFFSET * k, frame_stack,
                      episode_steps)
               for k, (rows, kwargs, episode_steps) in enumerate(spec.groups(env_kwargs))]
     fed = [g.venv.single_observation_space.shape for g in groups]
@@ -479,7 +510,14 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
     generator = th.Generator().manual_seed(int(seed))
     student = None
     O, A, S, rows = [], [], [], []
-    for r in range(spec.rounds):
+    numbered = range(spec.rounds)
+    if pooled is not None:  # the pooled student flies first
+        O, A, S, rows = ([pooled.observations], [pooled.actions], [pooled.since_reset],
+                         list(pooled.rows))
+        numbered = range(1, 1 + spec.dagger_rounds)
+        th.set_num_threads(torch_threads)
+        student = deterministic_actor(model)
+    for r in numbered:
         t0 = time.perf_counter()
         labelled = -(-spec.steps // spec.label_every)
         O_r = np.empty((labelled, *seen.shape), dtype=np.float32)
@@ -509,7 +547,7 @@ def imitate(model, spec: Imitation, env_id: str, env_kwargs: dict, seed: int,
         O.append(O_r.reshape(-1, O_r.shape[-1]))
         A.append(A_r.reshape(len(O[-1]), -1))
         S.append(S_r.reshape(-1))
-        if r == 0 and spec.inputs != "raw":
+        if r == 0 and spec.inputs != "raw":  # (a pooled fit set them from its sources')
             set_statistics(model.policy, O[0])
         th.set_num_threads(torch_threads)
         loss = _fit(model.policy, np.concatenate(O), np.concatenate(A), spec, generator,
@@ -570,6 +608,7 @@ def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: in
     from nes_env.sb3.models import read_run_config
 
     runs = [run for folder in spec.pairs_from for run in _source_runs(Path(folder))]
+    later = spec.dagger_rounds * spec.envs * -(-spec.steps // spec.label_every)  # to come
     if len(set(map(str, runs))) != len(runs):
         raise ParameterError("imitation.pairs_from", list(spec.pairs_from),
                              "distinct taught runs (one is named twice)")
@@ -606,8 +645,10 @@ def pooled_pairs(spec: Imitation, env_id: str, env_kwargs: dict, frame_stack: in
         flown = theirs.envs * -(-theirs.steps // theirs.label_every)  # its round 0's
         first.append(np.arange(total, total + min(flown, n)))
         total += n
-        if total > MAX_PAIRS:
-            refuse(f"sources of at most {MAX_PAIRS} pairs in all")
+        if total + later > MAX_PAIRS:
+            refuse(f"sources of at most {MAX_PAIRS - later} pairs in all (MAX_PAIRS "
+                   f"{MAX_PAIRS}, less the {later} of dagger_rounds)" if later else
+                   f"sources of at most {MAX_PAIRS} pairs in all")
         digest = hashlib.sha256(raw).hexdigest() if load else None
         sources.append({"run": str(run), "pairs": int(n), "inputs": int(width),
                         "sha256": digest})

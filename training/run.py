@@ -292,8 +292,8 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
     (``imitation/pairs.npz``) and a checkpoint at step 0, so that an interrupted run
     resumes with the taught model, not a new one. With ``pairs_from`` no teacher flies: the
     student is fitted to the pooled pairs of those runs (:func:`training.imitation.distil`),
-    which ``imitation/sources.json`` names with their SHA-256. Returns (inputs, labels)
-    taught."""
+    which ``imitation/sources.json`` names with their SHA-256, then flies ``dagger_rounds``
+    rounds labelled by the teacher. Returns (inputs, labels) taught."""
     from .imitation import Imitation, distil, imitate, pooled_pairs
 
     rows = []
@@ -325,6 +325,9 @@ def _imitate(cfg: RunConfig, run_dir: Path, model, progress: bool):
         write_text(run_dir / SOURCES_FILE, json.dumps(pool.sources, indent=1) + "\n",
                    overwrite=True)
         taught = distil(model, spec, pool, cfg.seed, log, cfg.torch_threads)
+        if spec.dagger_rounds:  # the pooled student flies, its teacher labels
+            taught = imitate(model, spec, cfg.env_id, env_kwargs, cfg.seed, log,
+                             cfg.torch_threads, cfg.frame_stack, pooled=taught)
     else:
         taught = imitate(model, spec, cfg.env_id, env_kwargs, cfg.seed, log,
                          cfg.torch_threads, cfg.frame_stack)

@@ -248,6 +248,15 @@ train.py:
       mpc-distilled:  # mpc-distilled-wide with the default's 64 x 64 actor (the width alone)
         imitation: *distilled
         n_timesteps: 0
+      mpc-distilled-wide-dagger:  # the default's three seeds pooled into the 256 x 256
+        # student (python train.py --seeds 0:3 first), which then flies 2 DAgger rounds
+        # labelled by the default's teacher: the states of its own mistakes, which its
+        # sources' students did not fly into
+        imitation: {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seeds0-2],
+                    lr_schedule: cosine, dagger_rounds: 2, envs: 32, steps: 1000,
+                    teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
+        n_timesteps: 0
+        policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
