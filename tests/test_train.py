@@ -236,6 +236,21 @@ def test_bad_arguments(tmp_path, capsys):
     assert not (tmp_path / "y").exists()  # refused before anything was made
 
 
+def _pooled_teaching(variant: str, source, run_dir):
+    """``variant --quick --pairs-from source``'s teaching in ``run_dir``, as train.py runs
+    it: (config, run folder, model, (inputs, labels) taught)."""
+    from nes_env.cli.train import _config_of, build_parser
+    from training.run import _imitate, _new_model, make_vec_env
+
+    args = build_parser().parse_args(["--variant", variant, "--quick",
+                                      "--pairs-from", str(source)])
+    cfg = _config_of(args, 0)
+    run_dir.mkdir()
+    cfg.write(run_dir)
+    model = _new_model(cfg, make_vec_env(cfg, run_dir))
+    return cfg, run_dir, model, _imitate(cfg, run_dir, model, progress=False)
+
+
 def test_a_distilled_run_fits_its_student_to_the_pairs_of_the_runs_it_names(
         quick_run, tmp_path, capsys):
     """``--variant mpc-distilled-wide --pairs-from RUN``: no teacher flies; the student is
@@ -244,18 +259,9 @@ def test_a_distilled_run_fits_its_student_to_the_pairs_of_the_runs_it_names(
     taught run is refused in one line before any folder is made."""
     import hashlib
 
-    from nes_env.cli.train import _config_of, build_parser
-    from training.run import _imitate, _new_model, make_vec_env
-
-    args = build_parser().parse_args(["--variant", "mpc-distilled-wide", "--quick",
-                                      "--pairs-from", str(quick_run)])
-    cfg = _config_of(args, 0)
+    cfg, run_dir, model, (obs, labels) = _pooled_teaching("mpc-distilled-wide", quick_run,
+                                                          tmp_path / "distilled")
     assert cfg.imitation["pairs_from"] == [str(quick_run)] and cfg.imitation["epochs"] == 2
-    run_dir = tmp_path / "distilled"
-    run_dir.mkdir()
-    cfg.write(run_dir)
-    model = _new_model(cfg, make_vec_env(cfg, run_dir))
-    obs, labels = _imitate(cfg, run_dir, model, progress=False)
     with np.load(quick_run / "imitation" / "pairs.npz") as source:
         assert np.array_equal(obs, source["observations"])
         assert np.array_equal(labels, source["actions"])
@@ -281,18 +287,9 @@ def test_a_distilled_run_with_dagger_rounds_flies_them_after_its_pooled_fit(
     """``--variant mpc-distilled-wide-dagger``: the pooled fit (round 0), then a DAgger
     round the pooled student flies (``--quick``: one of 4 rows × 25 steps), its pairs kept
     after the pool's, a student saved after each."""
-    from nes_env.cli.train import _config_of, build_parser
-    from training.run import _imitate, _new_model, make_vec_env
-
-    args = build_parser().parse_args(["--variant", "mpc-distilled-wide-dagger", "--quick",
-                                      "--pairs-from", str(quick_run)])
-    cfg = _config_of(args, 0)
+    cfg, run_dir, _, (obs, labels) = _pooled_teaching("mpc-distilled-wide-dagger", quick_run,
+                                                      tmp_path / "dagger")
     assert cfg.imitation["dagger_rounds"] == 1 and cfg.imitation["envs"] == 4
-    run_dir = tmp_path / "dagger"
-    run_dir.mkdir()
-    cfg.write(run_dir)
-    model = _new_model(cfg, make_vec_env(cfg, run_dir))
-    obs, labels = _imitate(cfg, run_dir, model, progress=False)
     with np.load(quick_run / "imitation" / "pairs.npz") as source:
         n = len(source["observations"])
         assert np.array_equal(obs[:n], source["observations"])
