@@ -161,6 +161,13 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
                      "--mpc-samples", "5000"], "mpc_samples"),
     ("near_mpc.py", ["--rows-from", "results/near-mpc-reseeded.json", "--mpc-seeds", "4"],
      "rows_from"),  # the re-seeded MPC read back and flown again
+    ("episode_trace.py", ["--scenario", "test-99", "--policies", "mpc"], "scenario"),
+    ("episode_trace.py", ["--scenario", "test-16"], "policies"),  # nothing to fly
+    ("episode_trace.py", ["--scenario", "test-16", "--policies", "mpc", "--at", "0,11"], "at"),
+    ("episode_trace.py", ["--scenario", "test-16", "--policies", "mpc", "--at", "x"], "at"),
+    ("episode_trace.py", ["--scenario", "test-16", "--mpc-objective", "speed=1"],
+     "mpc_objective"),
+    ("episode_trace.py", ["--scenario", "test-16", "--policies", "no-such-folder"], "policy"),
     ("teacher_agreement.py", ["--policies", "no-such-folder"], "policies"),
     ("teacher_agreement.py", ["--policies", "{untaught}"], "policies"),  # nothing taught it
     ("teacher_agreement.py", ["--policies", "x", "--envs", "0"], "envs"),
@@ -201,6 +208,37 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
                           timeout=120)
     assert proc.returncode == 2 and name in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_episode_trace_shows_what_a_self_powered_device_can_pay_for(tmp_path):
+    """One scenario flown by a passive NES and by the switched-stiffness law: the trace's
+    RMS θ is the evaluation's, its instants the control steps asked for; the passive NES
+    holds its settings and stores nothing, the law harvests (its store fills) to stiffen."""
+    import sys
+
+    from baselines import resolve_policy
+    from nes_env.evaluation.evaluate import evaluate
+
+    out = tmp_path / "trace.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "episode_trace.py"),
+                           "--scenario", "test-05", "--policies", "optimized-passive",
+                           "switched-stiffness", "--at", "0,0.5,2.5", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    passive, law = doc["policies"]["optimized-passive"], doc["policies"]["switched-stiffness"]
+    by_name = {p: {e.scenario: e for e in evaluate(resolve_policy(p), "test").episodes}["test-05"]
+               for p in ("optimized-passive", "switched-stiffness")}
+    assert passive["rms_theta"] == pytest.approx(by_name["optimized-passive"].metrics["rms_theta"],
+                                                 rel=1e-12)
+    assert law["rms_theta"] == pytest.approx(by_name["switched-stiffness"].metrics["rms_theta"],
+                                             rel=1e-12)
+    assert [r["t"] for r in law["trace"]] == pytest.approx([0.0, 0.5, 2.5])
+    assert len(law["rms_theta_per_second"]) == 10
+    assert {r["k_n2"] for r in passive["trace"]} == {passive["trace"][0]["k_n2"]}
+    assert all(r["store"] == 0.0 and r["command"] is None for r in passive["trace"])
+    assert max(r["store"] for r in law["trace"]) > 0.0 and law["trace"][0]["command"]
+    assert out.read_text() and not proc.stderr.strip()
 
 
 def test_the_teacher_agreement_splits_the_students_error_from_the_labels_noise(monkeypatch):
