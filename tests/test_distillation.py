@@ -115,6 +115,14 @@ def test_the_dagger_variant_pools_the_defaults_seeds_and_flies_the_defaults_teac
     assert dict(quick.teacher_kwargs)["prediction_substeps"] == 5  # its teacher's, small
 
 
+def test_the_four_round_dagger_variant_differs_only_in_its_rounds():
+    two, four = _config("mpc-distilled-wide-dagger"), _config("mpc-distilled-wide-dagger4")
+    assert {k: v for k, v in four.imitation.items() if k != "dagger_rounds"} == {
+        k: v for k, v in two.imitation.items() if k != "dagger_rounds"}
+    assert (two.imitation["dagger_rounds"], four.imitation["dagger_rounds"]) == (2, 4)
+    assert four.algo_kwargs == two.algo_kwargs and four.env_kwargs == two.env_kwargs
+
+
 def test_a_pooled_student_flies_its_dagger_rounds_and_reproduces(tmp_path):
     """After the pooled fit the pooled student flies each round (from the first), its
     teacher labels, the pairs join the pool's and all are fitted again; the input scaling

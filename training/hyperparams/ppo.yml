@@ -252,11 +252,17 @@ train.py:
         # student (python train.py --seeds 0:3 first), which then flies 2 DAgger rounds
         # labelled by the default's teacher: the states of its own mistakes, which its
         # sources' students did not fly into
-        imitation: {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seeds0-2],
-                    lr_schedule: cosine, dagger_rounds: 2, envs: 32, steps: 1000,
-                    teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
+        imitation: &pooled-dagger
+          {pairs_from: [runs/ppo-semi-active-mpc-imitation-long-pitch30-cosine-rk5-seeds0-2],
+           lr_schedule: cosine, dagger_rounds: 2, envs: 32, steps: 1000,
+           teacher_kwargs: {objective: {pitch_weight: 30.0}, prediction_substeps: 5}}
         n_timesteps: 0
-        policy_kwargs: {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
+        policy_kwargs: &wide {net_arch: {pi: [256, 256], vf: [64, 64]}, log_std_init: -1.0}
+      mpc-distilled-wide-dagger4:  # mpc-distilled-wide-dagger with 4 DAgger rounds: its
+        # first two are that variant's, bit for bit
+        imitation: {<<: *pooled-dagger, dagger_rounds: 4}
+        n_timesteps: 0
+        policy_kwargs: *wide
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
