@@ -86,7 +86,7 @@ def test_the_narrow_distilled_variant_differs_only_in_the_actors_width():
     ({"pairs_from": ["a"], "dagger_rounds": 2, "teacher_kwargs": {"samples": 3}},
      r"^imitation\.teacher_kwargs .*keywords the MPC accepts"),
     ({"pairs_from": ["a"], "dagger_rounds": 50, "envs": 1024, "steps": 1000},
-     r"^imitation = .* at most 4000000"),
+     r"^imitation = .dagger_rounds × envs .* at most 4000000"),
 ])
 def test_bad_pairs_from_settings_are_one_line(bad, match):
     with pytest.raises(ParameterError, match=match):

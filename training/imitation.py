@@ -94,9 +94,10 @@ QUICK_CAPS = {"critic_warmup": 2, "cloning_steps": 4, "edge_envs": 1}
 
 def quick_imitation(imitation: dict) -> dict:
     """What ``--quick`` teaches in place of a variant's ``imitation`` mapping: for a pooled
-    fit (``pairs_from``), no flight and a short fit; else a smoke run of a few pairs, a
-    small teacher (its other keywords, the objective and the prediction, kept) and a short
-    warm-up. Checked later by :meth:`Imitation.from_dict`."""
+    fit (``pairs_from``), no flight and a short fit (with ``dagger_rounds``, one round of
+    the smoke flight below after it); else a smoke run of a few pairs, a small teacher
+    (its other keywords, the objective and the prediction, kept) and a short warm-up.
+    Checked later by :meth:`Imitation.from_dict`."""
     teacher = imitation.get("teacher_kwargs") or {}
     if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
         teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
@@ -184,11 +185,11 @@ class Imitation:
                                  + ", ".join(LR_SCHEDULES))
         for key, (low, high) in _COUNTS.items():
             out[key] = check_count(f"imitation.{key}", out[key], low, high)
-        flights = out["dagger_rounds"] if out["pairs_from"] is not None else out["rounds"]
-        pairs = flights * out["envs"] * -(-out["steps"] // out["label_every"])
+        flights = "rounds" if out["pairs_from"] is None else "dagger_rounds"
+        pairs = out[flights] * out["envs"] * -(-out["steps"] // out["label_every"])
         if pairs > MAX_PAIRS:
-            raise ParameterError("imitation", f"rounds × envs × ⌈steps / label_every⌉ = {pairs}",
-                                 f"at most {MAX_PAIRS}")
+            raise ParameterError("imitation", f"{flights} × envs × ⌈steps / label_every⌉ = "
+                                 f"{pairs}", f"at most {MAX_PAIRS}")
         out["learning_rate"] = check_value("imitation.learning_rate", out["learning_rate"],
                                            low=1e-6, high=1.0)
         out["settled_weight"] = check_value("imitation.settled_weight", out["settled_weight"],
