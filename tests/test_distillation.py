@@ -115,6 +115,15 @@ def test_the_dagger_variant_pools_the_defaults_seeds_and_flies_the_defaults_teac
     assert dict(quick.teacher_kwargs)["prediction_substeps"] == 5  # its teacher's, small
 
 
+@pytest.mark.parametrize("imitation", [{"rounds": 2}, {"pairs_from": ["a"]},
+                                       {"pairs_from": ["a"], "dagger_rounds": 2}])
+def test_quick_leaves_a_bad_count_to_be_refused_by_name(imitation):
+    from training.imitation import quick_imitation
+
+    with pytest.raises(ParameterError, match=r"^imitation\.cloning_steps = 'x' "):
+        Imitation.from_dict(quick_imitation({**imitation, "cloning_steps": "x"}))
+
+
 def test_the_four_round_dagger_variant_differs_only_in_its_rounds():
     two, four = _config("mpc-distilled-wide-dagger"), _config("mpc-distilled-wide-dagger4")
     assert {k: v for k, v in four.imitation.items() if k != "dagger_rounds"} == {

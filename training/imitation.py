@@ -101,7 +101,9 @@ def quick_imitation(imitation: dict) -> dict:
     teacher = imitation.get("teacher_kwargs") or {}
     if isinstance(teacher, dict):  # (else refused by from_dict, in one line)
         teacher = {**teacher, **QUICK_IMITATION["teacher_kwargs"]}
-    caps = {k: min(int(imitation.get(k, 0)), cap) for k, cap in QUICK_CAPS.items()}
+    # (a value that is not a count is left for from_dict to refuse, naming its key)
+    caps = {k: min(v, cap) if isinstance(v := imitation.get(k, 0), int) else v
+            for k, cap in QUICK_CAPS.items()}
     if imitation.get("pairs_from") is not None:  # no flight, or one DAgger round of a few
         if not imitation.get("dagger_rounds"):
             return {**imitation, "epochs": QUICK_IMITATION["epochs"],
@@ -109,6 +111,8 @@ def quick_imitation(imitation: dict) -> dict:
         flight = {k: v for k, v in QUICK_IMITATION.items() if k != "rounds"}
         return {**imitation, **flight, "dagger_rounds": 1, "teacher_kwargs": teacher, **caps}
     return {**imitation, **QUICK_IMITATION, "teacher_kwargs": teacher, **caps}
+
+
 MAX_PAIRS = 4_000_000  # labelled pairs at most (~200 MB of float32 observations)
 
 
