@@ -124,12 +124,14 @@ def test_quick_leaves_a_bad_count_to_be_refused_by_name(imitation):
         Imitation.from_dict(quick_imitation({**imitation, "cloning_steps": "x"}))
 
 
-def test_the_four_round_dagger_variant_differs_only_in_its_rounds():
-    two, four = _config("mpc-distilled-wide-dagger"), _config("mpc-distilled-wide-dagger4")
-    assert {k: v for k, v in four.imitation.items() if k != "dagger_rounds"} == {
+@pytest.mark.parametrize("variant, rounds", [("mpc-distilled-wide-dagger4", 4),
+                                             ("mpc-distilled-wide-dagger6", 6)])
+def test_the_longer_dagger_variants_differ_only_in_their_rounds(variant, rounds):
+    two, more = _config("mpc-distilled-wide-dagger"), _config(variant)
+    assert {k: v for k, v in more.imitation.items() if k != "dagger_rounds"} == {
         k: v for k, v in two.imitation.items() if k != "dagger_rounds"}
-    assert (two.imitation["dagger_rounds"], four.imitation["dagger_rounds"]) == (2, 4)
-    assert four.algo_kwargs == two.algo_kwargs and four.env_kwargs == two.env_kwargs
+    assert (two.imitation["dagger_rounds"], more.imitation["dagger_rounds"]) == (2, rounds)
+    assert more.algo_kwargs == two.algo_kwargs and more.env_kwargs == two.env_kwargs
 
 
 def test_a_pooled_student_flies_its_dagger_rounds_and_reproduces(tmp_path):

@@ -263,6 +263,11 @@ train.py:
         imitation: {<<: *pooled-dagger, dagger_rounds: 4}
         n_timesteps: 0
         policy_kwargs: *wide
+      mpc-distilled-wide-dagger6:  # mpc-distilled-wide-dagger with 6 DAgger rounds: its
+        # first four are mpc-distilled-wide-dagger4's, bit for bit
+        imitation: {<<: *pooled-dagger, dagger_rounds: 6}
+        n_timesteps: 0
+        policy_kwargs: *wide
       sensors-memory-imitation-long:  # sensors-memory-imitation, taught as mpc-imitation-long
         <<: *sensor-taught
         imitation: *taught-long
