@@ -153,6 +153,31 @@ def test_vector_env_and_copies_reproduce_the_single_env_out_of_the_lab():
         np.testing.assert_array_equal(o1, o2)
 
 
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+@pytest.mark.parametrize("vector", [False, True])
+def test_a_copy_out_of_the_lab_draws_the_originals_noise_past_its_block(how, vector):
+    """A copy made mid-episode (copy.deepcopy, or pickled: what a planner or a checkpoint
+    does) keeps getting the original's noise when its block of draws is used up and the
+    next is drawn: the block lives in the rows its kernel reads, in the copy as well."""
+    import pickle
+
+    from nes_env.tasks.sensing import NOISE_BLOCK
+
+    if vector:
+        env = AirfoilNESVectorEnv(num_envs=2, **OUT_OF_LAB)
+        env.reset(seed=4)
+        a = np.tile(held(gym.make(ID, **OUT_OF_LAB)), (2, 1))
+    else:
+        env = gym.make(ID, **OUT_OF_LAB).unwrapped
+        env.reset(seed=4)
+        a = held(env)
+    for _ in range(NOISE_BLOCK // 2):
+        env.step(a)
+    twin = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    for _ in range(2 * NOISE_BLOCK + 1):  # two blocks drawn after the copy
+        np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
+
+
 def test_uncertain_wings_are_drawn_at_reset_and_reported():
     u = 0.1
     env = gym.make(ID, wing_uncertainty=u).unwrapped

@@ -118,13 +118,28 @@ class SensorModel:
         self._chain = np.concatenate([[self.noise, n_obs, n_noise, size], measured,
                                       *observation_bounds(config)]).astype(np.float64)
         self._rows = np.zeros((n_rows, _NOISE + NOISE_BLOCK * n_noise + size * n_obs))
-        # views: each row's noise block and its ring buffer of the last delay + 1 measurements
+        self._rngs: list[np.random.Generator | None] = [None] * n_rows
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        # each row's noise block and its ring buffer of the last delay + 1 measurements
+        n_rows, n_noise, n_obs = len(self._rows), int(self._chain[_N_NOISE]), \
+            int(self._chain[_N_OBS])
         end = _NOISE + NOISE_BLOCK * n_noise
         self._noise = self._rows[:, _NOISE:end].reshape(n_rows, NOISE_BLOCK, n_noise)
-        self._buffer = self._rows[:, end:].reshape(n_rows, size, n_obs)
-        self._rngs: list[np.random.Generator | None] = [None] * n_rows
+        self._buffer = self._rows[:, end:].reshape(n_rows, -1, n_obs)
         #: what the step kernel takes after the observation (sense_row's arguments)
         self.arrays = (self._chain, self._rows)
+
+    def __getstate__(self) -> dict:
+        # the views are not copied: a copy (pickle, copy.deepcopy) would hold them apart
+        # from its rows, and its next noise block would go where its kernel never reads
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ("_noise", "_buffer", "arrays")}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     def __bool__(self) -> bool:
         """Whether it changes anything (noise or delay)."""
