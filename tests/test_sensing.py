@@ -178,6 +178,26 @@ def test_a_copy_out_of_the_lab_draws_the_originals_noise_past_its_block(how, vec
         np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
 
 
+def test_a_packed_sensor_model_is_one_rows_vector_and_refuses_another():
+    """The single env's sensors live at the end of its workspace (one array to its step
+    kernel); a vector of the wrong size or type is refused in one line."""
+    from nes_env.tasks.sensing import SensorModel
+    from nes_env.tasks.step import WORKSPACE
+
+    env = gym.make(ID, **OUT_OF_LAB).unwrapped
+    assert env._ws.shape == (WORKSPACE.size + SensorModel.packed_size(env.config),)
+    env.reset(seed=2)
+    tail = env._ws[WORKSPACE.size:].copy()
+    env.step(held(env))
+    assert not np.array_equal(env._ws[WORKSPACE.size:], tail)  # the kernel wrote there
+    size = SensorModel.packed_size(env.config)
+    for bad in (np.zeros(size - 1), np.zeros(size, dtype=np.float32)):
+        with pytest.raises(ValueError, match=r"^within = .* is invalid: valid range one row"):
+            SensorModel(env.config, within=bad)
+    with pytest.raises(ValueError, match=r"^within = "):
+        SensorModel(env.config, n_rows=2, within=np.zeros(size))
+
+
 def test_uncertain_wings_are_drawn_at_reset_and_reported():
     u = 0.1
     env = gym.make(ID, wing_uncertainty=u).unwrapped

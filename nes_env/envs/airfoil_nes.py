@@ -211,12 +211,13 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self.action_space, self.observation_space = semi_active_spaces(self.config)
         self._const = self.config.const_array()
         self._no_gust = np.empty(0)
-        self._ws = np.zeros(WORKSPACE.size)  # one packed workspace (tasks.step.WORKSPACE)
+        # one packed workspace (tasks.step.WORKSPACE), then the sensors' constants and state
+        self._ws = np.zeros(WORKSPACE.size + SensorModel.packed_size(self.config))
+        self._sensors = SensorModel(self.config, within=self._ws[WORKSPACE.size:])
+        self._sensing = bool(self._sensors)
         self._bind_views()
         self._shape = self.action_space.shape
         self._obs_shape = self.observation_space.shape
-        self._sensors = SensorModel(self.config)
-        self._sensing = bool(self._sensors)
         self._control_dt = self.config.control_dt
         self._started = False
         self._terminated = False
@@ -226,12 +227,13 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._y = self._ws[WORKSPACE.slice("state")]
         self._p = self._ws[WORKSPACE.slice("params")]
         self._info = self._ws[WORKSPACE.slice("info")]
+        self._sensors.bind(self._ws[WORKSPACE.size:])
 
     # -- Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._start = sample_episode(self.config, self.np_random, options)
-        start_workspace(self.config, self._start, self._ws)
+        start_workspace(self.config, self._start, self._ws[:WORKSPACE.size])  # not the sensors
         self._steps = 0
         self._started, self._terminated = True, False
         self._disturbance = Disturbance(self.config, self._start.speed, self.np_random)
@@ -259,7 +261,7 @@ class AirfoilNESEnv(gym.Env, EpisodePickle):
         self._steps += 1
         if self._sensing:  # noise and delay in the same compiled call
             reward, status, used = env_step_sensed(self._ws, action, self._steps, self._const,
-                                                   gust, obs, *self._sensors.arrays)
+                                                   gust, obs)
             if used == NOISE_BLOCK:
                 self._sensors.refill(0)
         else:

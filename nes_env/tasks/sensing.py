@@ -25,7 +25,7 @@ from .config import EnvConfig
 from .observation import observation_bounds, observation_layout
 
 __all__ = ["NOISE_BLOCK", "SensorModel", "draws_used", "measure_row", "noise_generator",
-           "sense_row"]
+           "packed_sensors", "sense_row"]
 
 NOISE_BLOCK = 64  # control steps of noise drawn at once per env (few generator calls; the
 # same numbers whatever the block: one generator, drawn in order)
@@ -39,8 +39,8 @@ def noise_generator(rng: np.random.Generator) -> np.random.Generator:
         return np.random.default_rng(int(rng.integers(2**63)))
 
 
-# The sensor chain's constants (one vector) and each row's state (one float64 row: the step
-# kernel then takes two arrays more, not six). Float32 noise and measurements are held as
+# The sensor chain's constants (one vector) and each row's state (one float64 row; the
+# single env packs both at the end of its workspace). Float32 noise and measurements are held as
 # float64 exactly, so the numbers are those of float32 arrays.
 _SIGMA, _N_OBS, _N_NOISE, _SIZE, _TABLE = 0, 1, 2, 3, 4  # const: σ, counts, then the table
 _USED, _HEAD, _NOISE = 0, 1, 2  # row: draws used, the buffer's newest slot, then the data
@@ -84,6 +84,14 @@ def sense_row(i, x, chain, rows):
 
 
 @kernel(inline=True)
+def packed_sensors(within):
+    """The chain's constants and the one row that :meth:`SensorModel.bind` holds in
+    ``within``."""
+    n_chain = _TABLE + 3 * int(within[_N_OBS])
+    return within[:n_chain], within[n_chain:].reshape((1, within.shape[0] - n_chain))
+
+
+@kernel(inline=True)
 def draws_used(rows, i):
     """How many draws of its noise block row ``i`` has used."""
     return int(rows[i, _USED])
@@ -100,25 +108,55 @@ def _measure_one(i, x, chain, rows):
     measure_row(i, x, chain, rows)
 
 
+def _chain_and_row(config: EnvConfig) -> tuple[np.ndarray, int]:
+    """The sensor chain's constants (σ, counts, then the table of measured entries and
+    bounds) and the length of a row's state (draws used, the buffer's head, the noise block,
+    the ring buffer)."""
+    entries = observation_layout(config)
+    n_obs = len(entries)
+    measured = np.array([e.measured for e in entries])
+    n_noise = int(measured.sum()) if config.sensor_noise > 0.0 else 0
+    size = int(config.observation_delay) + 1
+    chain = np.concatenate([[float(config.sensor_noise), n_obs, n_noise, size], measured,
+                            *observation_bounds(config)]).astype(np.float64)
+    return chain, _NOISE + NOISE_BLOCK * n_noise + size * n_obs
+
+
 class SensorModel:
     """Noise and delay of the observations of ``n_rows`` envs, applied to many rows at once
-    (the vector env) or to one (the single env, inside its step kernel: :attr:`arrays`) by
-    the same compiled code. Each row draws its noise in blocks of ``NOISE_BLOCK`` steps from
-    its own generator, so the rows never share numbers and a row draws the same whichever
-    env it is in."""
+    (the vector env) or to one (the single env, inside its step kernel) by the same
+    compiled code. Each row draws its noise in blocks of ``NOISE_BLOCK`` steps from its own
+    generator, so the rows never share numbers and a row draws the same whichever env it is
+    in. ``within``: a float64 vector of :meth:`packed_size` entries that holds the chain's
+    constants and the one row instead (the single env's workspace ends with it, so its step
+    kernel takes one array, not three: :func:`packed_sensors` reads it back)."""
 
-    def __init__(self, config: EnvConfig, n_rows: int = 1):
-        entries = observation_layout(config)
-        n_obs = len(entries)
-        measured = np.array([e.measured for e in entries])
+    def __init__(self, config: EnvConfig, n_rows: int = 1, within: np.ndarray | None = None):
         self.noise = float(config.sensor_noise)
         self.delay = int(config.observation_delay)
-        n_noise = int(measured.sum()) if self.noise > 0.0 else 0
-        size = self.delay + 1
-        self._chain = np.concatenate([[self.noise, n_obs, n_noise, size], measured,
-                                      *observation_bounds(config)]).astype(np.float64)
-        self._rows = np.zeros((n_rows, _NOISE + NOISE_BLOCK * n_noise + size * n_obs))
+        chain, row = _chain_and_row(config)
         self._rngs: list[np.random.Generator | None] = [None] * n_rows
+        if within is None:
+            self._chain, self._rows = chain, np.zeros((n_rows, row))
+            self._bind_views()
+            return
+        if n_rows != 1 or within.dtype != np.float64 or within.shape != (chain.size + row,):
+            raise ValueError(f"within = {within.dtype} {within.shape} is invalid: valid range "
+                             f"one row's float64 vector of shape ({chain.size + row},)")
+        within[:chain.size], within[chain.size:] = chain, 0.0
+        self.bind(within)
+
+    @staticmethod
+    def packed_size(config: EnvConfig) -> int:
+        """The entries of a ``within`` vector: the chain's constants, then one row."""
+        chain, row = _chain_and_row(config)
+        return chain.size + row
+
+    def bind(self, within: np.ndarray) -> None:
+        """Hold the chain and the row in ``within`` (a packed model's vector, or its copy:
+        a copied env binds its copy of the workspace's end again)."""
+        n_chain = _TABLE + 3 * int(within[_N_OBS])
+        self._chain, self._rows = within[:n_chain], within[n_chain:].reshape(1, -1)
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -128,14 +166,12 @@ class SensorModel:
         end = _NOISE + NOISE_BLOCK * n_noise
         self._noise = self._rows[:, _NOISE:end].reshape(n_rows, NOISE_BLOCK, n_noise)
         self._buffer = self._rows[:, end:].reshape(n_rows, -1, n_obs)
-        #: what the step kernel takes after the observation (sense_row's arguments)
-        self.arrays = (self._chain, self._rows)
 
     def __getstate__(self) -> dict:
         # the views are not copied: a copy (pickle, copy.deepcopy) would hold them apart
         # from its rows, and its next noise block would go where its kernel never reads
         return {k: v for k, v in self.__dict__.items()
-                if k not in ("_noise", "_buffer", "arrays")}
+                if k not in ("_noise", "_buffer")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)

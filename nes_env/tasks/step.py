@@ -33,7 +33,7 @@ from . import device
 from .config import CONST
 from .observation import observe
 from .reward import REWARD_INFO, reward_terms
-from .sensing import draws_used, sense_row
+from .sensing import draws_used, packed_sensors, sense_row
 
 __all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
            "WORKSPACE", "control_interval", "env_start", "env_step", "env_step_batch",
@@ -71,6 +71,7 @@ STATUS = {0: "", OUT_OF_BOUNDS: "structural_limit", NON_FINITE: "diverged"}
 INVALID_ACTION = -1
 
 _W, _C, _I = WORKSPACE.at, CONST.at, INFO.at
+_SENSORS = WORKSPACE.size  # a single env's packed sensor model follows its workspace
 _R0, _R1 = INFO_BLOCKS["reward"].start, INFO_BLOCKS["reward"].stop
 _D0, _D1 = INFO_BLOCKS["device"].start, INFO_BLOCKS["device"].stop
 _D = device.DEVICE_INFO.at  # offsets within the device block
@@ -240,12 +241,14 @@ def env_step(ws, action, steps_done, const, gust, obs):
 
 
 @kernel
-def env_step_sensed(ws, action, steps_done, const, gust, obs, chain, rows):
+def env_step_sensed(ws, action, steps_done, const, gust, obs):
     """:func:`env_step` of the single env, then its sensors' noise and delay on the
-    observation (:func:`~nes_env.tasks.sensing.sense_row`, row 0; ``chain, rows`` are
-    :attr:`SensorModel.arrays`): one compiled call a step. Returns (reward, status, noise
+    observation (:func:`~nes_env.tasks.sensing.sense_row`, row 0), one compiled call a
+    step: ``ws`` is the workspace followed by the env's packed sensor model
+    (``SensorModel(..., within=ws[WORKSPACE.size:])``). Returns (reward, status, noise
     draws used of the block), the caller refilling the block when it is used up."""
     reward, status = env_step(ws, action, steps_done, const, gust, obs)
+    chain, rows = packed_sensors(ws[_SENSORS:])
     if status != INVALID_ACTION:
         sense_row(0, obs, chain, rows)
     return reward, status, draws_used(rows, 0)
