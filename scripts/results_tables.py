@@ -368,7 +368,7 @@ def rounds_table(name: str, suite: str, folder: Path = RESULTS) -> str:
     reference = next(e for e in result["experiments"] if "vs_first" not in e)
     against = (f"{reference['experiment']}" if several
                else f"after {reference['round']} rounds")
-    lines = [f"| {'recipe | ' if several else ''}DAgger rounds (0: cloning alone) | labels | "
+    lines = [f"| {'recipe | ' if several else ''}DAgger rounds (0: the first fit alone) | labels | "
              f"teaching, as run [min] per seed | "
              f"IQM RMS θ [rad], seeds × scenarios | failures | scenarios within {k}× of MPC's "
              f"RMS θ, per seed | P(lower RMS θ than {against}) | P(higher return) |",
