@@ -16,7 +16,8 @@ results/device-limits-large.json`` takes the MPC's scores from a ``device_limits
 of the same suite instead of flying it again (half an hour of MPC on ``test-large``).
 ``--rows-from results/near-mpc-large.json`` sets the learned rows of an earlier run of this
 script (same suite and version, same MPC scores) beside the new ones without flying them
-again (their MPC is then this run's, unless ``--mpc-from`` is given). With more than one
+again (their MPC is then this run's, unless ``--mpc-from`` is given); ``--keep-rows NAME
+...`` keeps only those experiments of them. With more than one
 experiment, each is summarised over its seeds × scenarios (IQM RMS θ with its stratified
 bootstrap interval) and set against the ``--reference`` experiment (default: the first
 ``--rows-from`` file's, else the first named; P(lower RMS θ), rliable's probability of
@@ -148,6 +149,30 @@ def rows_from(path: Path, suite: str, version: str) -> tuple[dict, list[dict]]:
     except (OSError, ValueError, KeyError, StopIteration, TypeError):
         raise ParameterError("rows_from", str(path), f"a near_mpc.py results file of {suite} "
                              f"version {version}") from None
+
+
+def kept_rows(earlier: list[tuple[dict, list[dict]]], keep: list[str] | None
+              ) -> list[tuple[dict, list[dict]]]:
+    """The ``--rows-from`` files' (MPC scores, learned rows), of the experiments ``keep``
+    only (``--keep-rows``; None: all); an experiment in two files is refused (its seeds
+    would count twice)."""
+    names = [e for _, learned in earlier for e in _experiments(learned)]
+    if len(set(names)) != len(names) and keep is None:
+        twice = next(e for e in names if names.count(e) > 1)
+        raise ParameterError("rows_from", twice, "files without an experiment in common "
+                             "(--keep-rows picks)")
+    if keep is None:
+        return earlier
+    for name in keep:
+        if name not in names:
+            raise ParameterError("keep_rows", name, "an experiment of the --rows-from files: "
+                                 + (", ".join(dict.fromkeys(names)) or "none given"))
+    out, seen = [], set()
+    for mpc, learned in earlier:  # each kept experiment from the first file that has it
+        rows = [r for r in learned if r["experiment"] in set(keep) - seen]
+        seen |= {r["experiment"] for r in rows}
+        out.append((mpc, rows))
+    return out
 
 
 def _experiments(rows: list[dict]) -> dict[str, list[dict]]:
@@ -496,6 +521,8 @@ def main() -> int:
     p.add_argument("--rows-from", type=Path, nargs="+", default=[],
                    help="earlier near_mpc.py results files of this suite: their learned rows "
                         "set beside the new ones, not flown again")
+    p.add_argument("--keep-rows", nargs="+", default=None, metavar="EXPERIMENT",
+                   help="of the --rows-from files' experiments, only these (default: all)")
     p.add_argument("--reference", default=None,
                    help="the experiment the others are set against (default: the first)")
     p.add_argument("--rounds", default=None,
@@ -524,7 +551,8 @@ def main() -> int:
     flown = {experiment_name(folder, r) for folder in args.experiments for r in rounds or [None]}
     flown |= {name for name, _, _ in variants}
     known = None if args.mpc_from is None else mpc_from(args.mpc_from, args.suite, version)
-    earlier = [rows_from(path, args.suite, version) for path in args.rows_from]
+    earlier = kept_rows([rows_from(path, args.suite, version) for path in args.rows_from],
+                        args.keep_rows)
     if known is None and earlier:
         known = earlier[0][0]
     for path, (their_mpc, learned) in zip(args.rows_from, earlier, strict=True):

@@ -143,6 +143,12 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
      "rows_from"),  # rows of an experiment flown again
     ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
                      "--reference", "nobody", "--experiments", "x"], "reference"),
+    ("near_mpc.py", ["--suite", "test-large", "--rows-from", "results/near-mpc-large.json",
+                     "--keep-rows", "nobody", "--experiments", "x"], "keep_rows"),
+    ("near_mpc.py", ["--suite", "test-large", "--mpc-from", "results/device-limits-large.json",
+                     "--rows-from", "results/near-mpc-dagger-large.json",
+                     "results/near-mpc-dagger4-large.json", "--experiments", "x"],
+     "rows_from"),  # an experiment in both files: its seeds would count twice
     ("near_mpc.py", ["--rounds", "3,x", "--experiments", "x"], "rounds"),
     ("near_mpc.py", ["--rounds", "2,2", "--experiments", "x"], "rounds"),
     ("near_mpc.py", ["--rounds", "50", "--experiments", "x"], "rounds"),
@@ -347,6 +353,24 @@ def test_stress_conditions_take_one_condition_away_at_a_time(monkeypatch):
     assert sc.CONDITIONS["as flown"] == {}
     with pytest.raises(sc.ParameterError, match="policy = 'no-such-law'"):
         sc.planned_policies(["clipped-optimal", "no-such-law"])
+
+
+def test_near_mpc_keeps_the_named_experiments_of_earlier_files(monkeypatch):
+    """--keep-rows: only the named experiments of the --rows-from files, each from the first
+    file that has it; without it, files sharing an experiment are refused."""
+    nm = _scripts_module("near_mpc", monkeypatch)
+    files = [ROOT / "results" / f for f in ("near-mpc-dagger-large.json",
+                                            "near-mpc-reseeded-large.json")]
+    earlier = [nm.rows_from(f, "test-large", 3) for f in files]
+    first = next(iter(nm._experiments(earlier[0][1])))
+    kept = nm.kept_rows(earlier, [first, "mpc-reseeded"])
+    assert [{r["experiment"] for r in rows} for _, rows in kept] == [{first}, {"mpc-reseeded"}]
+    assert all(kept[k][0] is earlier[k][0] for k in range(2))  # their MPC scores kept
+    assert nm.kept_rows(earlier, None) is earlier  # nothing shared: all rows
+    with pytest.raises(nm.ParameterError, match=r"^rows_from = "):
+        nm.kept_rows([earlier[0], earlier[0]], None)
+    with pytest.raises(nm.ParameterError, match=r"^keep_rows = 'x' .* valid range an "):
+        nm.kept_rows(earlier, ["x"])
 
 
 def test_stress_conditions_read_earlier_rows_of_the_same_flights(monkeypatch, tmp_path):
