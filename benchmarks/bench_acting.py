@@ -37,26 +37,28 @@ def _per_call(fn, n: int, rounds: int = 5) -> float:
     return statistics.median(times)
 
 
+def timings(run: str, n: int) -> dict[str, float]:
+    """µs per call of one run's action (one row, 24 rows) and of its env's step."""
+    resolved = resolve_policy(run)
+    env = gym.make(resolved.env_id, **resolved.task_keywords()).unwrapped
+    obs, _ = env.reset(seed=0)
+    act = resolved.policy
+    batch = np.tile(obs, (24, 1))
+    held = np.zeros(env.action_space.shape, dtype=np.float32)
+
+    def step():
+        if env.step(held)[2]:
+            env.reset()
+
+    with one_torch_thread():
+        act(obs), act(batch)  # warm-up
+        return {"act, 1 row": _per_call(lambda: act(obs), n),
+                "act, 24 rows": _per_call(lambda: act(batch), n // 4),
+                "env step": _per_call(step, n)}
+
+
 def measure(runs: list[str], n: int) -> dict[str, dict[str, float]]:
-    out = {}
-    for run in runs:
-        resolved = resolve_policy(run)
-        env = gym.make(resolved.env_id, **resolved.task_keywords()).unwrapped
-        obs, _ = env.reset(seed=0)
-        act = resolved.policy
-        batch = np.tile(obs, (24, 1))
-        held = np.zeros(env.action_space.shape, dtype=np.float32)
-
-        def step():
-            if env.step(held)[2]:
-                env.reset()
-
-        with one_torch_thread():
-            act(obs), act(batch)  # warm-up
-            out[run] = {"act, 1 row": _per_call(lambda: act(obs), n),
-                        "act, 24 rows": _per_call(lambda: act(batch), n // 4),
-                        "env step": _per_call(step, n)}
-    return out
+    return {run: timings(run, n) for run in runs}
 
 
 def main() -> None:

@@ -40,8 +40,8 @@ def noise_generator(rng: np.random.Generator) -> np.random.Generator:
 
 
 # The sensor chain's constants (one vector) and each row's state (one float64 row; the
-# single env packs both at the end of its workspace). Float32 noise and measurements are held as
-# float64 exactly, so the numbers are those of float32 arrays.
+# single env packs both at the end of its workspace). Float32 noise and measurements are
+# held as float64 exactly, so the numbers are those of float32 arrays.
 _SIGMA, _N_OBS, _N_NOISE, _SIZE, _TABLE = 0, 1, 2, 3, 4  # const: σ, counts, then the table
 _USED, _HEAD, _NOISE = 0, 1, 2  # row: draws used, the buffer's newest slot, then the data
 
@@ -155,8 +155,7 @@ class SensorModel:
     def bind(self, within: np.ndarray) -> None:
         """Hold the chain and the row in ``within`` (a packed model's vector, or its copy:
         a copied env binds its copy of the workspace's end again)."""
-        n_chain = _TABLE + 3 * int(within[_N_OBS])
-        self._chain, self._rows = within[:n_chain], within[n_chain:].reshape(1, -1)
+        self._chain, self._rows = packed_sensors(within)  # views of it, as the kernel's
         self._bind_views()
 
     def _bind_views(self) -> None:
