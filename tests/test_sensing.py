@@ -178,6 +178,27 @@ def test_a_copy_out_of_the_lab_draws_the_originals_noise_past_its_block(how, vec
         np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
 
 
+def test_the_single_env_draws_the_vector_envs_noise_across_many_blocks():
+    """Past many refills of the noise block (the single env's in its packed workspace, the
+    vector env's in its rows), sub-env 0 and the single env of the same seed still get the
+    same observations."""
+    from nes_env.tasks.sensing import NOISE_BLOCK
+
+    steps = 5 * NOISE_BLOCK + 7
+    venv = AirfoilNESVectorEnv(num_envs=1, max_episode_steps=steps + 1, **OUT_OF_LAB)
+    single = gym.make(ID, max_episode_steps=steps + 1, **OUT_OF_LAB)
+    obs_v, _ = venv.reset(seed=21)
+    obs, _ = single.reset(seed=21)
+    a = held(single)
+    for _ in range(steps):
+        np.testing.assert_array_equal(obs, obs_v[0])
+        obs_v, *_ = venv.step(a[None])
+        obs, _, term, trunc, _ = single.step(a)
+        if term or trunc:
+            obs, _ = single.reset()
+    np.testing.assert_array_equal(obs, obs_v[0])
+
+
 def test_a_packed_sensor_model_is_one_rows_vector_and_refuses_another():
     """The single env's sensors live at the end of its workspace (one array to its step
     kernel); a vector of the wrong size or type is refused in one line."""
