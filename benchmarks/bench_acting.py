@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import gymnasium as gym
@@ -23,6 +24,8 @@ import numpy as np
 from bench_envs import busy_machine
 
 from baselines import resolve_policy
+from nes_env.cli.parsing import run_reporting
+from nes_env.params import ParameterError, check_count
 from nes_env.sb3.acting import one_torch_thread
 
 
@@ -37,9 +40,8 @@ def _per_call(fn, n: int, rounds: int = 5) -> float:
     return statistics.median(times)
 
 
-def timings(run: str, n: int) -> dict[str, float]:
-    """µs per call of one run's action (one row, 24 rows) and of its env's step."""
-    resolved = resolve_policy(run)
+def timings(resolved, n: int) -> dict[str, float]:
+    """µs per call of a resolved run's action (one row, 24 rows) and of its env's step."""
     env = gym.make(resolved.env_id, **resolved.task_keywords()).unwrapped
     obs, _ = env.reset(seed=0)
     act = resolved.policy
@@ -57,20 +59,27 @@ def timings(run: str, n: int) -> dict[str, float]:
                 "env step": _per_call(step, n)}
 
 
-def measure(runs: list[str], n: int) -> dict[str, dict[str, float]]:
-    return {run: timings(run, n) for run in runs}
+def _resolved(run: str):
+    """A ``--runs`` entry's policy, or its one-line refusal naming ``--runs``."""
+    try:
+        resolved = resolve_policy(run)
+    except ParameterError as err:
+        raise ParameterError("runs", run, err.valid) from None
+    if resolved.kind != "semi-active":
+        raise ParameterError("runs", run, "a train.py run folder of the semi-active task")
+    return resolved
 
 
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", nargs="+", required=True, help="train.py run folders")
     parser.add_argument("--steps", type=int, default=4000, help="calls timed per round")
     args = parser.parse_args()
-    for run in args.runs:
-        resolve_policy(run)  # bad input: one line, before any timing
-    quiet = measure(args.runs, args.steps)
+    steps = check_count("steps", args.steps, 4, 100_000)  # bad input first, one line
+    resolved = {run: _resolved(run) for run in args.runs}
+    quiet = {run: timings(r, steps) for run, r in resolved.items()}
     with busy_machine():
-        busy = measure(args.runs, args.steps)
+        busy = {run: timings(r, steps) for run, r in resolved.items()}
     first = args.runs[0]
     print(f"{'run':60s} {'what':14s} {'quiet µs':>9s} {'busy µs':>9s}  quiet / first run  "
           f"/ env step")
@@ -79,7 +88,9 @@ def main() -> None:
             q, b = quiet[run][key], busy[run][key]
             print(f"{run[-60:]:60s} {key:14s} {q:9.1f} {b:9.1f}  {q / quiet[first][key]:17.2f}"
                   f"  {q / quiet[run]['env step']:8.2f}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    code, rc = run_reporting("bench_acting.py", main)  # bad input: one line, exit 2
+    sys.exit(code if code is not None else rc)

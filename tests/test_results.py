@@ -844,3 +844,16 @@ def test_a_superseded_knows_text_is_shown_as_its_current_one(monkeypatch):
     assert knows.knows_text("what it observes") == "what it observes"
     rendered = "\n".join(path.read_text() for path in (ROOT / "docs").glob("*.md"))
     assert old + " |" not in rendered and knows.KNOWS["mpc"] + " |" in rendered
+
+
+@pytest.mark.parametrize(("argv", "name"), [
+    (["--runs", "no-such-folder"], "--runs"),
+    (["--runs", "optimized-passive"], "--runs"),  # a passive NES: nothing acts
+    (["--runs", "x", "--steps", "0"], "--steps")])
+def test_the_acting_benchmark_refuses_bad_input_in_one_line(argv, name):
+    """benchmarks/bench_acting.py (run by hand): bad input gets one line and exit 2, before
+    any timing."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_acting.py"), *argv],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT / "benchmarks")
+    assert proc.returncode == 2 and name in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
