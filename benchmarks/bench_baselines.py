@@ -30,7 +30,7 @@ from nes_env.tasks.device import initial_settings
 from nes_env.threads import threads_for
 
 
-def best_of(fn, repeat=3):
+def best_of(fn, repeat=10):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -40,7 +40,7 @@ def best_of(fn, repeat=3):
 
 
 def kernel_share(evaluation) -> tuple[float, float]:
-    """(seconds of the fastest of three calls of ``evaluation``, of them in ``run_held``,
+    """(seconds of the fastest of ten calls of ``evaluation``, of them in ``run_held``,
     the batched episodes' compiled call): the rest is the Python around it (the resets,
     the results)."""
     original = passive.run_held
@@ -55,7 +55,7 @@ def kernel_share(evaluation) -> tuple[float, float]:
     passive.run_held = timed
     try:
         totals = []
-        for _ in range(3):
+        for _ in range(10):
             spent.clear()
             t0 = time.perf_counter()
             evaluation()
@@ -92,7 +92,7 @@ nes = passive_config("paper-5pct-front")
 scenarios, _ = load_suite("test")
 passive_rollouts(nes, scenarios[:2])
 times = []
-for _ in range(5):
+for _ in range(10):
     t0 = time.perf_counter()
     passive_rollouts(nes, scenarios)
     times.append(time.perf_counter() - t0)

@@ -183,7 +183,7 @@ def derivative(y, p, w_gust, out):
     out[5] = acc[2]
 
 
-@kernel
+@kernel(inline=True)
 def energies_one(y, p):
     """(E_wing, E_nes) [J/m] of one state; see :func:`energies`."""
     h, theta, y2, hd, td, yd = y[0], y[1], y[2], y[3], y[4], y[5]
@@ -207,7 +207,7 @@ def _energies_many(Y, Pm, out):
         out[i, 0], out[i, 1] = energies_one(Y[i], Pm[i])
 
 
-@kernel
+@kernel(inline=True)
 def nes_power_one(y, p, w_gust):
     """Power from the wing into the NES [W/m] at one state; see :func:`nes_power`."""
     theta, y2, hd, td, yd = y[1], y[2], y[3], y[4], y[5]
@@ -215,7 +215,7 @@ def nes_power_one(y, p, w_gust):
     if m2 <= 0.0:
         return 0.0
     c, s = _trig(theta, p)
-    theta_ddot = accelerations(y[0], theta, y2, hd, td, yd, p, w_gust)[1]
+    theta_ddot = accelerations_and_loads(y[0], theta, y2, hd, td, yd, p, w_gust)[1]
     # Vertical spring/damper force at the attachment point, plus the chordwise constraint
     # force doing work on the NES mass as the section rotates.
     return (-(hd + d * td * c) * nes_spring_force(y2, yd, p)

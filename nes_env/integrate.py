@@ -39,6 +39,7 @@ __all__ = [
     "final_window",
     "gust_samples",
     "initial_state",
+    "ledger_sum",
     "rk4_advance",
     "rk4_step",
     "simulate",
@@ -104,14 +105,17 @@ def bounds_tuple(bounds):
 
 
 @kernel(inline=True)
-def rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, with_ledger):
+def rk4_step(state, q, dt, w0, wm, w1, bnd):
     """One RK4 step of ``state`` (a 6-tuple) with the parameters ``q`` (:func:`~nes_env.
-    dynamics.frozen`) and w_g = w0, wm, w1 at t, t + dt/2, t + dt: (new state, status).
+    dynamics.frozen`) and w_g = w0, wm, w1 at t, t + dt/2, t + dt: (new state, status,
+    the step's work (LEDGER_SIZE,) [J/m]).
 
     A step whose state would leave the bounds ``bnd`` (:func:`bounds_tuple`) or turn
     non-finite is not taken: the state comes back unchanged with status OUT_OF_BOUNDS or
-    NON_FINITE. A step taken adds its work to ``ledger`` if ``with_ledger``; values below
-    1e-200 are flushed to zero (subnormal floats are ~20x slower)."""
+    NON_FINITE (and its work is not to be counted). Values below 1e-200 are flushed to zero
+    (subnormal floats are ~20x slower). The caller sums the work of the steps taken in
+    registers (:func:`ledger_sum`) and writes it once: a sum kept in an array is stored
+    and reloaded at every step."""
     new, work = _rk4_core(state, q, dt, w0, wm, w1)
     if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
             and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
@@ -120,14 +124,18 @@ def rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, with_ledger):
         for j in range(6):
             if not math.isfinite(new[j]):
                 status = NON_FINITE
-        return state, status
-    if with_ledger:
-        for j in range(LEDGER_SIZE):
-            ledger[j] += work[j]
+        return state, status, work
     if abs(new[0]) < _TINY and abs(new[1]) < _TINY and abs(new[3]) < _TINY \
             and abs(new[4]) < _TINY:
         new = (0.0, 0.0, new[2], 0.0, 0.0, new[5])
-    return new, 0
+    return new, 0, work
+
+
+@kernel(inline=True)
+def ledger_sum(total, work):
+    """``total`` + ``work``, entry by entry (3-tuples): a step's work added to the ledger's
+    running sum, in step order (the same sums as adding it to the array at every step)."""
+    return (total[0] + work[0], total[1] + work[1], total[2] + work[2])
 
 
 @kernel
@@ -151,6 +159,7 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
             record[0, j] = state[j]
     has_gust = gust.shape[0] > 0
     has_ledger = ledger.shape[0] > 0
+    total = (ledger[0], ledger[1], ledger[2]) if has_ledger else (0.0, 0.0, 0.0)
     w0 = wm = w1 = 0.0
     done = 0
     status = 0
@@ -159,9 +168,11 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
             w0 = gust[2 * step]
             wm = gust[2 * step + 1]
             w1 = gust[2 * step + 2]
-        state, status = rk4_step(state, q, dt, w0, wm, w1, bnd, ledger, has_ledger)
+        state, status, work = rk4_step(state, q, dt, w0, wm, w1, bnd)
         if status != 0:
             break
+        if has_ledger:
+            total = ledger_sum(total, work)
         done = step + 1
         if n_rec > 0 and record_every > 0 and done % record_every == 0:
             row = done // record_every
@@ -175,6 +186,9 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
                 record[row, j] = state[j]
     for j in range(6):
         y[j] = state[j]
+    if has_ledger:
+        for j in range(LEDGER_SIZE):
+            ledger[j] = total[j]
     return done, status
 
 

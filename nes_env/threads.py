@@ -14,7 +14,10 @@ slower than on one. So:
   numba's (``NUMBA_NUM_THREADS``, the cores);
 - waiting threads sleep instead of spinning: ``OMP_WAIT_POLICY=PASSIVE`` is set for
   numba's OpenMP layer unless the user set it (importing ``nes_env`` sets it before numba
-  starts its threads).
+  starts its threads);
+- rows of uneven length (whole episodes, some ending early) are shared out as the threads
+  get free, not dealt in advance: :func:`claim` takes the next row from a counter the
+  threads share (numba's ``prange`` splits a loop into one fixed block a thread).
 """
 
 from __future__ import annotations
@@ -26,10 +29,12 @@ import threading
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before numba loads its OpenMP layer
 
 import numba
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from .params import ParameterError
 
-__all__ = ["STEPS_PER_THREAD", "get_num_threads", "set_num_threads", "threads_for"]
+__all__ = ["STEPS_PER_THREAD", "claim", "get_num_threads", "set_num_threads", "threads_for"]
 
 # RK4 steps of work a thread must have before a batch is split across threads (128 env
 # steps of 10 RK4 steps, ~0.3 ms): below this the barrier costs more than it saves on a
@@ -84,3 +89,28 @@ def threads_for(rows: int, steps_per_row: int) -> int:
         _numba_count.n = n
     return n
 
+
+
+@intrinsic
+def claim(typingctx, counter):
+    """``counter[0]``, incremented in the same atomic step, in a compiled kernel: the next
+    row for the calling thread, each row claimed by exactly one thread. ``counter``: an
+    int64 array, 0 before the parallel loop, passed in by the kernel's caller (numba takes
+    an array the kernel made itself for the zeros it was made with, and reads it so). A
+    loop ``for w in prange(threads)`` whose body claims rows until they run out balances
+    rows of uneven cost (the first free thread takes the next row) where ``prange`` over
+    the rows would fix each thread's block in advance. Which thread flies a row changes
+    no number."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+    sig = types.int64(counter)
+
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        array = context.make_array(array_type)(context, builder, args[0])
+        first = cgutils.get_item_pointer(context, builder, array_type, array,
+                                         [context.get_constant(types.intp, 0)])
+        return builder.atomic_rmw("add", first, context.get_constant(types.int64, 1),
+                                  "monotonic")
+
+    return sig, codegen

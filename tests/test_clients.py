@@ -273,6 +273,49 @@ def test_each_batch_sets_numbas_count_in_the_thread_that_runs_it():
     assert threads_for(2, 10) == 1 and numba.get_num_threads() == 1
 
 
+def test_rows_of_uneven_length_are_each_claimed_once_by_a_free_thread():
+    """claim hands out every row exactly once, whatever the threads; a passive suite (its
+    episodes end at uneven times) flies the same numbers on one thread as on all."""
+    import numba
+    from numba import njit, prange
+
+    import nes_env as ne
+    from baselines.configs import passive_config
+    from nes_env.evaluation.rollouts import passive_rollouts
+    from nes_env.evaluation.suites import load_suite
+    from nes_env.threads import claim
+
+    @njit(parallel=True)
+    def share(n_rows, workers, taken, by, counter):
+        for w in prange(workers):
+            while True:
+                k = claim(counter)
+                if k >= n_rows:
+                    break
+                taken[k] += 1
+                by[k] = w
+        return counter[0]
+
+    workers = min(2, numba.config.NUMBA_NUM_THREADS)
+    taken, by = np.zeros(1000, dtype=np.int64), np.full(1000, -1)
+    # each worker's last claim finds no row left
+    assert share(1000, workers, taken, by, np.zeros(1, dtype=np.int64)) == 1000 + workers
+    assert np.all(taken == 1) and set(by) <= set(range(workers))
+
+    nes = passive_config("paper-5pct-front")
+    scenarios = load_suite("test")[0]
+    ne.set_num_threads(1)
+    try:
+        alone = passive_rollouts(nes, scenarios)
+    finally:
+        ne.set_num_threads(None)
+    shared = passive_rollouts(nes, scenarios)
+    assert len({len(r.states) for r in shared}) > 1  # the episodes do end unevenly
+    for a, b in zip(alone, shared, strict=True):
+        assert np.array_equal(a.states, b.states) and np.array_equal(a.infos, b.infos)
+        assert a.total_reward == b.total_reward and a.status == b.status
+
+
 @pytest.mark.parametrize("value, expect", [("1", "1"), ("x", "NES_ENV_NUM_THREADS = 'x'")])
 def test_the_thread_count_from_the_environment(value, expect):
     import os

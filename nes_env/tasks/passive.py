@@ -18,10 +18,9 @@ import numpy as np
 from ..threads import threads_for
 from .config import EnvConfig
 from .episode import EpisodeStart, start_workspace
-from .observation import observation_layout
-from .step import INFO, WORKSPACE, env_start, run_held
+from .step import INFO, WORKSPACE, run_held, start_recorded
 
-__all__ = ["HeldEpisodes", "interleaved", "run_passive"]
+__all__ = ["HeldEpisodes", "run_passive"]
 
 
 @dataclass
@@ -37,14 +36,6 @@ class HeldEpisodes:
     returns: np.ndarray
     status: np.ndarray
     steps: np.ndarray
-
-
-def interleaved(n: int, threads: int) -> np.ndarray:
-    """Rows 0 … n−1 dealt round-robin to ``threads`` contiguous blocks (0, T, 2T, …, 1,
-    T+1, …): a parallel loop gives each thread one block, and a suite is ordered by speed,
-    so the fast-diverging episodes (short) and the held ones (long) are shared out instead
-    of landing on one thread. Any order gives the same numbers (rows are independent)."""
-    return np.concatenate([np.arange(t, n, max(1, threads)) for t in range(max(1, threads))])
 
 
 @lru_cache(maxsize=256)
@@ -64,23 +55,24 @@ def run_passive(configs: Sequence[EnvConfig], starts: Sequence[EpisodeStart],
     # the terminal cost counts to each episode's end
     consts = np.array([c.const_array(int(k)) for c, k in zip(passive, n_steps, strict=True)])
     WS = np.zeros((n, WORKSPACE.size))
-    n_obs = max(len(observation_layout(c)) for c in passive)
-    obs = np.zeros(n_obs, dtype=np.float32)
     G = np.zeros((n, max(g.size for g in gusts)))  # calm rows beside windy ones: zeros
     for i, (cfg, start, g) in enumerate(zip(passive, starts, gusts, strict=True)):
         start_workspace(cfg, start, WS[i])
         if g.size:
             G[i, :g.size] = g
-        env_start(WS[i], float(g[0]) if g.size else 0.0, consts[i], obs)
+        start_recorded(WS[i], float(g[0]) if g.size else 0.0)
     n_max = int(n_steps.max())
-    states = np.zeros((n, n_max + 1, 6))
-    infos = np.zeros((n, n_max + 1, INFO.size))
-    rewards = np.zeros((n, n_max))
-    returns = np.zeros(n)
-    status = np.zeros(n, dtype=np.int64)
-    steps = np.zeros(n, dtype=np.int64)
+    # every entry is written by the kernel, in its threads (no zeros to write here first)
+    states = np.empty((n, n_max + 1, 6))
+    infos = np.empty((n, n_max + 1, INFO.size))
+    rewards = np.empty((n, n_max))
+    returns = np.empty(n)
+    status = np.empty(n, dtype=np.int64)
+    steps = np.empty(n, dtype=np.int64)
     first = np.array([1 if s.gust_diverged else 0 for s in starts], dtype=np.int64)
     threads = threads_for(n, int(n_steps.max()) * max(c.substeps for c in passive))
-    run_held(WS, consts, G, n_steps, first, n_obs, states, infos, rewards, returns, status,
-             steps, interleaved(n, threads))
+    # the longest planned episodes first: the last rows claimed are then the short ones
+    order = np.argsort(-n_steps, kind="stable")
+    run_held(WS, consts, G, n_steps, first, states, infos, rewards, returns, status, steps,
+             order, threads, np.zeros(1, dtype=np.int64))
     return HeldEpisodes(states, infos, rewards, returns, status, steps)

@@ -26,19 +26,39 @@ from numba import prange
 
 from ..compiled import kernel
 from ..dynamics import energies_one, frozen, nes_power_one, with_nes_settings
-from ..integrate import NON_FINITE, OUT_OF_BOUNDS, bounds_tuple, rk4_advance, rk4_step
+from ..integrate import NON_FINITE, OUT_OF_BOUNDS, bounds_tuple, ledger_sum, rk4_advance, rk4_step
 from ..layout import Field, Layout
 from ..params import N_PARAMS, P
+from ..threads import claim
 from . import device
 from .config import CONST
 from .observation import observe
 from .reward import REWARD_INFO, reward_terms
 from .sensing import draws_used, packed_sensors, sense_row
 
-__all__ = ["ENERGY_INFO", "FLIGHT_INFO", "INFO", "INFO_BLOCKS", "INVALID_ACTION", "STATUS",
-           "WORKSPACE", "control_interval", "env_start", "env_step", "env_step_batch",
-           "env_step_sensed", "lagged_interval", "run_held", "status_code", "step_one",
-           "step_reward", "termination_reason", "valid_action"]
+__all__ = [
+    "ENERGY_INFO",
+    "FLIGHT_INFO",
+    "INFO",
+    "INFO_BLOCKS",
+    "INVALID_ACTION",
+    "STATUS",
+    "WORKSPACE",
+    "control_interval",
+    "env_start",
+    "env_step",
+    "env_step_batch",
+    "env_step_sensed",
+    "lagged_interval",
+    "run_held",
+    "start_recorded",
+    "status_code",
+    "step_one",
+    "step_recorded",
+    "step_reward",
+    "termination_reason",
+    "valid_action",
+]
 
 ENERGY_INFO = Layout("energy_info", [
     Field("energy_wing", "J/m", "E_wing at the end of the step", label="wing"),
@@ -130,6 +150,7 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
     net = dev[_D.actuator_work]
     injected = dev[_D.actuator_work_injected]
     absorbed = dev[_D.actuator_work_absorbed]
+    total = (ledger[0], ledger[1], ledger[2]) if with_ledger else (0.0, 0.0, 0.0)
     for j in range(n_sub):
         k, s, work, _ = device.paid_stiffness(k, s, k_cmd + (k - k_cmd) * decay, state[2],
                                               const)
@@ -137,13 +158,17 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
         net, injected, absorbed = device.tallied(net, injected, absorbed, work)
         if windy:
             w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-        state, status = rk4_step(state, with_nes_settings(q, k, c), dt, w0, wm, w1, bnd,
-                                 ledger, with_ledger)
+        state, status, step_work = rk4_step(state, with_nes_settings(q, k, c), dt, w0, wm,
+                                            w1, bnd)
         if status != 0:
             break
+        if with_ledger:
+            total = ledger_sum(total, step_work)
         done += 1
     for m in range(6):
         y[m] = state[m]
+    if with_ledger:
+        ledger[0], ledger[1], ledger[2] = total
     p[_KN2], p[_CY2], store[0] = k, c, s
     dev[_D.actuator_work] = net
     dev[_D.actuator_work_injected] = injected
@@ -189,8 +214,19 @@ def control_interval(ws, action, const, gust, with_ledger):
 @kernel
 def step_one(ws, action, steps_done, const, gust, obs):
     """One control step of one env on its workspace, in place (``steps_done`` counts this
-    step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g).
-    Returns (reward, status)."""
+    step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g), its
+    observation into ``obs``. Returns (reward, status)."""
+    reward, status, w_end = step_recorded(ws, action, steps_done, const, gust)
+    observe(ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS], ws[_S0:_S0 + 2], ws[_W.store],
+            ws[_W.speed_ratio], w_end, const, obs)
+    return reward, status
+
+
+@kernel
+def step_recorded(ws, action, steps_done, const, gust):
+    """:func:`step_one` without the observation: the state, the device and every info
+    value of the step, bit for bit — what a passive episode keeps (:func:`run_held`), no
+    agent reading it. Returns (reward, status, w_g [m/s] where the state stopped)."""
     y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
     store = ws[_W.store:_W.store + 1]
     info = ws[_W.info:_W.info + _N_INFO]
@@ -198,11 +234,10 @@ def step_one(ws, action, steps_done, const, gust, obs):
     change, done, status = control_interval(ws, action, const, gust, True)
     device.report(p, store, dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
-    observe(y, p, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_end, const, obs)
     reward = reward_terms(y, change, dev[_I.actuator_work_injected - _D0], status != 0,
                           steps_done, const, info[_R0:_R1])
     energy_terms(y, p, w_end, info)
-    return reward, status
+    return reward, status, w_end
 
 
 @kernel
@@ -222,12 +257,18 @@ def step_reward(ws, action, steps_done, const, gust):
 @kernel
 def env_start(ws, w_gust, const, obs):
     """Observation and info of an episode's first state (reward terms and flows zero)."""
+    start_recorded(ws, w_gust)
+    observe(ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS], ws[_S0:_S0 + 2], ws[_W.store],
+            ws[_W.speed_ratio], w_gust, const, obs)
+
+
+@kernel
+def start_recorded(ws, w_gust):
+    """:func:`env_start` without the observation: the first state's info values."""
     y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
     info = ws[_W.info:_W.info + _N_INFO]
     info[:] = 0.0
-    store = ws[_W.store:_W.store + 1]
-    observe(y, p, ws[_S0:_S0 + 2], store[0], ws[_W.speed_ratio], w_gust, const, obs)
-    device.report(p, store, info[_D0:_D1])
+    device.report(p, ws[_W.store:_W.store + 1], info[_D0:_D1])
     energy_terms(y, p, w_gust, info)
 
 
@@ -268,9 +309,46 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
     return True
 
 
+@kernel(inline=True)
+def _fly_held(ws, const, gust_row, n, first, states, infos, rewards, returns, status, steps,
+              i):
+    """One row of :func:`run_held`, every entry of its ``states``, ``infos`` and
+    ``rewards`` rows written (after the end: the last state, zero info and reward)."""
+    action = np.empty(0)
+    per_step = 2 * int(const[_C.substeps])
+    windy = gust_row.shape[0] > 0
+    states[0] = ws[_Y0:_Y0 + 6]
+    infos[0] = ws[_W.info:_W.info + _N_INFO]
+    t_end = n
+    st = 0
+    total = 0.0
+    for t in range(1, n + 1):
+        if first != 0:
+            info = ws[_W.info:_W.info + _N_INFO]
+            rewards[0] = reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const,
+                                      info[_R0:_R1])
+            st = first
+        else:
+            g = gust_row[(t - 1) * per_step:t * per_step + 1] if windy else gust_row[:0]
+            rewards[t - 1], st, _ = step_recorded(ws, action, t, const, g)
+        total += rewards[t - 1]
+        states[t] = ws[_Y0:_Y0 + 6]
+        infos[t] = ws[_W.info:_W.info + _N_INFO]
+        if st != 0:
+            t_end = t
+            break
+    returns[i] = total
+    status[i] = st
+    steps[i] = t_end
+    for r in range(t_end + 1, states.shape[0]):
+        states[r] = states[t_end]
+        infos[r] = 0.0
+    rewards[t_end:] = 0.0
+
+
 @kernel(parallel=True)
-def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rewards,
-             returns, status, steps, order):
+def run_held(WS, consts, gusts, n_steps, first_status, states, infos, rewards, returns,
+             status, steps, order, threads, claimed):
     """Whole episodes with every setting held (no action), row by row in parallel.
 
     Row i runs up to ``n_steps[i]`` control steps from workspace ``WS[i]`` with constants
@@ -278,40 +356,20 @@ def run_held(WS, consts, gusts, n_steps, first_status, n_obs, states, infos, rew
     ``first_status[i] != 0`` ends the episode at its first step without moving (the reset
     gust already broke the wing). Records ``states[i, t]`` and ``infos[i, t]`` (t = 0: the
     start), ``rewards[i, t − 1]``, their sum in step order ``returns[i]``, the final
-    ``status[i]`` and the steps taken ``steps[i]``; rows after the end repeat the last state.
-    ``order``: the rows in the order the parallel loop takes them (each thread flies one
-    contiguous block of it: see :func:`~nes_env.tasks.passive.interleaved`).
+    ``status[i]`` and the steps taken ``steps[i]``; rows after the end repeat the last state
+    (zero info and reward), so the arrays need no zeros before. No observation is made:
+    the control step is :func:`step_recorded`. ``threads`` workers take the rows in the
+    order ``order``, each the next one left when it is free
+    (:func:`~nes_env.threads.claim` on ``claimed``, int64 (1,), zero before): episodes
+    end at uneven times, so a block dealt to each thread in advance leaves one waiting for
+    the other. (The counter comes from the caller: numba takes one made here for the zeros
+    it was made with.)
     """
-    for k in prange(WS.shape[0]):
-        i = order[k]
-        ws = WS[i]
-        const = consts[i]
-        obs = np.empty(n_obs)
-        action = np.empty(0)
-        per_step = 2 * int(const[_C.substeps])
-        windy = gusts.shape[1] > 0
-        states[i, 0] = ws[_Y0:_Y0 + 6]
-        infos[i, 0] = ws[_W.info:_W.info + _N_INFO]
-        t_end = n_steps[i]
-        st = 0
-        total = 0.0
-        for t in range(1, n_steps[i] + 1):
-            if first_status[i] != 0:
-                info = ws[_W.info:_W.info + _N_INFO]
-                rewards[i, 0] = reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const,
-                                             info[_R0:_R1])
-                st = first_status[i]
-            else:
-                g = gusts[i, (t - 1) * per_step:t * per_step + 1] if windy else gusts[i, :0]
-                rewards[i, t - 1], st = step_one(ws, action, t, const, g, obs)
-            total += rewards[i, t - 1]
-            states[i, t] = ws[_Y0:_Y0 + 6]
-            infos[i, t] = ws[_W.info:_W.info + _N_INFO]
-            if st != 0:
-                t_end = t
+    for _ in prange(threads):
+        while True:
+            k = claim(claimed)
+            if k >= order.shape[0]:
                 break
-        returns[i] = total
-        status[i] = st
-        steps[i] = t_end
-        for r in range(t_end + 1, states.shape[1]):
-            states[i, r] = states[i, t_end]
+            i = order[k]
+            _fly_held(WS[i], consts[i], gusts[i], n_steps[i], first_status[i], states[i],
+                      infos[i], rewards[i], returns, status, steps, i)
