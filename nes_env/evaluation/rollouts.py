@@ -167,19 +167,21 @@ def policy_rollouts(policy: Callable[[np.ndarray], np.ndarray], scenarios: Seque
         status = np.zeros(n, dtype=np.int64)
         length = np.full(n, n_ctrl)
         running = np.ones(n, dtype=bool)
+        shape = venv.action_space.shape
         for t in range(1, n_ctrl + 1):
-            act = np.broadcast_to(np.asarray(policy_act(policy, batch.obs.copy(), batch),
-                                             dtype=np.float32),
-                                  venv.action_space.shape)
+            act = np.asarray(policy_act(policy, batch.obs.copy(), batch), dtype=np.float32)
+            if act.shape != shape:
+                act = np.broadcast_to(act, shape)
             venv.advance(act, running)
             states[t], infos[t], rewards[t - 1], actions[t - 1] = (
                 batch.states, batch.info, batch.rewards, act)
-            ended = running & (batch.status != 0)
-            status[ended] = batch.status[ended]
-            length[ended] = t
-            running &= ~ended
-            if not running.any():
-                break
+            if batch.status.any():  # a row that did not step has status 0
+                ended = running & (batch.status != 0)
+                status[ended] = batch.status[ended]
+                length[ended] = t
+                running &= ~ended
+                if not running.any():
+                    break
         for j, i in enumerate(idx):
             t = int(length[j])
             ret = float(np.cumsum(rewards[:t, j])[-1])  # summed in step order

@@ -62,8 +62,6 @@ class TaskBatch:
     def step(self, actions: np.ndarray, stepping: np.ndarray) -> None:
         """One control step of the rows marked ``stepping`` (the others keep their state and
         get status 0): observations, rewards, statuses and infos in place."""
-        self.steps[stepping] += 1
-        self.status[~stepping] = 0
         threads_for(self.n, self.substeps)
         env_step_batch(self.WS, actions, self.steps, self.const, self.gusts, self.obs,
                        self.rewards, self.status, stepping)

@@ -297,15 +297,19 @@ def env_step_sensed(ws, action, steps_done, const, gust, obs):
 
 @kernel(parallel=True)
 def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, stepping):
-    """:func:`env_step` over every row with ``stepping[i]`` in parallel; nothing moves if
-    any of their actions is invalid (returns False)."""
+    """:func:`env_step` over every row with ``stepping[i]`` in parallel, its step count
+    ``steps_done[i]`` counting the step; a row not stepping gets status 0. Nothing moves
+    if any of their actions is invalid (returns False)."""
     for i in range(WS.shape[0]):
         if stepping[i] and not valid_action(actions[i]):
             return False
     for i in prange(WS.shape[0]):
         if stepping[i]:
+            steps_done[i] += 1
             rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const,
                                              gusts[i], obs[i])
+        else:
+            status[i] = 0
     return True
 
 
