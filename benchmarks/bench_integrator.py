@@ -9,7 +9,11 @@ Run by hand: ``python benchmarks/bench_integrator.py [--baseline-tree DIR]``. Pr
   same state;
 - the cost of one right-hand side inside the kernel (1000-step calls: the call amortised),
   against a minimal compiled RK4 of the same equations written out with the parameters as
-  constants and nothing else (no bounds test, no flush, no ledger): the floor;
+  constants and nothing else (no bounds test, no flush, no ledger): the floor; and the
+  kernel's in the small-angle model (no sin and cos), beside the cost of one sin and cos
+  pair alone: what the trigonometry takes of a right-hand side; and the floor flying two
+  trajectories interleaved stage by stage, in both models: what independent work in one
+  loop (a batched kernel's rows) could buy;
 - the first call after import in a fresh interpreter (warm numba cache);
 - with ``--baseline-tree``, the interval and the right-hand side in another checkout, in
   alternating fresh interpreters;
@@ -88,9 +92,19 @@ def best(fn, number):
     return min(timeit.repeat(fn, number=number, repeat=5)) / number
 
 
-def minimal_rk4(p: np.ndarray):
-    """A compiled RK4 of Eqs. 1–3 (exact model) with every parameter a constant of the
-    code: the least a right-hand side can cost with this arithmetic."""
+@njit(error_model="numpy")
+def _sin_cos_sum(angles):
+    total = 0.0
+    for x in angles:
+        total += math.sin(x) + math.cos(x)  # one sincos call (LLVM pairs them)
+    return total
+
+
+def minimal_rk4(p: np.ndarray, exact: bool = True):
+    """A compiled RK4 of Eqs. 1–3 (or 10–12: ``exact=False``) with every parameter a
+    constant of the code: the least a right-hand side can cost with this arithmetic.
+    Returns (one trajectory ``run(y, dt, n)``, two trajectories ``run_two(Y, dt, n)``
+    flown interleaved stage by stage: what filling the core with independent work buys)."""
     m1, I_e, b, a, e = (float(p[P[k]]) for k in ("m1", "I_e", "b", "a", "e"))
     kh0, kh1, kh2 = (float(p[P[k]]) for k in ("k_h0", "k_h1", "k_h2"))
     kt0, kt1, kt2 = (float(p[P[k]]) for k in ("k_theta0", "k_theta1", "k_theta2"))
@@ -99,8 +113,9 @@ def minimal_rk4(p: np.ndarray):
     m2, d, kn0, kn2, cy2 = (float(p[P[k]]) for k in ("m2", "d", "k_n0", "k_n2", "C_y2"))
 
     @njit(inline="always", error_model="numpy")
-    def rhs(h, th, y2, hd, td, yd):
-        c, s = math.cos(th), math.sin(th)
+    def rhs(y):
+        h, th, y2, hd, td, yd = y
+        c, s = (math.cos(th), math.sin(th)) if exact else (1.0 - 0.5 * th * th, th)
         alpha = th + hd / U + (0.5 - a) * b * td / U
         q = rho * U * U * b * cla * (alpha - cs * alpha * alpha * alpha)
         S = m1 * e + m2 * d
@@ -115,31 +130,53 @@ def minimal_rk4(p: np.ndarray):
         tdd = (m1 * r2 - a12 * r1) / det
         return hdd, tdd, f3 / m2 - hdd - d * c * tdd
 
+    @njit(inline="always", error_model="numpy")
+    def stage(y, rate, acc, f):  # y + f (rate, acc): the state of the next stage
+        return (y[0] + f * rate[3], y[1] + f * rate[4], y[2] + f * rate[5],
+                y[3] + f * acc[0], y[4] + f * acc[1], y[5] + f * acc[2])
+
+    @njit(inline="always", error_model="numpy")
+    def combined(y, b, c, e, a1, a2, a3, a4, k):
+        return (y[0] + k * (y[3] + 2.0 * b[3] + 2.0 * c[3] + e[3]),
+                y[1] + k * (y[4] + 2.0 * b[4] + 2.0 * c[4] + e[4]),
+                y[2] + k * (y[5] + 2.0 * b[5] + 2.0 * c[5] + e[5]),
+                y[3] + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+                y[4] + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+                y[5] + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+
     @njit(error_model="numpy")
     def run(y, dt, n):
-        h, th, y2, hd, td, yd = y[0], y[1], y[2], y[3], y[4], y[5]
+        x = (y[0], y[1], y[2], y[3], y[4], y[5])
         k, hdt = dt / 6.0, 0.5 * dt
         for _ in range(n):
-            a1 = rhs(h, th, y2, hd, td, yd)
-            b = (h + hdt * hd, th + hdt * td, y2 + hdt * yd,
-                 hd + hdt * a1[0], td + hdt * a1[1], yd + hdt * a1[2])
-            a2 = rhs(b[0], b[1], b[2], b[3], b[4], b[5])
-            c = (h + hdt * b[3], th + hdt * b[4], y2 + hdt * b[5],
-                 hd + hdt * a2[0], td + hdt * a2[1], yd + hdt * a2[2])
-            a3 = rhs(c[0], c[1], c[2], c[3], c[4], c[5])
-            e = (h + dt * c[3], th + dt * c[4], y2 + dt * c[5],
-                 hd + dt * a3[0], td + dt * a3[1], yd + dt * a3[2])
-            a4 = rhs(e[0], e[1], e[2], e[3], e[4], e[5])
-            h, th, y2, hd, td, yd = (
-                h + k * (hd + 2.0 * b[3] + 2.0 * c[3] + e[3]),
-                th + k * (td + 2.0 * b[4] + 2.0 * c[4] + e[4]),
-                y2 + k * (yd + 2.0 * b[5] + 2.0 * c[5] + e[5]),
-                hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-                td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-                yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
-        y[0], y[1], y[2], y[3], y[4], y[5] = h, th, y2, hd, td, yd
+            a1 = rhs(x)
+            b = stage(x, x, a1, hdt)
+            a2 = rhs(b)
+            c = stage(x, b, a2, hdt)
+            a3 = rhs(c)
+            e = stage(x, c, a3, dt)
+            x = combined(x, b, c, e, a1, a2, a3, rhs(e), k)
+        y[0], y[1], y[2], y[3], y[4], y[5] = x
 
-    return run
+    @njit(error_model="numpy")
+    def run_two(Y, dt, n):
+        x = (Y[0, 0], Y[0, 1], Y[0, 2], Y[0, 3], Y[0, 4], Y[0, 5])
+        z = (Y[1, 0], Y[1, 1], Y[1, 2], Y[1, 3], Y[1, 4], Y[1, 5])
+        k, hdt = dt / 6.0, 0.5 * dt
+        for _ in range(n):
+            a1, b1 = rhs(x), rhs(z)
+            bx, bz = stage(x, x, a1, hdt), stage(z, z, b1, hdt)
+            a2, b2 = rhs(bx), rhs(bz)
+            cx, cz = stage(x, bx, a2, hdt), stage(z, bz, b2, hdt)
+            a3, b3 = rhs(cx), rhs(cz)
+            ex, ez = stage(x, cx, a3, dt), stage(z, cz, b3, dt)
+            a4, b4 = rhs(ex), rhs(ez)
+            x = combined(x, bx, cx, ex, a1, a2, a3, a4, k)
+            z = combined(z, bz, cz, ez, b1, b2, b3, b4, k)
+        for j in range(6):
+            Y[0, j], Y[1, j] = x[j], z[j]
+
+    return run, run_two
 
 
 def main() -> None:
@@ -153,8 +190,13 @@ def main() -> None:
     p = system.pack(SPEED)
     y = STATE.copy()
     advance(y, p, 1e-3, 10)  # compile / load cache
-    floor = minimal_rk4(p)
+    floor, floor_two = minimal_rk4(p)
     floor(y, 1e-4, 10)
+    small_floor, small_floor_two = minimal_rk4(p, exact=False)
+    pair = np.array([STATE, 1.01 * STATE])
+    for f in (floor_two, small_floor_two):
+        f(pair, 1e-4, 10)
+    small_floor(y, 1e-4, 10)
 
     def kernel():
         y[:] = STATE
@@ -167,6 +209,20 @@ def main() -> None:
     def minimal_long():
         y[:] = STATE
         floor(y, 1e-4, 1000)
+
+    def minimal_pair_long(f):
+        pair[:] = (STATE, 1.01 * STATE)
+        f(pair, 1e-4, 1000)
+
+    p_small = p.copy()
+    p_small[P["exact"]] = 0.0
+
+    def small_angle_long():
+        y[:] = STATE
+        advance(y, p_small, 1e-4, 1000)
+
+    angles = np.random.default_rng(0).uniform(-0.3, 0.3, 100_000)
+    _sin_cos_sum(angles)
 
     def wrapper():
         simulate(system, SPEED, STATE, 0.01, dt=1e-3)
@@ -199,6 +255,12 @@ def main() -> None:
     t_zero = best(no_steps, 20000)
     t_rhs = best(kernel_long, 500) / 4000
     t_floor = best(minimal_long, 500) / 4000
+    t_small = best(small_angle_long, 500) / 4000
+    t_floor_two = best(lambda: minimal_pair_long(floor_two), 250) / 8000
+    t_small_floor = best(lambda: (y.__setitem__(slice(None), STATE),
+                                  small_floor(y, 1e-4, 1000)), 500) / 4000
+    t_small_floor_two = best(lambda: minimal_pair_long(small_floor_two), 250) / 8000
+    t_trig = best(lambda: _sin_cos_sum(angles), 20) / angles.size
     t_wrapper = best(wrapper, 2000)
     t_scipy = best(scipy_rk45, 200)
     first = [float(subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True,
@@ -218,6 +280,15 @@ def main() -> None:
     print(f"  the kernel's                      {t_rhs * 1e9:9.1f} ns")
     print(f"  minimal compiled RK4 (the floor)  {t_floor * 1e9:9.1f} ns")
     print(f"  ratio kernel / floor              {t_rhs / t_floor:9.2f}")
+    print(f"  the kernel's, small-angle model   {t_small * 1e9:9.1f} ns (no sin, cos)")
+    print(f"  one sin and cos pair alone        {t_trig * 1e9:9.1f} ns (libm's sincos, "
+          f"{t_trig / t_rhs:.0%} of a right-hand side)")
+    print("the floor with two trajectories flown interleaved stage by stage, per trajectory")
+    print(f"  exact model                       {t_floor_two * 1e9:9.1f} ns ("
+          f"{t_floor / t_floor_two:.2f}x one trajectory's {t_floor * 1e9:.1f})")
+    print(f"  small-angle model                 {t_small_floor_two * 1e9:9.1f} ns ("
+          f"{t_small_floor / t_small_floor_two:.2f}x one trajectory's "
+          f"{t_small_floor * 1e9:.1f})")
     print(f"first call after import (warm cache), 3 fresh interpreters: "
           f"{', '.join(f'{t:.2f}' for t in first)} s")
     if args.baseline_tree:
