@@ -11,7 +11,7 @@ from nes_env.tasks.config import CONST, EnvConfig
 from nes_env.tasks.device import damping_of, stiffness_of
 from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
 from nes_env.tasks.observation import observation_layout
-from nes_env.tasks.step import INFO, INFO_BLOCKS, WORKSPACE, step_one, step_reward
+from nes_env.tasks.step import INFO, INFO_BLOCKS, WORKSPACE, step_one, step_recorded, step_reward
 
 CALM = FlightCondition(speed=18.0, gust_amplitude=0.0, gust_length=1.0, nes_mass_ratio=0.05,
                        nes_location=-0.3, unit_start=(0.0, 0.0))
@@ -177,12 +177,13 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
     """step_reward (what the planner flies) = step_one in reward and status, and in the
     workspace's state, parameters, settings, command, store, reward terms and device work,
     over 300 random and held commands; self-powered, the store empties on a stiffening (its
-    limit binds) and fills again."""
+    limit binds) and fills again. step_recorded (what a passive episode flies) = step_one
+    in the whole workspace, every info value included."""
     cfg = EnvConfig(**kwargs)
     ws = start_workspace(cfg, start_episode(cfg, CALM))
     ws[WORKSPACE.slice("state")] = [0.01, 0.05, 0.03, 0.0, 0.0, 0.0]  # wing and NES moving
     const = cfg.const_array(1000)
-    mirror = ws.copy()
+    mirror, recorded = ws.copy(), ws.copy()
     obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
     n = 2 * int(const[CONST.at.substeps]) + 1
     info0 = WORKSPACE.slice("info").start
@@ -201,8 +202,11 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
         store_before = ws[WORKSPACE.at.store]
         r1, s1 = step_one(ws, action, t + 1, const, gust, obs)
         r2, s2 = step_reward(mirror, action, t + 1, const, gust)
-        assert (r1, s1) == (r2, s2)
+        r3, s3, w_end = step_recorded(recorded, action, t + 1, const, gust)
+        assert (r1, s1) == (r2, s2) == (r3, s3)
         np.testing.assert_array_equal(ws[compared], mirror[compared])
+        np.testing.assert_array_equal(ws, recorded)
+        assert w_end == ws[WORKSPACE.slice("info")][INFO.slice("gust_velocity").start]
         emptied += int(store_before > 0.0 and ws[WORKSPACE.at.store] == 0.0)
         if s1 != 0:
             break
