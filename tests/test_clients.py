@@ -275,7 +275,8 @@ def test_each_batch_sets_numbas_count_in_the_thread_that_runs_it():
 
 def test_rows_of_uneven_length_are_each_claimed_once_by_a_free_thread():
     """claim hands out every row exactly once, whatever the threads; a passive suite (its
-    episodes end at uneven times) flies the same numbers on one thread as on all."""
+    episodes end at uneven times) flies the same numbers on one thread as on all, and its
+    kernel writes every entry of its results (they are made empty)."""
     import numba
     from numba import njit, prange
 
@@ -309,8 +310,31 @@ def test_rows_of_uneven_length_are_each_claimed_once_by_a_free_thread():
         alone = passive_rollouts(nes, scenarios)
     finally:
         ne.set_num_threads(None)
-    shared = passive_rollouts(nes, scenarios)
+    from nes_env.tasks import passive
+
+    calls = []
+    run_held = passive.run_held
+    passive.run_held = lambda *args: calls.append([a.copy() if isinstance(a, np.ndarray)
+                                                   else a for a in args]) or run_held(*args)
+    try:
+        shared = passive_rollouts(nes, scenarios)
+    finally:
+        passive.run_held = run_held
     assert len({len(r.states) for r in shared}) > 1  # the episodes do end unevenly
+    # the kernel writes every entry of its results (run_passive makes them empty): into
+    # arrays of NaN it writes what it wrote before, and after an episode's end its last
+    # state, zero info and zero reward
+    args = calls[0]
+    outputs = args[5:11]  # states, infos, rewards, returns, status, steps
+    again = [np.full_like(a, np.nan) if a.dtype.kind == "f" else np.full_like(a, -7)
+             for a in outputs]
+    run_held(*args[:5], *again, *args[11:13], np.zeros(1, dtype=np.int64))
+    states, infos, rewards, _, _, steps = again
+    for i, t in enumerate(steps):
+        assert np.array_equal(states[i, :t + 1], shared[i].states)
+        assert np.array_equal(infos[i, :t + 1], shared[i].infos)
+        assert np.all(states[i, t:] == states[i, t])
+        assert not infos[i, t + 1:].any() and not rewards[i, t:].any()
     for a, b in zip(alone, shared, strict=True):
         assert np.array_equal(a.states, b.states) and np.array_equal(a.infos, b.infos)
         assert a.total_reward == b.total_reward and a.status == b.status
