@@ -121,7 +121,7 @@ def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     assert again.returncode == 2 and "does not exist yet" in again.stderr  # not overwritten
 
 
-@pytest.mark.parametrize("argv,name", [
+ENVELOPE_REFUSALS = [
     (["--speeds", "20:17:0.5"], "--speeds"),
     (["--speeds", "17,abc"], "--speeds"),
     (["--gusts", "0"], "--gusts"),
@@ -132,15 +132,35 @@ def test_the_envelope_script_writes_a_file_the_results_tables_render(tmp_path):
     (["--mpc-objective", "speed=3"], "--mpc-objective"),
     (["--mpc-objective", "pitch_weight=3", "--mpc-objective", "pitch_weight=3.0"],
      "--mpc-objective"),
-])
-def test_bad_input_to_the_envelope_script_is_one_line(tmp_path, argv, name):
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_envelope.py"),
-                           "--out", str(tmp_path / "e.json"), *argv],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and name in lines[0], proc.stderr
-    assert not (tmp_path / "e.json").exists()
+]
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("argv,name", ENVELOPE_REFUSALS)
+def test_bad_input_to_the_envelope_script_is_one_line(tmp_path, argv, name, capsys):
+    """The first case in its own process, as a user runs it; the others through the same
+    entry point here (a process costs 2.5 s)."""
+    from nes_env.cli.parsing import run_reporting
+
+    out = tmp_path / "e.json"
+    if argv == ENVELOPE_REFUSALS[0][0]:
+        proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_envelope.py"),
+                               "--out", str(out), *argv],
+                              capture_output=True, text=True, timeout=120)
+        code, stderr = proc.returncode, proc.stderr
+    else:  # what the script's __main__ does
+        import flight_envelope
+
+        try:
+            code, _ = run_reporting("flight_envelope.py", lambda: flight_envelope.main(
+                ["--out", str(out), *argv]))
+        except SystemExit as exit_:  # argparse's own refusals
+            code = exit_.code
+        stderr = capsys.readouterr().err
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0], stderr
+    assert not out.exists()
 
 
 def test_the_device_hardly_moves_the_linear_flutter_speed_and_a_linear_spring_does():

@@ -129,7 +129,8 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
-@pytest.mark.parametrize(("script", "argv", "name"), [
+# bad input to the comparison scripts: (script, argv, the name its one line gives)
+REFUSALS = [
     ("near_mpc.py", ["--suite", "nope", "--experiments", "x"], "nope"),
     ("near_mpc.py", ["--mpc-from", "no-such-file.json", "--experiments", "x"], "mpc-from"),
     ("near_mpc.py", ["--experiments", "no-such-folder"], "experiments"),
@@ -193,9 +194,18 @@ def test_the_oracle_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv,
     ("sensor_targets.py", ["--full-state", "results/ppo-mpc-imitation-long-3seeds.json",
                            "--experiments", "x"], "suite = 'test'"),
     ("sensor_targets.py", ["--full-state", "{old}", "--suites", "stress", "--experiments",
-                           "x"], "suite = 'stress'")])  # scored on another suite version
-def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name):
-    import sys
+                           "x"], "suite = 'stress'")]  # scored on another suite version
+# each script's first case runs as a user runs it (its own process: the one line, exit 2,
+# nothing on stderr from its imports); the others through the same entry point in this
+# process (2.5 s a process, ~100 s in all)
+AS_A_USER = {script: (script, argv) for script, argv, _ in reversed(REFUSALS)}
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize(("script", "argv", "name"), REFUSALS)
+def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, argv, name,
+                                                             monkeypatch, capsys):
+    from nes_env.cli.parsing import run_reporting
 
     doc = json.loads((ROOT / "results" / "ppo-mpc-imitation-long-3seeds.json").read_text())
     doc["aggregate"]["suites"]["stress"]["suite_version"] = 0
@@ -205,15 +215,25 @@ def test_the_comparison_scripts_refuse_bad_input_in_one_line(tmp_path, script, a
     (tmp_path / "other_mpc.json").write_text(json.dumps(near))
     (tmp_path / "untaught").mkdir()  # a run folder of PPO from scratch
     (tmp_path / "untaught" / "config.json").write_text(json.dumps({"algo": "ppo"}))
-    argv = [str(ROOT / a) if a.startswith("results/") else a.format(
+    full = [str(ROOT / a) if a.startswith("results/") else a.format(
         old=tmp_path / "old.json", other_mpc=tmp_path / "other_mpc.json",
         untaught=tmp_path / "untaught") for a in argv]
     out = tmp_path / "out.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
-                           "--out", str(out), *argv], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 2 and name in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+    if AS_A_USER[script] == (script, argv):
+        proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script),
+                               "--out", str(out), *full], capture_output=True, text=True,
+                              timeout=120)
+        code, stderr = proc.returncode, proc.stderr
+    else:  # what the script's __main__ does
+        module = _scripts_module(script[:-3], monkeypatch)
+        monkeypatch.setattr(sys, "argv", [script, "--out", str(out), *full])
+        try:
+            code, _ = run_reporting(script, module.main)
+        except SystemExit as exit_:  # argparse's own refusals
+            code = exit_.code
+        stderr = capsys.readouterr().err
+    assert code == 2 and name in stderr
+    assert len(stderr.strip().splitlines()) == 1 and not out.exists()
 
 
 def test_the_episode_trace_shows_what_a_self_powered_device_can_pay_for(tmp_path):
