@@ -33,6 +33,35 @@ def test_probability_of_improvement_is_rliables_with_ties():
             rliable_metrics.probability_of_improvement(-x, -y), abs=1e-12)
 
 
+@pytest.mark.parametrize("runs, baseline_runs, scenarios, reps", [
+    (3, 3, 144, 600), (5, 1, 24, 251), (1, 1, 9, 7), (2, 2, 300, 1)])
+def test_the_batched_bootstrap_is_the_loop_resample_for_resample(runs, baseline_runs,
+                                                                scenarios, reps):
+    """improvement_probability evaluates its resamples 250 at a time: the same draws and the
+    same values, to the bit, as one resample a call (scores with ties and without)."""
+    from nes_env.evaluation import statistics as st
+
+    rng = np.random.default_rng(runs * scenarios + reps)
+    for x, y in ((rng.integers(0, 4, (runs, scenarios)).astype(float),
+                  rng.integers(0, 4, (baseline_runs, scenarios)).astype(float)),
+                 (rng.normal(size=(runs, scenarios)),
+                  rng.normal(0.1, size=(baseline_runs, scenarios)))):
+        stacked = np.stack([x, np.resize(y, x.shape)], axis=-1)
+        for lower in (True, False):
+            def one(d, lower=lower):
+                return st.probability_of_improvement(d[..., 0], d[..., 1], lower)
+
+            def many(d, lower=lower):
+                return st._improvement(d[..., 0], d[..., 1], lower)
+
+            with st.bootstrap_generator():
+                loop = st._replicates(stacked, one, reps)
+            with st.bootstrap_generator():
+                batched = st._replicates(stacked, one, reps, many)
+            assert loop.shape == batched.shape == (reps, 1)
+            assert np.array_equal(loop, batched)
+
+
 def test_improvement_probability_limits_and_interval():
     rng = np.random.default_rng(0)
     base = rng.random((1, 40))

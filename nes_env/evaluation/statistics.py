@@ -63,21 +63,39 @@ def bootstrap_generator():
         np.random.set_state(state)
 
 
-def _replicates(data: np.ndarray, func, reps: int) -> np.ndarray:
+def _replicates(data: np.ndarray, func, reps: int, batched=None) -> np.ndarray:
     """(reps, k) values of ``func`` on rliable's stratified bootstrap resamples of ``data``
     (runs, scenarios, ...) with ``task_bootstrap=True``: the indices its
     ``StratifiedBootstrap.update_indices`` draws, in its order, from numpy's global
     generator — a run for every cell, then the scenarios — without arch's per-resample
-    overhead (``tests/test_statistics.py`` checks the intervals equal rliable's)."""
+    overhead (``tests/test_statistics.py`` checks the intervals equal rliable's).
+    ``batched``: ``func`` over a leading axis of resamples, the same values resample by
+    resample; then the resamples are drawn first (the same draws in the same order) and
+    evaluated _BATCH at a time, not one numpy call per resample."""
     shape = data.shape
     rest = np.ogrid[tuple(slice(x) for x in (0, *shape[1:]))][2:]
     task_shape = (1, shape[1], *([1] * (len(shape) - 2)))
+    draws = []
     out = []
     for _ in range(reps):
         runs = np.random.choice(shape[0], shape, replace=True)
         tasks = np.random.choice(shape[1], task_shape, replace=True)
-        out.append(np.atleast_1d(func(data[(runs, tasks, *rest)])))
+        if batched is None:
+            out.append(np.atleast_1d(func(data[(runs, tasks, *rest)])))
+        else:
+            draws.append((runs, tasks))
+    for start in range(0, len(draws), _BATCH):
+        chunk = draws[start:start + _BATCH]
+        runs = np.stack([r for r, _ in chunk])
+        tasks = np.stack([t for _, t in chunk])
+        values = batched(data[(runs, tasks, *rest)])
+        out.extend(np.atleast_1d(v) for v in values)
     return np.array(out, dtype=np.float64)
+
+
+# resamples evaluated at once by a batched statistic (bounds its arrays: for 3 × 3 seeds of
+# 144 scenarios, 250 resamples compare in ~2.6 MB)
+_BATCH = 250
 
 
 def _percentile_interval(values: np.ndarray, size: float = 0.95) -> tuple[np.ndarray,
@@ -90,9 +108,9 @@ def _percentile_interval(values: np.ndarray, size: float = 0.95) -> tuple[np.nda
     return lower, upper
 
 
-def _interval(data: np.ndarray, func, reps: int) -> tuple[float, float, float]:
+def _interval(data: np.ndarray, func, reps: int, batched=None) -> tuple[float, float, float]:
     with bootstrap_generator():
-        low, high = _percentile_interval(_replicates(data, func, reps))
+        low, high = _percentile_interval(_replicates(data, func, reps, batched))
     return float(np.atleast_1d(func(data))[0]), float(low[0]), float(high[0])
 
 
@@ -129,11 +147,18 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray, lower_is_better: bo
     its runs, averaged over scenarios), vectorised: it is called thousands of times in a
     bootstrap, where scipy's test per scenario costs minutes. x: (n, m), y: (k, m)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    return float(_improvement(x[None], y[None], lower_is_better)[0])
+
+
+def _improvement(x: np.ndarray, y: np.ndarray, lower_is_better: bool) -> np.ndarray:
+    """:func:`probability_of_improvement` of each of B pairs, x: (B, n, m), y: (B, k, m).
+    A scenario's share is a mean of 0, ½ and 1 (exact in any order of summation); the
+    scenarios' mean runs over a contiguous row, as for one pair: the same values."""
     if lower_is_better:
         x, y = -x, -y
-    dx = x[:, None, :] - y[None, :, :]  # (n, k, m)
-    per_scenario = np.mean((dx > 0) + 0.5 * (dx == 0), axis=(0, 1))
-    return float(np.mean(per_scenario))
+    dx = x[:, :, None, :] - y[:, None, :, :]  # (B, n, k, m)
+    per_scenario = np.mean((dx > 0) + 0.5 * (dx == 0), axis=(1, 2))
+    return np.mean(np.ascontiguousarray(per_scenario), axis=1)
 
 
 def improvement_probability(x, y, lower_is_better: bool = True, reps: int = BOOTSTRAP_REPS
@@ -151,7 +176,10 @@ def improvement_probability(x, y, lower_is_better: bool = True, reps: int = BOOT
     def func(d):
         return probability_of_improvement(d[..., 0], d[..., 1], lower_is_better)
 
-    point, low, high = _interval(stacked, func, reps)
+    def batched(d):  # (resamples, runs, scenarios, 2)
+        return _improvement(d[..., 0], d[..., 1], lower_is_better)
+
+    point, low, high = _interval(stacked, func, reps, batched)
     return {"probability": point, "low": low, "high": high}
 
 
