@@ -78,8 +78,10 @@ def _replicates(data: np.ndarray, func, reps: int, batched=None) -> np.ndarray:
     draws = []
     out = []
     for _ in range(reps):
-        runs = np.random.choice(shape[0], shape, replace=True)
-        tasks = np.random.choice(shape[1], task_shape, replace=True)
+        # rliable's np.random.choice(n, size, replace=True), which draws exactly
+        # randint(0, n, size) (numpy's legacy choice calls it), without its checks
+        runs = np.random.randint(0, shape[0], shape)
+        tasks = np.random.randint(0, shape[1], task_shape)
         if batched is None:
             out.append(np.atleast_1d(func(data[(runs, tasks, *rest)])))
         else:
@@ -88,8 +90,7 @@ def _replicates(data: np.ndarray, func, reps: int, batched=None) -> np.ndarray:
         chunk = draws[start:start + _BATCH]
         runs = np.stack([r for r, _ in chunk])
         tasks = np.stack([t for _, t in chunk])
-        values = batched(data[(runs, tasks, *rest)])
-        out.extend(np.atleast_1d(v) for v in values)
+        out.extend(np.asarray(batched(data[(runs, tasks, *rest)])).reshape(len(chunk), -1))
     return np.array(out, dtype=np.float64)
 
 
