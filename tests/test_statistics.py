@@ -37,8 +37,9 @@ def test_probability_of_improvement_is_rliables_with_ties():
     (3, 3, 144, 600), (5, 1, 24, 251), (1, 1, 9, 7), (2, 2, 300, 1)])
 def test_the_batched_bootstrap_is_the_loop_resample_for_resample(runs, baseline_runs,
                                                                 scenarios, reps):
-    """improvement_probability evaluates its resamples 250 at a time: the same draws and the
-    same values, to the bit, as one resample a call (scores with ties and without)."""
+    """improvement_probability and iqm_interval evaluate their resamples 250 at a time: the
+    same draws and the same values, to the bit, as one resample a call (scores with ties
+    and without)."""
     from nes_env.evaluation import statistics as st
 
     rng = np.random.default_rng(runs * scenarios + reps)
@@ -60,6 +61,11 @@ def test_the_batched_bootstrap_is_the_loop_resample_for_resample(runs, baseline_
                 batched = st._replicates(stacked, one, reps, many)
             assert loop.shape == batched.shape == (reps, 1)
             assert np.array_equal(loop, batched)
+        with st.bootstrap_generator():  # the IQM's resamples, one by one and in chunks
+            loop = st._replicates(x, st._trim_mean, reps)
+        with st.bootstrap_generator():
+            batched = st._replicates(x, st._trim_mean, reps, st._trim_means)
+        assert np.array_equal(loop, batched)
 
 
 def test_improvement_probability_limits_and_interval():

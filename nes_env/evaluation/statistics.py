@@ -119,10 +119,16 @@ def _interval(data: np.ndarray, func, reps: int, batched=None) -> tuple[float, f
 def _trim_mean(a: np.ndarray) -> float:
     """The 25 % trimmed mean of every entry: scipy's ``trim_mean(a, 0.25, axis=None)`` (what
     rliable's ``aggregate_iqm`` calls), the same operations without its per-call checks."""
-    a = np.ravel(a)
-    low = int(0.25 * a.shape[0])
-    high = a.shape[0] - low
-    return np.mean(np.partition(a, (low, high - 1))[low:high])
+    return _trim_means(np.ravel(a)[None])[0]
+
+
+def _trim_means(a: np.ndarray) -> np.ndarray:
+    """:func:`_trim_mean` of each of B resamples ``a`` (B, ...): each row partitioned and
+    its middle half summed alone, as one resample's (the same values)."""
+    a = a.reshape(a.shape[0], -1)
+    low = int(0.25 * a.shape[1])
+    high = a.shape[1] - low
+    return np.mean(np.partition(a, (low, high - 1), axis=1)[:, low:high], axis=1)
 
 
 def iqm(scores) -> float:
@@ -132,7 +138,7 @@ def iqm(scores) -> float:
 
 def iqm_interval(scores, reps: int = BOOTSTRAP_REPS) -> dict[str, float]:
     """IQM of a (runs, scenarios) matrix and its stratified bootstrap 95 % interval."""
-    point, low, high = _interval(_scores(scores), _trim_mean, reps)
+    point, low, high = _interval(_scores(scores), _trim_mean, reps, _trim_means)
     return {"iqm": point, "low": low, "high": high}
 
 
