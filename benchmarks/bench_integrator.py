@@ -202,24 +202,16 @@ def main() -> None:
         y[:] = STATE
         advance(y, p, 1e-3, 10)
 
-    def kernel_long():
-        y[:] = STATE
-        advance(y, p, 1e-4, 1000)
+    p_small = p.copy()
+    p_small[P["exact"]] = 0.0
 
-    def minimal_long():
+    def long(run, *params):  # 1000 RK4 steps of one trajectory (the call amortised)
         y[:] = STATE
-        floor(y, 1e-4, 1000)
+        run(y, *params, 1e-4, 1000)
 
     def minimal_pair_long(f):
         pair[:] = (STATE, 1.01 * STATE)
         f(pair, 1e-4, 1000)
-
-    p_small = p.copy()
-    p_small[P["exact"]] = 0.0
-
-    def small_angle_long():
-        y[:] = STATE
-        advance(y, p_small, 1e-4, 1000)
 
     angles = np.random.default_rng(0).uniform(-0.3, 0.3, 100_000)
     _sin_cos_sum(angles)
@@ -253,12 +245,11 @@ def main() -> None:
     t_kernel = best(kernel, 20000)
     t_call = best(dispatch, 20000)
     t_zero = best(no_steps, 20000)
-    t_rhs = best(kernel_long, 500) / 4000
-    t_floor = best(minimal_long, 500) / 4000
-    t_small = best(small_angle_long, 500) / 4000
+    t_rhs = best(lambda: long(advance, p), 500) / 4000
+    t_floor = best(lambda: long(floor), 500) / 4000
+    t_small = best(lambda: long(advance, p_small), 500) / 4000
     t_floor_two = best(lambda: minimal_pair_long(floor_two), 250) / 8000
-    t_small_floor = best(lambda: (y.__setitem__(slice(None), STATE),
-                                  small_floor(y, 1e-4, 1000)), 500) / 4000
+    t_small_floor = best(lambda: long(small_floor), 500) / 4000
     t_small_floor_two = best(lambda: minimal_pair_long(small_floor_two), 250) / 8000
     t_trig = best(lambda: _sin_cos_sum(angles), 20) / angles.size
     t_wrapper = best(wrapper, 2000)

@@ -90,7 +90,6 @@ def threads_for(rows: int, steps_per_row: int) -> int:
     return n
 
 
-
 @intrinsic
 def claim(typingctx, counter):
     """``counter[0]``, incremented in the same atomic step, in a compiled kernel: the next

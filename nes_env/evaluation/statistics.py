@@ -9,7 +9,7 @@ seeded for the call and restored after it, so that the same scores give the same
 on any machine and a caller's own draws are not disturbed. The resamples are rliable's,
 index for index, but drawn here in a plain loop: rliable's own (through ``arch``, and
 scipy's checked ``trim_mean``) spent ~0.4 ms a resample on bookkeeping, most of a seeds
-report; the probability of improvement then compares 250 resamples in one array.
+report; the IQM and the probability of improvement then take 250 resamples an array.
 ``tests/test_statistics.py`` checks the intervals against rliable's to the bit.
 
 - :func:`iqm_interval`: the interquartile mean (mean of the middle 50 % of all runs ×

@@ -314,10 +314,10 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
 
 
 @kernel(inline=True)
-def _fly_held(ws, const, gust_row, n, first, states, infos, rewards, returns, status, steps,
-              i):
+def _fly_held(ws, const, gust_row, n, first, states, infos, rewards):
     """One row of :func:`run_held`, every entry of its ``states``, ``infos`` and
-    ``rewards`` rows written (after the end: the last state, zero info and reward)."""
+    ``rewards`` rows written (after the end: the last state, zero info and reward).
+    Returns (the rewards' sum in step order, the final status, the steps taken)."""
     action = np.empty(0)
     per_step = 2 * int(const[_C.substeps])
     windy = gust_row.shape[0] > 0
@@ -341,13 +341,11 @@ def _fly_held(ws, const, gust_row, n, first, states, infos, rewards, returns, st
         if st != 0:
             t_end = t
             break
-    returns[i] = total
-    status[i] = st
-    steps[i] = t_end
     for r in range(t_end + 1, states.shape[0]):
         states[r] = states[t_end]
         infos[r] = 0.0
     rewards[t_end:] = 0.0
+    return total, st, t_end
 
 
 @kernel(parallel=True)
@@ -375,5 +373,6 @@ def run_held(WS, consts, gusts, n_steps, first_status, states, infos, rewards, r
             if k >= order.shape[0]:
                 break
             i = order[k]
-            _fly_held(WS[i], consts[i], gusts[i], n_steps[i], first_status[i], states[i],
-                      infos[i], rewards[i], returns, status, steps, i)
+            returns[i], status[i], steps[i] = _fly_held(
+                WS[i], consts[i], gusts[i], n_steps[i], first_status[i], states[i], infos[i],
+                rewards[i])
