@@ -3,9 +3,10 @@ vector env with the settings held), and the classical laws on test and stress.
 
 Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--laws]``. Both
 passive paths score the same episodes (the tests check they agree); the reference is
-measured in the same run, and so is the floor: the same episodes' RK4 steps alone, one
-compiled ``advance`` call an episode on one thread, divided by the evaluation's threads
-(what no passive fast path can go below without changing the numbers). ``--laws`` times
+measured in the same run, and so is the floor: the same episodes' RK4 steps alone, on one
+thread, divided by the evaluation's threads (what no passive fast path can go below
+without changing the numbers), flown as the kernel flies them, two episodes side by side
+(``rk4_advance_pair``), and one ``advance`` call an episode. ``--laws`` times
 ``evaluate`` of each classical law per control step of its suite, against the passive
 evaluation of the same suite. ``--baseline-tree``
 also times the batched passive evaluation (and, with ``--laws``, each law's) in another
@@ -23,7 +24,8 @@ from alternating import alternating, run_snippet
 from baselines.configs import passive_config
 from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
 from nes_env.evaluation.suites import load_suite
-from nes_env.integrate import advance
+from nes_env.integrate import advance, rk4_advance_pair
+from nes_env.params import DivergenceBounds
 from nes_env.tasks import passive
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.device import initial_settings
@@ -67,8 +69,9 @@ def kernel_share(evaluation) -> tuple[float, float]:
 
 def rk4_floor(rollouts) -> tuple:
     """(a call that integrates each passive episode's RK4 steps alone, from its start with
-    its parameters, one ``advance`` call an episode on this thread; the number of RK4
-    steps): what the batched evaluation cannot go below on one thread."""
+    its parameters, one ``advance`` call an episode on this thread; the same two episodes
+    at a time, side by side, the longest first, as the batched kernel flies them; the
+    number of RK4 steps): what the batched evaluation cannot go below on one thread."""
     if any(r.config.turbulence is not None or r.config.gust_schedule for r in rollouts):
         raise SystemExit("the RK4 floor is timed on suites flown in calm air only")
     jobs = [(r.states[0].copy(), r.system.pack(r.start.speed), r.config.dt,
@@ -78,8 +81,22 @@ def rk4_floor(rollouts) -> tuple:
         for y, p, dt, n in jobs:
             advance(y.copy(), p, dt, n)
 
+    longest = sorted(jobs, key=lambda job: -job[3])
+    pairs = list(zip(longest[0::2], longest[1::2], strict=False))  # odd: one left
+    none, bounds = np.empty(0), DivergenceBounds().as_array()
+
+    def run_pairs():
+        for (y, p, dt, n), (z, q, _, m) in pairs:  # n >= m: y goes on alone after z ends
+            y = y.copy()
+            rk4_advance_pair(y, p, none, bounds, none, z.copy(), q, none, bounds, none, dt, m)
+            advance(y, p, dt, n - m)
+        if len(longest) % 2:
+            y, p, dt, n = longest[-1]
+            advance(y.copy(), p, dt, n)
+
     run()
-    return run, sum(n for *_, n in jobs)
+    run_pairs()
+    return run, run_pairs, sum(n for *_, n in jobs)
 
 
 # the batched evaluation [ms] in a checkout (for --baseline-tree)
@@ -136,8 +153,9 @@ def main() -> None:
     t_batch = best_of(lambda: passive_rollouts(nes, scenarios))
     t_loop = best_of(lambda: policy_rollouts(lambda obs: hold, scenarios, env_kwargs))
     t_whole, t_kernel = kernel_share(lambda: passive_rollouts(nes, scenarios))
-    floor, rk4_steps = rk4_floor(passive_rollouts(nes, scenarios))
+    floor, floor_pairs, rk4_steps = rk4_floor(passive_rollouts(nes, scenarios))
     t_floor = best_of(floor)
+    t_pairs = best_of(floor_pairs)
     threads = threads_for(len(scenarios), rk4_steps // len(scenarios))
     steps = sum(round(s.duration / 0.01) for s in scenarios)
     print(f"paper-5pct-front on the test suite ({len(scenarios)} episodes, {steps} control steps)")
@@ -146,9 +164,13 @@ def main() -> None:
     print(f"  ratio                                  {t_loop / t_batch:8.1f} x")
     print(f"    of which the kernel call (run_held)  {t_kernel * 1e3:8.1f} ms; the resets and the "
           f"Python around it {(t_whole - t_kernel) * 1e3:.1f} ms")
-    print(f"  its {rk4_steps} RK4 steps alone, 1 thread {t_floor * 1e3:8.1f} ms (advance: no "
-          f"device, reward, energy, info or Python around them)")
-    print(f"  batched / that floor on {threads} threads   {t_batch / (t_floor / threads):8.2f} x")
+    print(f"  its {rk4_steps} RK4 steps alone, 1 thread (no device, reward, energy, info or "
+          f"Python around them):")
+    print(f"    two episodes side by side            {t_pairs * 1e3:8.1f} ms (rk4_advance_pair, "
+          f"as the kernel flies them)")
+    print(f"    one episode at a time                {t_floor * 1e3:8.1f} ms (advance)")
+    print(f"  batched / the pairs' floor on {threads} threads "
+          f"{t_batch / (t_pairs / threads):6.2f} x")
     if args.baseline_tree:
         here, there = alternating(args.baseline_tree, TIMING, 5)
         print(f"batched: {here:.1f} ms here, {there:.1f} ms in {args.baseline_tree} (median of "

@@ -13,7 +13,8 @@ Run by hand: ``python benchmarks/bench_integrator.py [--baseline-tree DIR]``. Pr
   kernel's in the small-angle model (no sin and cos), beside the cost of one sin and cos
   pair alone: what the trigonometry takes of a right-hand side; and the floor flying two
   trajectories interleaved stage by stage, in both models: what independent work in one
-  loop (a batched kernel's rows) could buy;
+  loop (a batched kernel's rows) could buy, beside the kernel's own pair
+  (``rk4_advance_pair``, what the batch kernel and the passive episodes fly);
 - the first call after import in a fresh interpreter (warm numba cache);
 - with ``--baseline-tree``, the interval and the right-hand side in another checkout, in
   alternating fresh interpreters;
@@ -37,8 +38,8 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from nes_env.dynamics import derivative
-from nes_env.integrate import advance, simulate
-from nes_env.params import P, System, wing_preset
+from nes_env.integrate import advance, rk4_advance_pair, simulate
+from nes_env.params import DivergenceBounds, P, System, wing_preset
 
 SPEED = 18.4
 STATE = np.array([0.003, 0.05, 0.002, 0.01, 0.2, 0.0])
@@ -213,6 +214,15 @@ def main() -> None:
         pair[:] = (STATE, 1.01 * STATE)
         f(pair, 1e-4, 1000)
 
+    no_gust, bounds, no_ledger = np.empty(0), DivergenceBounds().as_array(), np.empty(0)
+
+    def kernel_pair_long():  # the kernel's two trajectories side by side
+        pair[:] = (STATE, 1.01 * STATE)
+        rk4_advance_pair(pair[0], p, no_gust, bounds, no_ledger, pair[1], p, no_gust, bounds,
+                         no_ledger, 1e-4, 1000)
+
+    kernel_pair_long()
+
     angles = np.random.default_rng(0).uniform(-0.3, 0.3, 100_000)
     _sin_cos_sum(angles)
 
@@ -249,6 +259,7 @@ def main() -> None:
     t_floor = best(lambda: long(floor), 500) / 4000
     t_small = best(lambda: long(advance, p_small), 500) / 4000
     t_floor_two = best(lambda: minimal_pair_long(floor_two), 250) / 8000
+    t_kernel_two = best(kernel_pair_long, 250) / 8000
     t_small_floor = best(lambda: long(small_floor), 500) / 4000
     t_small_floor_two = best(lambda: minimal_pair_long(small_floor_two), 250) / 8000
     t_trig = best(lambda: _sin_cos_sum(angles), 20) / angles.size
@@ -280,6 +291,9 @@ def main() -> None:
     print(f"  small-angle model                 {t_small_floor_two * 1e9:9.1f} ns ("
           f"{t_small_floor / t_small_floor_two:.2f}x one trajectory's "
           f"{t_small_floor * 1e9:.1f})")
+    print(f"  the kernel's (rk4_advance_pair)   {t_kernel_two * 1e9:9.1f} ns ("
+          f"{t_rhs / t_kernel_two:.2f}x one trajectory's {t_rhs * 1e9:.1f}; "
+          f"{t_kernel_two / t_floor_two:.2f}x the floor's pair)")
     print(f"first call after import (warm cache), 3 fresh interpreters: "
           f"{', '.join(f'{t:.2f}' for t in first)} s")
     if args.baseline_tree:

@@ -41,7 +41,9 @@ __all__ = [
     "initial_state",
     "ledger_sum",
     "rk4_advance",
+    "rk4_advance_pair",
     "rk4_step",
+    "rk4_step_pair",
     "simulate",
     "simulate_batch",
 ]
@@ -57,31 +59,31 @@ NON_FINITE = 2
 
 
 @kernel(inline=True)
-def _rk4_core(y, p, dt, w0, wm, w1):
-    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt) and the
-    step's aerodynamic work and damper dissipations [J/m] integrated with the same stages
-    (RK4 on the augmented system: fourth order). The work costs a few products a stage;
-    computing it always keeps one inlined copy of the stages (half the compile time)."""
-    h, th, y2, hd, td, yd = y
-    a1 = accelerations_and_loads(h, th, y2, hd, td, yd, p, w0)
-    hdt = 0.5 * dt
-    b = (h + hdt * hd, th + hdt * td, y2 + hdt * yd,
-         hd + hdt * a1[0], td + hdt * a1[1], yd + hdt * a1[2])
-    a2 = accelerations_and_loads(b[0], b[1], b[2], b[3], b[4], b[5], p, wm)
-    c = (h + hdt * b[3], th + hdt * b[4], y2 + hdt * b[5],
-         hd + hdt * a2[0], td + hdt * a2[1], yd + hdt * a2[2])
-    a3 = accelerations_and_loads(c[0], c[1], c[2], c[3], c[4], c[5], p, wm)
-    e = (h + dt * c[3], th + dt * c[4], y2 + dt * c[5],
-         hd + dt * a3[0], td + dt * a3[1], yd + dt * a3[2])
-    a4 = accelerations_and_loads(e[0], e[1], e[2], e[3], e[4], e[5], p, w1)
+def _rates(y, p, w):
+    """Accelerations and loads (:func:`~nes_env.dynamics.accelerations_and_loads`) at the
+    state tuple ``y`` with w_g = ``w``."""
+    return accelerations_and_loads(y[0], y[1], y[2], y[3], y[4], y[5], p, w)
+
+
+@kernel(inline=True)
+def _stage(y, rate, acc, f):
+    """The state of the next RK4 stage: ``y`` + f × (the rates of ``rate``, ``acc``)."""
+    return (y[0] + f * rate[3], y[1] + f * rate[4], y[2] + f * rate[5],
+            y[3] + f * acc[0], y[4] + f * acc[1], y[5] + f * acc[2])
+
+
+@kernel(inline=True)
+def _combined(y, b, c, e, a1, a2, a3, a4, dt, p):
+    """The RK4 step from its four stages, and the step's aerodynamic work and damper
+    dissipations [J/m] integrated with the same stages (RK4 on the augmented system)."""
     k = dt / 6.0
-    new = (h + k * (hd + 2.0 * b[3] + 2.0 * c[3] + e[3]),
-           th + k * (td + 2.0 * b[4] + 2.0 * c[4] + e[4]),
-           y2 + k * (yd + 2.0 * b[5] + 2.0 * c[5] + e[5]),
-           hd + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-           td + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-           yd + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
-    p1 = power_terms(hd, td, yd, a1[3], a1[4], p)
+    new = (y[0] + k * (y[3] + 2.0 * b[3] + 2.0 * c[3] + e[3]),
+           y[1] + k * (y[4] + 2.0 * b[4] + 2.0 * c[4] + e[4]),
+           y[2] + k * (y[5] + 2.0 * b[5] + 2.0 * c[5] + e[5]),
+           y[3] + k * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+           y[4] + k * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+           y[5] + k * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+    p1 = power_terms(y[3], y[4], y[5], a1[3], a1[4], p)
     p2 = power_terms(b[3], b[4], b[5], a2[3], a2[4], p)
     p3 = power_terms(c[3], c[4], c[5], a3[3], a3[4], p)
     p4 = power_terms(e[3], e[4], e[5], a4[3], a4[4], p)
@@ -89,6 +91,44 @@ def _rk4_core(y, p, dt, w0, wm, w1):
             k * (p1[1] + 2.0 * p2[1] + 2.0 * p3[1] + p4[1]),
             k * (p1[2] + 2.0 * p2[2] + 2.0 * p3[2] + p4[2]))
     return new, work
+
+
+@kernel(inline=True)
+def _rk4_core(y, p, dt, w0, wm, w1):
+    """One classical RK4 step of the state (w0, wm, w1: w_g at t, t + dt/2, t + dt):
+    (new state, the step's work, :func:`_combined`). The work costs a few products a
+    stage; computing it always keeps one inlined copy of the stages (half the compile
+    time)."""
+    hdt = 0.5 * dt
+    a1 = _rates(y, p, w0)
+    b = _stage(y, y, a1, hdt)
+    a2 = _rates(b, p, wm)
+    c = _stage(y, b, a2, hdt)
+    a3 = _rates(c, p, wm)
+    e = _stage(y, c, a3, dt)
+    a4 = _rates(e, p, w1)
+    return _combined(y, b, c, e, a1, a2, a3, a4, dt, p)
+
+
+@kernel(inline=True)
+def _rk4_core_pair(y, p, wy, z, q, wz, dt):
+    """:func:`_rk4_core` of two independent trajectories (``wy``, ``wz``: their w_g at
+    t, t + dt/2, t + dt), written stage by stage side by side: the same operations on
+    each, so the same numbers, but two independent chains of dependent arithmetic for the
+    core to overlap (one trajectory's stage waits on the one before: its sin, cos and
+    division latencies are the right-hand side's cost). Returns (y's step, its work, z's
+    step, its work)."""
+    hdt = 0.5 * dt
+    a1, b1 = _rates(y, p, wy[0]), _rates(z, q, wz[0])
+    by, bz = _stage(y, y, a1, hdt), _stage(z, z, b1, hdt)
+    a2, b2 = _rates(by, p, wy[1]), _rates(bz, q, wz[1])
+    cy, cz = _stage(y, by, a2, hdt), _stage(z, bz, b2, hdt)
+    a3, b3 = _rates(cy, p, wy[1]), _rates(cz, q, wz[1])
+    ey, ez = _stage(y, cy, a3, dt), _stage(z, cz, b3, dt)
+    a4, b4 = _rates(ey, p, wy[2]), _rates(ez, q, wz[2])
+    new_y, work_y = _combined(y, by, cy, ey, a1, a2, a3, a4, dt, p)
+    new_z, work_z = _combined(z, bz, cz, ez, b1, b2, b3, b4, dt, q)
+    return new_y, work_y, new_z, work_z
 
 
 # Entries of the energy ledger that :func:`rk4_advance` can accumulate [J/m].
@@ -117,6 +157,14 @@ def rk4_step(state, q, dt, w0, wm, w1, bnd):
     registers (:func:`ledger_sum`) and writes it once: a sum kept in an array is stored
     and reloaded at every step."""
     new, work = _rk4_core(state, q, dt, w0, wm, w1)
+    new, status = _accepted(state, new, bnd)
+    return new, status, work
+
+
+@kernel(inline=True)
+def _accepted(state, new, bnd):
+    """(the state after a step to ``new`` from ``state``, status) by :func:`rk4_step`'s
+    rules: not taken beyond the bounds or non-finite; tiny values flushed to zero."""
     if not (abs(new[0]) <= bnd[0] and abs(new[1]) <= bnd[1] and abs(new[2]) <= bnd[2]
             and abs(new[3]) <= bnd[3] and abs(new[4]) <= bnd[4]
             and abs(new[5]) <= bnd[5]):  # false for a NaN too: then say which it was
@@ -124,11 +172,22 @@ def rk4_step(state, q, dt, w0, wm, w1, bnd):
         for j in range(6):
             if not math.isfinite(new[j]):
                 status = NON_FINITE
-        return state, status, work
+        return state, status
     if abs(new[0]) < _TINY and abs(new[1]) < _TINY and abs(new[3]) < _TINY \
             and abs(new[4]) < _TINY:
         new = (0.0, 0.0, new[2], 0.0, 0.0, new[5])
-    return new, 0, work
+    return new, 0
+
+
+@kernel(inline=True)
+def rk4_step_pair(y, p, wy, bnd_y, z, q, wz, bnd_z, dt):
+    """:func:`rk4_step` of two independent trajectories at once (:func:`_rk4_core_pair`:
+    the same numbers as two calls, ~1.3x faster; ``wy``, ``wz``: their w_g at t,
+    t + dt/2, t + dt). Returns (y's state, status, work, z's state, status, work)."""
+    new_y, work_y, new_z, work_z = _rk4_core_pair(y, p, wy, z, q, wz, dt)
+    new_y, status_y = _accepted(y, new_y, bnd_y)
+    new_z, status_z = _accepted(z, new_z, bnd_z)
+    return new_y, status_y, work_y, new_z, status_z, work_z
 
 
 @kernel(inline=True)
@@ -192,22 +251,104 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
     return done, status
 
 
+@kernel
+def rk4_advance_pair(y, p, gust_y, bounds_y, ledger_y, z, q, gust_z, bounds_z, ledger_z,
+                     dt, n_steps):
+    """:func:`rk4_advance` of two independent trajectories (no record), their RK4 steps
+    taken side by side (:func:`rk4_step_pair`): the same numbers as two calls, ~1.3x
+    faster. Each has its own parameters, gust samples, bounds and ledger (empty: none);
+    when one stops, the other goes on alone. Returns (y's steps taken, status, z's steps
+    taken, status)."""
+    sy = (y[0], y[1], y[2], y[3], y[4], y[5])
+    sz = (z[0], z[1], z[2], z[3], z[4], z[5])
+    py, pz = frozen(p), frozen(q)
+    by, bz = bounds_tuple(bounds_y), bounds_tuple(bounds_z)
+    on_y, on_z = ledger_y.shape[0] > 0, ledger_z.shape[0] > 0
+    ty = (ledger_y[0], ledger_y[1], ledger_y[2]) if on_y else (0.0, 0.0, 0.0)
+    tz = (ledger_z[0], ledger_z[1], ledger_z[2]) if on_z else (0.0, 0.0, 0.0)
+    windy_y, windy_z = gust_y.shape[0] > 0, gust_z.shape[0] > 0
+    wy0 = wym = wy1 = wz0 = wzm = wz1 = 0.0
+    done, st_y, st_z = 0, 0, 0
+    for step in range(n_steps):
+        if windy_y:
+            wy0, wym, wy1 = gust_y[2 * step], gust_y[2 * step + 1], gust_y[2 * step + 2]
+        if windy_z:
+            wz0, wzm, wz1 = gust_z[2 * step], gust_z[2 * step + 1], gust_z[2 * step + 2]
+        sy, st_y, work_y, sz, st_z, work_z = rk4_step_pair(
+            sy, py, (wy0, wym, wy1), by, sz, pz, (wz0, wzm, wz1), bz, dt)
+        if st_y == 0:
+            ty = ledger_sum(ty, work_y)
+        if st_z == 0:
+            tz = ledger_sum(tz, work_z)
+        if st_y != 0 or st_z != 0:
+            break
+        done += 1
+    done_y = done + (1 if st_y == 0 and done < n_steps else 0)
+    done_z = done + (1 if st_z == 0 and done < n_steps else 0)
+    for j in range(6):
+        y[j] = sy[j]
+        z[j] = sz[j]
+    if on_y:
+        ledger_y[0], ledger_y[1], ledger_y[2] = ty
+    if on_z:
+        ledger_z[0], ledger_z[1], ledger_z[2] = tz
+    no_record = np.empty((0, 6))
+    if st_y == 0 and done_y < n_steps:  # z stopped: y goes on alone
+        more, st_y = rk4_advance(y, p, dt, n_steps - done_y,
+                                 gust_y[2 * done_y:] if gust_y.shape[0] > 0 else gust_y,
+                                 bounds_y, no_record, 0, ledger_y)
+        done_y += more
+    elif st_z == 0 and done_z < n_steps:
+        more, st_z = rk4_advance(z, q, dt, n_steps - done_z,
+                                 gust_z[2 * done_z:] if gust_z.shape[0] > 0 else gust_z,
+                                 bounds_z, no_record, 0, ledger_z)
+        done_z += more
+    return done_y, st_y, done_z, st_z
+
+
+@kernel(inline=True)
+def _advance_row(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every, done,
+                 status, i, no_ledger):
+    """Row ``i`` of :func:`_advance_batch` alone."""
+    if active[i]:
+        n, st = rk4_advance(Y[i], Pm[i], dt, n_steps, gust[i], bounds[i], records[i],
+                            record_every, no_ledger)
+        done[i] = n
+        status[i] = st
+        if st != 0:
+            active[i] = False
+    else:
+        done[i] = 0
+        status[i] = 0
+
+
 @kernel(parallel=True)
 def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every, done,
                    status):
-    """Advance every active row of ``Y`` in parallel; clears ``active`` where it diverges."""
+    """Advance every active row of ``Y`` in parallel; clears ``active`` where it diverges.
+    Without records, rows 2k and 2k + 1 take their steps side by side
+    (:func:`rk4_advance_pair`: the same numbers, ~1.3x faster)."""
     no_ledger = np.empty(0)  # a global array would be frozen read-only by numba
-    for i in prange(Y.shape[0]):
-        if active[i]:
-            n, st = rk4_advance(Y[i], Pm[i], dt, n_steps, gust[i], bounds[i], records[i],
-                                record_every, no_ledger)
-            done[i] = n
-            status[i] = st
-            if st != 0:
-                active[i] = False
+    n = Y.shape[0]
+    if records.shape[1] > 0:
+        for i in prange(n):
+            _advance_row(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every,
+                         done, status, i, no_ledger)
+        return
+    for k in prange((n + 1) // 2):
+        i, j = 2 * k, 2 * k + 1
+        if j < n and active[i] and active[j]:
+            done[i], status[i], done[j], status[j] = rk4_advance_pair(
+                Y[i], Pm[i], gust[i], bounds[i], no_ledger, Y[j], Pm[j], gust[j], bounds[j],
+                no_ledger, dt, n_steps)
+            active[i] = status[i] == 0
+            active[j] = status[j] == 0
         else:
-            done[i] = 0
-            status[i] = 0
+            _advance_row(Y, Pm, dt, n_steps, gust, bounds, active, records, record_every,
+                         done, status, i, no_ledger)
+            if j < n:
+                _advance_row(Y, Pm, dt, n_steps, gust, bounds, active, records,
+                             record_every, done, status, j, no_ledger)
 
 
 _NO_LEDGER = np.empty(0)

@@ -340,6 +340,45 @@ def test_rows_of_uneven_length_are_each_claimed_once_by_a_free_thread():
         assert a.total_reward == b.total_reward and a.status == b.status
 
 
+def test_a_held_row_flies_the_same_whatever_row_it_is_paired_with():
+    """run_held flies its rows two at a time (their intervals side by side): each row's
+    entries are the same whichever row shares its worker, or none: rows of uneven length,
+    in calm air and in turbulence, and one ended by its reset gust."""
+    from baselines.configs import passive_config
+    from nes_env.evaluation.rollouts import passive_rollouts
+    from nes_env.evaluation.suites import load_suite
+    from nes_env.tasks import passive
+
+    calls = []
+    run_held = passive.run_held
+    passive.run_held = lambda *args: calls.append([a.copy() if isinstance(a, np.ndarray)
+                                                   else a for a in args]) or run_held(*args)
+    try:
+        passive_rollouts(passive_config("paper-5pct-front"), load_suite("test")[0][:9])
+        passive_rollouts(passive_config("paper-5pct-front"), load_suite("stress")[0][:5])
+    finally:
+        passive.run_held = run_held
+    for args in calls:
+        WS, first = args[0], args[4]
+        first[1] = 1  # ended by its reset gust
+        n = len(WS)
+
+        def fly(order, args=args):
+            out = [np.full_like(a, np.nan) if a.dtype.kind == "f" else np.full_like(a, -7)
+                   for a in args[5:11]]
+            run_held(args[0].copy(), *args[1:5], *out, np.asarray(order, dtype=np.int64),
+                     args[12], np.zeros(1, dtype=np.int64))
+            return out
+
+        paired = fly(np.arange(n))
+        alone = [fly([i]) for i in range(n)]
+        other = fly(np.roll(np.arange(n), 1))
+        assert len(set(paired[5])) > 1 and paired[4][1] == 1  # uneven ends, one at once
+        for i in range(n):
+            for a, b, c in zip(paired, other, alone[i], strict=True):
+                np.testing.assert_array_equal(a[i], b[i])
+                np.testing.assert_array_equal(a[i], c[i])
+
 @pytest.mark.parametrize("value, expect", [("1", "1"), ("x", "NES_ENV_NUM_THREADS = 'x'")])
 def test_the_thread_count_from_the_environment(value, expect):
     import os

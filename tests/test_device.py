@@ -11,7 +11,15 @@ from nes_env.tasks.config import CONST, EnvConfig
 from nes_env.tasks.device import damping_of, stiffness_of
 from nes_env.tasks.episode import FlightCondition, start_episode, start_workspace
 from nes_env.tasks.observation import observation_layout
-from nes_env.tasks.step import INFO, INFO_BLOCKS, WORKSPACE, step_one, step_recorded, step_reward
+from nes_env.tasks.step import (
+    INFO,
+    INFO_BLOCKS,
+    WORKSPACE,
+    step_one,
+    step_recorded,
+    step_recorded_pair,
+    step_reward,
+)
 
 CALM = FlightCondition(speed=18.0, gust_amplitude=0.0, gust_length=1.0, nes_mass_ratio=0.05,
                        nes_location=-0.3, unit_start=(0.0, 0.0))
@@ -178,12 +186,17 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
     workspace's state, parameters, settings, command, store, reward terms and device work,
     over 300 random and held commands; self-powered, the store empties on a stiffening (its
     limit binds) and fills again. step_recorded (what a passive episode flies) = step_one
-    in the whole workspace, every info value included."""
+    in the whole workspace, every info value included; and step_recorded_pair (two
+    workspaces' intervals side by side) = step_recorded of each, a second workspace
+    flying another state through another gust beside it."""
     cfg = EnvConfig(**kwargs)
     ws = start_workspace(cfg, start_episode(cfg, CALM))
     ws[WORKSPACE.slice("state")] = [0.01, 0.05, 0.03, 0.0, 0.0, 0.0]  # wing and NES moving
     const = cfg.const_array(1000)
     mirror, recorded = ws.copy(), ws.copy()
+    other = ws.copy()
+    other[WORKSPACE.slice("state")] = [-0.005, 0.02, -0.01, 0.1, 0.0, 0.0]
+    pair_a, pair_b = ws.copy(), other.copy()
     obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
     n = 2 * int(const[CONST.at.substeps]) + 1
     info0 = WORKSPACE.slice("info").start
@@ -203,12 +216,17 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
         r1, s1 = step_one(ws, action, t + 1, const, gust, obs)
         r2, s2 = step_reward(mirror, action, t + 1, const, gust)
         r3, s3, w_end = step_recorded(recorded, action, t + 1, const, gust)
+        r4, s4, _ = step_recorded(other, action, t + 1, const, -gust)
+        assert step_recorded_pair(pair_a, const, gust, pair_b, const, -gust, action,
+                                  t + 1) == (r3, s3, r4, s4)
         assert (r1, s1) == (r2, s2) == (r3, s3)
         np.testing.assert_array_equal(ws[compared], mirror[compared])
         np.testing.assert_array_equal(ws, recorded)
+        np.testing.assert_array_equal(pair_a, recorded)
+        np.testing.assert_array_equal(pair_b, other)
         assert w_end == ws[WORKSPACE.slice("info")][INFO.slice("gust_velocity").start]
         emptied += int(store_before > 0.0 and ws[WORKSPACE.at.store] == 0.0)
-        if s1 != 0:
+        if s1 != 0 or s4 != 0:
             break
     assert t == 299
     if cfg.actuation == "self-powered" and "stiffness" in cfg.tunable:

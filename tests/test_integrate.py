@@ -8,6 +8,8 @@ from nes_env.integrate import (
     advance_batch,
     gust_samples,
     initial_state,
+    rk4_advance,
+    rk4_advance_pair,
     simulate,
     simulate_batch,
 )
@@ -107,6 +109,58 @@ def test_advance_batch_in_place_matches_one_long_run(subcritical_nes):
     single = simulate(subcritical_nes, 18.4, Y[0] * 0 + [0.0, 0.05, 0, 0, 0, 0], 0.5)
     np.testing.assert_array_equal(Y[1], single.states[-1])
     assert active.all()
+
+
+def test_two_trajectories_side_by_side_are_two_trajectories_alone(subcritical_nes):
+    """rk4_advance_pair (the steps of two trajectories interleaved) gives each exactly what
+    rk4_advance gives it alone: its steps, status, state and ledger, whether it stops
+    first, second or not at all, in calm air or gusts, with or without a ledger; and so
+    does the batch kernel that pairs its rows (odd rows, rows switched off among them)."""
+    rng = np.random.default_rng(7)
+    systems = [subcritical_nes.pack(18.4), System(wing_preset("supercritical")).pack(19.5),
+               subcritical_nes.replace(nes=NO_NES).pack(17.0)]
+    no_record = np.empty((0, 6))
+    scale = np.array([0.02, 0.2, 0.02, 0.1, 1.0, 0.1])
+    outcomes = set()
+    for _ in range(150):
+        n = int(rng.integers(0, 300))
+        rows = []
+        for _ in range(2):
+            rows.append((rng.normal(0.0, scale), systems[rng.integers(3)],
+                         rng.normal(0.0, 2.0, 2 * n + 1) if rng.random() < 0.5 else np.empty(0),
+                         DivergenceBounds().as_array() * rng.uniform(0.05, 1.0),
+                         rng.normal(size=3) if rng.random() < 0.7 else np.empty(0)))
+        alone = []
+        for y, p, gust, bounds, ledger in rows:
+            y, ledger = y.copy(), ledger.copy()
+            alone.append((*rk4_advance(y, p, 1e-3, n, gust, bounds, no_record, 0, ledger),
+                          y, ledger))
+        (y, p, gy, by, ly), (z, q, gz, bz, lz) = [(r[0].copy(), r[1], r[2], r[3], r[4].copy())
+                                                  for r in rows]
+        done_y, st_y, done_z, st_z = rk4_advance_pair(y, p, gy, by, ly, z, q, gz, bz, lz,
+                                                      1e-3, n)
+        for mine, (done, status, state, ledger) in zip(
+                ((done_y, st_y, y, ly), (done_z, st_z, z, lz)), alone, strict=True):
+            assert mine[:2] == (done, status)
+            np.testing.assert_array_equal(mine[2], state)
+            np.testing.assert_array_equal(mine[3], ledger)
+        outcomes.add((st_y != 0, st_z != 0, done_y < done_z))
+    assert {(True, False, True), (False, True, False), (False, False, False)} <= outcomes
+
+    P = np.array([systems[k % 3] for k in range(7)])
+    Y0 = rng.normal(0.0, scale, (7, 6))
+    gust = rng.normal(0.0, 1.0, (7, 2 * 400 + 1))
+    active = np.array([True, True, False, True, True, True, True])
+    paired = advance_batch(Y0.copy(), P, 1e-3, 400, gust=gust, active=active.copy())
+    assert paired.diverged.any() and not paired.diverged.all()
+    for i in range(7):
+        y = Y0[i].copy()
+        if active[i]:
+            done, status = rk4_advance(y, P[i], 1e-3, 400, gust[i],
+                                       DivergenceBounds().as_array(), no_record, 0,
+                                       np.empty(0))
+            assert (paired.steps[i], paired.status[i]) == (done, status)
+        np.testing.assert_array_equal(paired.states[i], y)
 
 
 def test_gust_is_integrated_to_fourth_order(subcritical_nes):

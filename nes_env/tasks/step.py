@@ -26,7 +26,15 @@ from numba import prange
 
 from ..compiled import kernel
 from ..dynamics import energies_one, frozen, nes_power_one, with_nes_settings
-from ..integrate import NON_FINITE, OUT_OF_BOUNDS, bounds_tuple, ledger_sum, rk4_advance, rk4_step
+from ..integrate import (
+    NON_FINITE,
+    OUT_OF_BOUNDS,
+    bounds_tuple,
+    ledger_sum,
+    rk4_advance,
+    rk4_advance_pair,
+    rk4_step,
+)
 from ..layout import Field, Layout
 from ..params import N_PARAMS, P
 from ..threads import claim
@@ -45,6 +53,7 @@ __all__ = [
     "STATUS",
     "WORKSPACE",
     "control_interval",
+    "control_interval_pair",
     "env_start",
     "env_step",
     "env_step_batch",
@@ -55,6 +64,7 @@ __all__ = [
     "status_code",
     "step_one",
     "step_recorded",
+    "step_recorded_pair",
     "step_reward",
     "termination_reason",
     "valid_action",
@@ -177,38 +187,97 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
 
 
 @kernel
+def _interval_begin(ws, action, const):
+    """The start of a control interval (:func:`control_interval`): the step's device work
+    and ledger zeroed, the action written into the device's command. Returns (the
+    command's change, the physical (k_n2, C_y2) commanded, whether the device moves during
+    the interval: a first-order response not yet at its command)."""
+    p, cmd = ws[_P0:_P0 + N_PARAMS], ws[_M0:_M0 + 2]
+    info = ws[_W.info:_W.info + _N_INFO]
+    ledger = info[_LEDGER0:_LEDGER0 + 3]
+    for k in range(3):
+        ledger[k] = 0.0
+    info[_D0:_D1] = 0.0
+    change = device.command(cmd, action, const)
+    k_cmd, c_cmd = device.targets(p, cmd, const)
+    lagged = const[_C.actuator_decay] != 0.0 and not (k_cmd == p[_KN2] and c_cmd == p[_CY2])
+    return change, k_cmd, c_cmd, lagged
+
+
+@kernel(inline=True)
+def _jumped(ws, const, k_cmd, c_cmd):
+    """An interval's device without a lag: at its command at once (paid for) if it has no
+    response time, else already there (a passive NES, a settled device: each RK4 step's
+    move would change nothing and cost nothing). Returns whether it reached the command
+    exactly (:func:`~nes_env.tasks.device.settle`)."""
+    if const[_C.actuator_decay] != 0.0:
+        return False
+    return device.move(ws[_P0:_P0 + N_PARAMS], ws[_W.store:_W.store + 1], k_cmd, c_cmd,
+                       ws[_Y0 + 2], const, ws[_W.info + _D0:_W.info + _D1])
+
+
+@kernel(inline=True)
+def _ledger_of(ws, with_ledger):
+    """The info block's energy ledger of a workspace (empty if not ``with_ledger``)."""
+    ledger = ws[_W.info + _LEDGER0:_W.info + _LEDGER0 + 3]
+    return ledger if with_ledger else ledger[:0]
+
+
+@kernel
+def _interval_rest(ws, const, gust, with_ledger, k_cmd, c_cmd, lagged):
+    """The rest of a control interval after :func:`_interval_begin`: the device moved and
+    the interval integrated, the settings settled. Returns (RK4 steps taken, status)."""
+    y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
+    store = ws[_W.store:_W.store + 1]
+    dev = ws[_W.info + _D0:_W.info + _D1]
+    ledger = _ledger_of(ws, with_ledger)
+    if lagged:  # first-order response: the device moves, and is paid, at every RK4 step
+        at_command = False
+        done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd,
+                                       with_ledger)
+    else:  # the interval is one kernel call (settings read back as after a lagged move)
+        at_command = _jumped(ws, const, k_cmd, c_cmd)
+        no_record = y[:0].reshape((0, 6))  # an empty view: no allocation every step
+        done, status = rk4_advance(y, p, const[_C.dt], int(const[_C.substeps]), gust,
+                                   const[_C.bounds:_C.bounds + 6], no_record, 0, ledger)
+    device.settle(p, ws[_S0:_S0 + 2], ws[_M0:_M0 + 2], at_command, const)
+    return done, status
+
+
+@kernel
 def control_interval(ws, action, const, gust, with_ledger):
     """The action written into the device's command, the device moved and the control
     interval integrated, in place on the workspace: the dynamics of :func:`step_one`.
     The device's work entries of the info block are this step's; the energy ledger too if
     ``with_ledger``. Returns (the command's change, RK4 steps taken, status)."""
-    y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
-    settings, cmd, store = ws[_S0:_S0 + 2], ws[_M0:_M0 + 2], ws[_W.store:_W.store + 1]
-    info = ws[_W.info:_W.info + _N_INFO]
-    dev = info[_D0:_D1]
-    ledger = info[_LEDGER0:_LEDGER0 + 3]
-    for k in range(3):
-        ledger[k] = 0.0
-    dev[:] = 0.0
-    change = device.command(cmd, action, const)
-    k_cmd, c_cmd = device.targets(p, cmd, const)
-    dt, n_sub, bounds = const[_C.dt], int(const[_C.substeps]), const[_C.bounds:_C.bounds + 6]
-    no_record = y[:0].reshape((0, 6))  # an empty view: no allocation every step
-    decay = const[_C.actuator_decay]
-    if decay != 0.0 and not (k_cmd == p[_KN2] and c_cmd == p[_CY2]):
-        # first-order response: the device moves, and is paid, at every RK4 step
-        at_command = False
-        done, status = lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd,
-                                       with_ledger)
-    else:
-        # at its command at once (no lag), or already there (a passive NES, a settled
-        # device: each RK4 step's move would change nothing and cost nothing, so the
-        # interval is one kernel call; the settings are read back as after a lagged move)
-        at_command = decay == 0.0 and device.move(p, store, k_cmd, c_cmd, y[2], const, dev)
-        done, status = rk4_advance(y, p, dt, n_sub, gust, bounds, no_record, 0,
-                                   ledger if with_ledger else ledger[:0])
-    device.settle(p, settings, cmd, at_command, const)
+    change, k_cmd, c_cmd, lagged = _interval_begin(ws, action, const)
+    done, status = _interval_rest(ws, const, gust, with_ledger, k_cmd, c_cmd, lagged)
     return change, done, status
+
+
+@kernel
+def control_interval_pair(wa, ca, ga, wb, cb, gb, action, with_ledger):
+    """:func:`control_interval` of two workspaces with the same ``action`` (constants
+    ``ca``, ``cb``, gust samples ``ga``, ``gb``): where neither device moves during the
+    interval and both share dt and RK4 steps, the two are integrated side by side
+    (:func:`~nes_env.integrate.rk4_advance_pair`, ~1.3x faster); else one after the
+    other. The same numbers as two calls. Returns (change, steps taken, status) of each."""
+    change_a, ka, cca, lag_a = _interval_begin(wa, action, ca)
+    change_b, kb, ccb, lag_b = _interval_begin(wb, action, cb)
+    if lag_a or lag_b or ca[_C.dt] != cb[_C.dt] or ca[_C.substeps] != cb[_C.substeps]:
+        done_a, st_a = _interval_rest(wa, ca, ga, with_ledger, ka, cca, lag_a)
+        done_b, st_b = _interval_rest(wb, cb, gb, with_ledger, kb, ccb, lag_b)
+        return change_a, done_a, st_a, change_b, done_b, st_b
+    at_a = _jumped(wa, ca, ka, cca)
+    at_b = _jumped(wb, cb, kb, ccb)
+    done_a, st_a, done_b, st_b = rk4_advance_pair(
+        wa[_Y0:_Y0 + 6], wa[_P0:_P0 + N_PARAMS], ga, ca[_C.bounds:_C.bounds + 6],
+        _ledger_of(wa, with_ledger), wb[_Y0:_Y0 + 6], wb[_P0:_P0 + N_PARAMS], gb,
+        cb[_C.bounds:_C.bounds + 6], _ledger_of(wb, with_ledger), ca[_C.dt],
+        int(ca[_C.substeps]))
+    device.settle(wa[_P0:_P0 + N_PARAMS], wa[_S0:_S0 + 2], wa[_M0:_M0 + 2], at_a, ca)
+    device.settle(wb[_P0:_P0 + N_PARAMS], wb[_S0:_S0 + 2], wb[_M0:_M0 + 2], at_b, cb)
+    return change_a, done_a, st_a, change_b, done_b, st_b
 
 
 @kernel
@@ -227,17 +296,37 @@ def step_recorded(ws, action, steps_done, const, gust):
     """:func:`step_one` without the observation: the state, the device and every info
     value of the step, bit for bit — what a passive episode keeps (:func:`run_held`), no
     agent reading it. Returns (reward, status, w_g [m/s] where the state stopped)."""
+    change, done, status = control_interval(ws, action, const, gust, True)
+    reward, w_end = _recorded(ws, change, done, status, steps_done, const, gust)
+    return reward, status, w_end
+
+
+@kernel
+def _recorded(ws, change, done, status, steps_done, const, gust):
+    """The end of :func:`step_recorded` after its control interval: the device's report,
+    the reward terms and the energy terms into the info block. Returns (reward, w_g [m/s]
+    where the state stopped)."""
     y, p = ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS]
-    store = ws[_W.store:_W.store + 1]
     info = ws[_W.info:_W.info + _N_INFO]
     dev = info[_D0:_D1]
-    change, done, status = control_interval(ws, action, const, gust, True)
-    device.report(p, store, dev)
+    device.report(p, ws[_W.store:_W.store + 1], dev)
     w_end = gust[2 * done] if gust.shape[0] > 0 else 0.0  # w_g where the state stopped
     reward = reward_terms(y, change, dev[_I.actuator_work_injected - _D0], status != 0,
                           steps_done, const, info[_R0:_R1])
     energy_terms(y, p, w_end, info)
-    return reward, status, w_end
+    return reward, w_end
+
+
+@kernel
+def step_recorded_pair(wa, ca, ga, wb, cb, gb, action, steps_done):
+    """:func:`step_recorded` of two workspaces at step ``steps_done`` with the same
+    ``action``, their intervals side by side (:func:`control_interval_pair`). Returns
+    (reward, status) of each."""
+    change_a, done_a, st_a, change_b, done_b, st_b = control_interval_pair(
+        wa, ca, ga, wb, cb, gb, action, True)
+    reward_a, _ = _recorded(wa, change_a, done_a, st_a, steps_done, ca, ga)
+    reward_b, _ = _recorded(wb, change_b, done_b, st_b, steps_done, cb, gb)
+    return reward_a, st_a, reward_b, st_b
 
 
 @kernel
@@ -314,38 +403,101 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
 
 
 @kernel(inline=True)
-def _fly_held(ws, const, gust_row, n, first, states, infos, rewards):
-    """One row of :func:`run_held`, every entry of its ``states``, ``infos`` and
-    ``rewards`` rows written (after the end: the last state, zero info and reward).
-    Returns (the rewards' sum in step order, the final status, the steps taken)."""
-    action = np.empty(0)
+def _held_gust(gust_row, t, const):
+    """The half-step gust samples of control step ``t`` (from 1) of a held episode's row."""
+    if gust_row.shape[0] == 0:
+        return gust_row[:0]
     per_step = 2 * int(const[_C.substeps])
-    windy = gust_row.shape[0] > 0
-    states[0] = ws[_Y0:_Y0 + 6]
-    infos[0] = ws[_W.info:_W.info + _N_INFO]
-    t_end = n
-    st = 0
-    total = 0.0
-    for t in range(1, n + 1):
-        if first != 0:
-            info = ws[_W.info:_W.info + _N_INFO]
-            rewards[0] = reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const,
-                                      info[_R0:_R1])
-            st = first
-        else:
-            g = gust_row[(t - 1) * per_step:t * per_step + 1] if windy else gust_row[:0]
-            rewards[t - 1], st, _ = step_recorded(ws, action, t, const, g)
-        total += rewards[t - 1]
-        states[t] = ws[_Y0:_Y0 + 6]
-        infos[t] = ws[_W.info:_W.info + _N_INFO]
-        if st != 0:
-            t_end = t
-            break
+    return gust_row[(t - 1) * per_step:t * per_step + 1]
+
+
+@kernel
+def _held_step(ws, const, gust_row, t, first, no_action):
+    """Control step ``t`` of a held episode alone (``no_action``: an empty action):
+    (reward, status). ``first != 0`` ends the episode at its first step without moving
+    (the reset gust already broke it)."""
+    if first != 0:
+        info = ws[_W.info:_W.info + _N_INFO]
+        return reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const, info[_R0:_R1]), first
+    reward, status, _ = step_recorded(ws, no_action, t, const, _held_gust(gust_row, t, const))
+    return reward, status
+
+
+@kernel(inline=True)
+def _held_record(ws, t, states, infos):
+    """The state and info values after control step ``t`` (0: the start) into a row."""
+    states[t] = ws[_Y0:_Y0 + 6]
+    infos[t] = ws[_W.info:_W.info + _N_INFO]
+
+
+@kernel(inline=True)
+def _held_tail(t_end, states, infos, rewards):
+    """A row's entries after its last step ``t_end``: the last state, zero info and
+    reward."""
     for r in range(t_end + 1, states.shape[0]):
         states[r] = states[t_end]
         infos[r] = 0.0
     rewards[t_end:] = 0.0
+
+
+@kernel(inline=True)
+def _fly_held(ws, const, gust_row, n, first, states, infos, rewards):
+    """One row of :func:`run_held`, every entry of its ``states``, ``infos`` and
+    ``rewards`` rows written (after the end: the last state, zero info and reward).
+    Returns (the rewards' sum in step order, the final status, the steps taken)."""
+    _held_record(ws, 0, states, infos)
+    t_end, st, total = n, 0, 0.0
+    no_action = np.empty(0)
+    for t in range(1, n + 1):
+        rewards[t - 1], st = _held_step(ws, const, gust_row, t, first, no_action)
+        total += rewards[t - 1]
+        _held_record(ws, t, states, infos)
+        if st != 0:
+            t_end = t
+            break
+    _held_tail(t_end, states, infos, rewards)
     return total, st, t_end
+
+
+@kernel(inline=True)
+def _fly_held_pair(wa, ca, ga, na, fa, states_a, infos_a, rewards_a,
+                   wb, cb, gb, nb, fb, states_b, infos_b, rewards_b):
+    """Two rows of :func:`run_held` at once: each control step both still fly is
+    :func:`step_recorded_pair` (their intervals side by side), the rest
+    :func:`_held_step` alone. The same entries as two :func:`_fly_held`. Returns (sum,
+    status, steps taken) of each."""
+    _held_record(wa, 0, states_a, infos_a)
+    _held_record(wb, 0, states_b, infos_b)
+    end_a, st_a, total_a = na, 0, 0.0
+    end_b, st_b, total_b = nb, 0, 0.0
+    on_a, on_b = na > 0, nb > 0
+    no_action = np.empty(0)
+    t = 0
+    while on_a or on_b:
+        t += 1
+        if on_a and on_b and fa == 0 and fb == 0:
+            rewards_a[t - 1], st_a, rewards_b[t - 1], st_b = step_recorded_pair(
+                wa, ca, _held_gust(ga, t, ca), wb, cb, _held_gust(gb, t, cb), no_action, t)
+        else:
+            if on_a:
+                rewards_a[t - 1], st_a = _held_step(wa, ca, ga, t, fa, no_action)
+            if on_b:
+                rewards_b[t - 1], st_b = _held_step(wb, cb, gb, t, fb, no_action)
+        if on_a:
+            total_a += rewards_a[t - 1]
+            _held_record(wa, t, states_a, infos_a)
+            if st_a != 0:
+                end_a = t
+            on_a = st_a == 0 and t < na
+        if on_b:
+            total_b += rewards_b[t - 1]
+            _held_record(wb, t, states_b, infos_b)
+            if st_b != 0:
+                end_b = t
+            on_b = st_b == 0 and t < nb
+    _held_tail(end_a, states_a, infos_a, rewards_a)
+    _held_tail(end_b, states_b, infos_b, rewards_b)
+    return total_a, st_a, end_a, total_b, st_b, end_b
 
 
 @kernel(parallel=True)
@@ -367,12 +519,22 @@ def run_held(WS, consts, gusts, n_steps, first_status, states, infos, rewards, r
     the other. (The counter comes from the caller: numba takes one made here for the zeros
     it was made with.)
     """
+    n = order.shape[0]
     for _ in prange(threads):
         while True:
             k = claim(claimed)
-            if k >= order.shape[0]:
+            if k >= n:
                 break
             i = order[k]
-            returns[i], status[i], steps[i] = _fly_held(
+            m = claim(claimed)
+            if m >= n:
+                returns[i], status[i], steps[i] = _fly_held(
+                    WS[i], consts[i], gusts[i], n_steps[i], first_status[i], states[i],
+                    infos[i], rewards[i])
+                break
+            j = order[m]
+            (returns[i], status[i], steps[i], returns[j], status[j],
+             steps[j]) = _fly_held_pair(
                 WS[i], consts[i], gusts[i], n_steps[i], first_status[i], states[i], infos[i],
-                rewards[i])
+                rewards[i], WS[j], consts[j], gusts[j], n_steps[j], first_status[j],
+                states[j], infos[j], rewards[j])
