@@ -182,7 +182,7 @@ def _accepted(state, new, bnd):
 @kernel(inline=True)
 def rk4_step_pair(y, p, wy, bnd_y, z, q, wz, bnd_z, dt):
     """:func:`rk4_step` of two independent trajectories at once (:func:`_rk4_core_pair`:
-    the same numbers as two calls, ~1.3x faster; ``wy``, ``wz``: their w_g at t,
+    the same numbers as two calls, 1.1–1.4x faster; ``wy``, ``wz``: their w_g at t,
     t + dt/2, t + dt). Returns (y's state, status, work, z's state, status, work)."""
     new_y, work_y, new_z, work_z = _rk4_core_pair(y, p, wy, z, q, wz, dt)
     new_y, status_y = _accepted(y, new_y, bnd_y)
@@ -255,10 +255,10 @@ def rk4_advance(y, p, dt, n_steps, gust, bounds, record, record_every, ledger):
 def rk4_advance_pair(y, p, gust_y, bounds_y, ledger_y, z, q, gust_z, bounds_z, ledger_z,
                      dt, n_steps):
     """:func:`rk4_advance` of two independent trajectories (no record), their RK4 steps
-    taken side by side (:func:`rk4_step_pair`): the same numbers as two calls, ~1.3x
-    faster. Each has its own parameters, gust samples, bounds and ledger (empty: none);
-    when one stops, the other goes on alone. Returns (y's steps taken, status, z's steps
-    taken, status)."""
+    taken side by side (:func:`rk4_step_pair`): the same numbers as two calls, 1.1–1.4x
+    faster (docs/benchmarks.md). Each has its own parameters, gust samples, bounds and
+    ledger (empty: none); when one stops, the other goes on alone. Returns (y's steps
+    taken, status, z's steps taken, status)."""
     sy = (y[0], y[1], y[2], y[3], y[4], y[5])
     sz = (z[0], z[1], z[2], z[3], z[4], z[5])
     py, pz = frozen(p), frozen(q)
@@ -327,7 +327,7 @@ def _advance_batch(Y, Pm, dt, n_steps, gust, bounds, active, records, record_eve
                    status):
     """Advance every active row of ``Y`` in parallel; clears ``active`` where it diverges.
     Without records, rows 2k and 2k + 1 take their steps side by side
-    (:func:`rk4_advance_pair`: the same numbers, ~1.3x faster)."""
+    (:func:`rk4_advance_pair`: the same numbers, 1.1–1.4x faster)."""
     no_ledger = np.empty(0)  # a global array would be frozen read-only by numba
     n = Y.shape[0]
     if records.shape[1] > 0:

@@ -186,7 +186,7 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
     return done, status
 
 
-@kernel
+@kernel(inline=True)
 def _interval_begin(ws, action, const):
     """The start of a control interval (:func:`control_interval`): the step's device work
     and ledger zeroed, the action written into the device's command. Returns (the
@@ -223,7 +223,7 @@ def _ledger_of(ws, with_ledger):
     return ledger if with_ledger else ledger[:0]
 
 
-@kernel
+@kernel(inline=True)
 def _interval_rest(ws, const, gust, with_ledger, k_cmd, c_cmd, lagged):
     """The rest of a control interval after :func:`_interval_begin`: the device moved and
     the interval integrated, the settings settled. Returns (RK4 steps taken, status)."""
@@ -260,7 +260,7 @@ def control_interval_pair(wa, ca, ga, wb, cb, gb, action, with_ledger):
     """:func:`control_interval` of two workspaces with the same ``action`` (constants
     ``ca``, ``cb``, gust samples ``ga``, ``gb``): where neither device moves during the
     interval and both share dt and RK4 steps, the two are integrated side by side
-    (:func:`~nes_env.integrate.rk4_advance_pair`, ~1.3x faster); else one after the
+    (:func:`~nes_env.integrate.rk4_advance_pair`, 1.1–1.4x faster); else one after the
     other. The same numbers as two calls. Returns (change, steps taken, status) of each."""
     change_a, ka, cca, lag_a = _interval_begin(wa, action, ca)
     change_b, kb, ccb, lag_b = _interval_begin(wb, action, cb)
@@ -301,7 +301,7 @@ def step_recorded(ws, action, steps_done, const, gust):
     return reward, status, w_end
 
 
-@kernel
+@kernel(inline=True)
 def _recorded(ws, change, done, status, steps_done, const, gust):
     """The end of :func:`step_recorded` after its control interval: the device's report,
     the reward terms and the energy terms into the info block. Returns (reward, w_g [m/s]
@@ -431,6 +431,18 @@ def _held_record(ws, t, states, infos):
 
 
 @kernel(inline=True)
+def _held_after(ws, t, status, n, total, t_end, states, infos, rewards):
+    """A row after its control step ``t`` of ``n`` ended with ``status``: its reward added
+    to ``total`` in step order, its state and info recorded. Returns (the sum, the last
+    step (``t_end`` until it ends), whether it flies on)."""
+    total += rewards[t - 1]
+    _held_record(ws, t, states, infos)
+    if status != 0:
+        t_end = t
+    return total, t_end, status == 0 and t < n
+
+
+@kernel(inline=True)
 def _held_tail(t_end, states, infos, rewards):
     """A row's entries after its last step ``t_end``: the last state, zero info and
     reward."""
@@ -440,7 +452,7 @@ def _held_tail(t_end, states, infos, rewards):
     rewards[t_end:] = 0.0
 
 
-@kernel(inline=True)
+@kernel
 def _fly_held(ws, const, gust_row, n, first, states, infos, rewards):
     """One row of :func:`run_held`, every entry of its ``states``, ``infos`` and
     ``rewards`` rows written (after the end: the last state, zero info and reward).
@@ -450,16 +462,14 @@ def _fly_held(ws, const, gust_row, n, first, states, infos, rewards):
     no_action = np.empty(0)
     for t in range(1, n + 1):
         rewards[t - 1], st = _held_step(ws, const, gust_row, t, first, no_action)
-        total += rewards[t - 1]
-        _held_record(ws, t, states, infos)
-        if st != 0:
-            t_end = t
+        total, t_end, on = _held_after(ws, t, st, n, total, t_end, states, infos, rewards)
+        if not on:
             break
     _held_tail(t_end, states, infos, rewards)
     return total, st, t_end
 
 
-@kernel(inline=True)
+@kernel
 def _fly_held_pair(wa, ca, ga, na, fa, states_a, infos_a, rewards_a,
                    wb, cb, gb, nb, fb, states_b, infos_b, rewards_b):
     """Two rows of :func:`run_held` at once: each control step both still fly is
@@ -484,17 +494,11 @@ def _fly_held_pair(wa, ca, ga, na, fa, states_a, infos_a, rewards_a,
             if on_b:
                 rewards_b[t - 1], st_b = _held_step(wb, cb, gb, t, fb, no_action)
         if on_a:
-            total_a += rewards_a[t - 1]
-            _held_record(wa, t, states_a, infos_a)
-            if st_a != 0:
-                end_a = t
-            on_a = st_a == 0 and t < na
+            total_a, end_a, on_a = _held_after(wa, t, st_a, na, total_a, end_a, states_a,
+                                               infos_a, rewards_a)
         if on_b:
-            total_b += rewards_b[t - 1]
-            _held_record(wb, t, states_b, infos_b)
-            if st_b != 0:
-                end_b = t
-            on_b = st_b == 0 and t < nb
+            total_b, end_b, on_b = _held_after(wb, t, st_b, nb, total_b, end_b, states_b,
+                                               infos_b, rewards_b)
     _held_tail(end_a, states_a, infos_a, rewards_a)
     _held_tail(end_b, states_b, infos_b, rewards_b)
     return total_a, st_a, end_a, total_b, st_b, end_b
@@ -513,11 +517,12 @@ def run_held(WS, consts, gusts, n_steps, first_status, states, infos, rewards, r
     ``status[i]`` and the steps taken ``steps[i]``; rows after the end repeat the last state
     (zero info and reward), so the arrays need no zeros before. No observation is made:
     the control step is :func:`step_recorded`. ``threads`` workers take the rows in the
-    order ``order``, each the next one left when it is free
+    order ``order``, each the next two left when it is free
     (:func:`~nes_env.threads.claim` on ``claimed``, int64 (1,), zero before): episodes
     end at uneven times, so a block dealt to each thread in advance leaves one waiting for
-    the other. (The counter comes from the caller: numba takes one made here for the zeros
-    it was made with.)
+    the other. A worker flies its two rows side by side (:func:`_fly_held_pair`: the same
+    numbers as each alone, 1.1–1.4x faster on the RK4 steps). (The counter comes from the
+    caller: numba takes one made here for the zeros it was made with.)
     """
     n = order.shape[0]
     for _ in prange(threads):
