@@ -9,8 +9,17 @@
   test goes). A kernel never divides by zero on a valid input (U > 0, the mass matrix's
   determinant ≥ m1 I_cg > 0, m2 tested before it divides); were it to, the state turns
   non-finite and the trajectory stops as ``diverged``, never a NaN to a caller.
-- ``inline=True``: numba inlines the function into each caller (small helpers on the hot
-  path: the right-hand side, the device's moves).
+- ``inline=True``: the function's machine code is inlined into each caller by LLVM
+  (numba's ``forceinline``: LLVM's ``alwaysinline``; small helpers on the hot path: the
+  right-hand side, the RK4 stages, the device's moves). The function is typed and
+  compiled once per signature. numba's own inlining (``inline="always"``) instead types a
+  fresh copy of the function's code at every call site, nested: the same machine code
+  (the same speed, the same numbers), but the pair of RK4 steps with its eight
+  right-hand sides took 26 s to compile, against 8 s now, and a first session 63–68 s
+  against 45–52 s (``benchmarks/bench_integrator.py --cold-cache``).
+- ``forceinline`` is set on every kernel, False where not ``inline``: numba lets a
+  kernel that leaves it unset inherit it from the caller it is first compiled for, which
+  would inline a whole ``rk4_advance`` wherever a small helper happened to call it first.
 """
 
 from __future__ import annotations
@@ -26,7 +35,6 @@ def kernel(function=None, *, parallel: bool = False, inline: bool = False):
     options = {"cache": True, "error_model": "numpy"}
     if parallel:
         options["parallel"] = True
-    if inline:
-        options["inline"] = "always"
+    options["forceinline"] = inline
     decorate = njit(**options)
     return decorate if function is None else decorate(function)

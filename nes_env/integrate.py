@@ -377,10 +377,12 @@ def advance(y, p, dt, n_steps, gust=None, bounds=None):
     return rk4_advance(y, p, dt, n_steps, gust, bounds, np.empty((0, 6)), 0, none)
 
 
-@kernel(inline=True)
+@kernel
 def _default_bounds():
     """A writable copy of the default bounds: the same array type as a caller's, so
-    rk4_advance compiles once (the global itself is a read-only constant to numba)."""
+    rk4_advance compiles once (the global itself is a read-only constant to numba). A
+    kernel of its own, not inlined: numba's helpers for an allocation, compiled first for
+    an inlined caller, would be inlined too (compiled.py)."""
     out = np.empty(6)
     out[:] = _DEFAULT_BOUNDS
     return out

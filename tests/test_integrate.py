@@ -200,3 +200,36 @@ def test_advance_is_the_same_kernel(subcritical_nes):
         assert advance(y, p, 1e-3, 10) == (10, False)
     np.testing.assert_array_equal(y, simulate(subcritical_nes, 18.4, [0, 0.05, 0, 0, 0, 0],
                                               0.3).states[-1])
+
+
+def test_a_kernel_is_inlined_by_llvm_only_where_it_says_so():
+    """``kernel(inline=True)`` is LLVM's alwaysinline (numba's forceinline), typed once; a
+    plain kernel is compiled as a function of its own even when first compiled for an
+    inlined caller: numba lets a kernel that leaves the flag unset inherit it from there.
+    (Kernels loaded from numba's cache keep their callees out of ``overloads``.)"""
+    import sys
+
+    import gymnasium as gym
+    from numba.core.registry import CPUDispatcher
+
+    from nes_env.evaluation.evaluate import passive_rollouts
+    from nes_env.evaluation.suites import load_suite
+
+    env = gym.make("nes_env/AirfoilNES-v1")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    passive_rollouts(NESParams(), load_suite("test")[0][:2])
+    kernels = compiled = 0
+    for module_name, module in list(sys.modules.items()):
+        if not module_name.startswith("nes_env."):
+            continue
+        for name, f in vars(module).items():
+            if not isinstance(f, CPUDispatcher) or f.__module__ != module_name:
+                continue
+            assert "forceinline" in f.targetoptions, name
+            kernels += 1
+            assert f.targetoptions.get("inline", "never") == "never", name
+            for result in f.overloads.values():
+                assert result.fndesc.inline == f.targetoptions["forceinline"], name
+                compiled += 1
+    assert kernels > 60 and compiled > 0

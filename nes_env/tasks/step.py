@@ -425,9 +425,14 @@ def _held_step(ws, const, gust_row, t, first, no_action):
 
 @kernel(inline=True)
 def _held_record(ws, t, states, infos):
-    """The state and info values after control step ``t`` (0: the start) into a row."""
-    states[t] = ws[_Y0:_Y0 + 6]
-    infos[t] = ws[_W.info:_W.info + _N_INFO]
+    """The state and info values after control step ``t`` (0: the start) into a row,
+    entry by entry: an array copied into a slice brings numba's shape-mismatch error path
+    (its message built from strings), which an inlined caller would inline too
+    (compiled.py)."""
+    for j in range(6):
+        states[t, j] = ws[_Y0 + j]
+    for j in range(_N_INFO):
+        infos[t, j] = ws[_W.info + j]
 
 
 @kernel(inline=True)
@@ -445,9 +450,10 @@ def _held_after(ws, t, status, n, total, t_end, states, infos, rewards):
 @kernel(inline=True)
 def _held_tail(t_end, states, infos, rewards):
     """A row's entries after its last step ``t_end``: the last state, zero info and
-    reward."""
+    reward (the state entry by entry, as in :func:`_held_record`)."""
     for r in range(t_end + 1, states.shape[0]):
-        states[r] = states[t_end]
+        for j in range(states.shape[1]):
+            states[r, j] = states[t_end, j]
         infos[r] = 0.0
     rewards[t_end:] = 0.0
 
