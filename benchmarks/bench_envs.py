@@ -7,7 +7,9 @@ Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``
   response; v0: the instantaneous ideal device) against ``CartPole-v1``;
 - env-steps/s of the native vector env at 8, 32, 64 and 1024 envs, at 1024 against its
   compiled batch step alone (what the Python around the kernel costs), and at 32 through
-  SB3's VecEnv interface (``SB3VecEnv``: what PPO collects its rollouts from);
+  SB3's VecEnv interface (``SB3VecEnv``: what PPO collects its rollouts from); the batch
+  step's rows flown two side by side (``step_one_pair``) against one at a time
+  (``env_step`` a row), on one thread, in interleaved rounds, the states checked equal;
 - the same out of the lab (accelerometers, sensor noise, a two-step delay), single and
   1024 envs, against the state observation;
 - the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
@@ -102,6 +104,62 @@ def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
                        _actions(venv.action_space.shape, np.float64), num_envs, n_steps)
 
 
+def pair_gain(num_envs: int, n_steps: int) -> tuple[float, float]:
+    """(the step kernel's rows flown two side by side against one at a time, median of 7
+    interleaved rounds on one thread; env-steps/s side by side): both from the same
+    workspaces, their states checked equal after."""
+    from numba import njit
+
+    from nes_env.tasks.step import env_step, env_step_batch
+    from nes_env.threads import set_num_threads, threads_for
+
+    @njit(error_model="numpy")
+    def one_at_a_time(WS, actions, steps, const, gusts, obs, rewards, status):
+        for i in range(WS.shape[0]):
+            steps[i] += 1
+            rewards[i], status[i] = env_step(WS[i], actions[i], steps[i], const, gusts[i],
+                                             obs[i])
+
+    venv = gym.make_vec(V1, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    batch = venv.unwrapped.task_batch
+    stepping = np.ones(num_envs, dtype=bool)
+    actions = np.random.default_rng(0).uniform(-1, 1, (num_envs, *venv.action_space.shape[1:]))
+    start = (batch.WS.copy(), batch.steps.copy())
+    threads = get_num_threads()
+    set_num_threads(1)
+    threads_for(num_envs, 1)  # numba's count for the kernel called directly below
+
+    def paired():
+        batch.WS[:], batch.steps[:] = start
+        for _ in range(n_steps):
+            env_step_batch(batch.WS, actions, batch.steps, batch.const, batch.gusts,
+                           batch.obs, batch.rewards, batch.status, stepping)
+
+    def alone():
+        batch.WS[:], batch.steps[:] = start
+        for _ in range(n_steps):
+            one_at_a_time(batch.WS, actions, batch.steps, batch.const, batch.gusts,
+                          batch.obs, batch.rewards, batch.status)
+
+    alone()
+    after_alone = batch.WS.copy()
+    paired()
+    if not np.array_equal(batch.WS, after_alone):
+        raise AssertionError("rows side by side differ from one at a time")
+    ratios, rates = [], []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        paired()
+        t1 = time.perf_counter()
+        alone()
+        t2 = time.perf_counter()
+        ratios.append((t2 - t1) / (t1 - t0))
+        rates.append(num_envs * n_steps / (t1 - t0))
+    set_num_threads(threads)
+    return float(np.median(ratios)), float(np.median(rates))
+
+
 def reset_cost(n: int, **kwargs) -> float:
     """Seconds per reset (the reset gust flown, the turbulence filter discretised)."""
     env = gym.make(V1, **kwargs)
@@ -139,6 +197,7 @@ def measure(quick: bool) -> dict[str, float]:
             out["SB3 adapter, 32 envs"] = sb3_adapter_rate(num_envs, steps)
     out["vector env, 1024 out of lab"] = vector_env_rate(1024, steps, **OUT_OF_LAB)
     out["step kernel alone, 1024 rows"] = batch_kernel_rate(1024, steps)
+    out["step kernel, pairs / one at a time (1 thread)"], _ = pair_gain(1024, 10)
     k = 50 if quick else 300
     out["reset, calm [us]"] = 1e6 * reset_cost(k)
     out["reset, Dryden [us]"] = 1e6 * reset_cost(k, turbulence="dryden")
@@ -197,9 +256,11 @@ def main() -> None:
         busy = measure(args.quick)
     print(f"{'':42s} {'quiet':>12s} {'busy':>12s}   busy/quiet")
     for key in quiet:
-        unit = "" if "[us]" in key else " /s"
-        print(f"{key:42s} {quiet[key]:12,.0f} {busy[key]:12,.0f}   {busy[key] / quiet[key]:6.2f}"
-              f"{unit}")
+        ratio = "one at a time" in key
+        unit = " x" if ratio else "" if "[us]" in key else " /s"
+        form = ",.2f" if ratio else ",.0f"
+        print(f"{key:42s} {quiet[key]:12{form}} {busy[key]:12{form}}   "
+              f"{busy[key] / quiet[key]:6.2f}{unit}")
     print(f"single v1 / CartPole (quiet) {quiet[f'{V1} (single)'] / quiet['CartPole-v1']:.2f}, "
           f"v0 / CartPole {quiet[f'{V0} (single)'] / quiet['CartPole-v1']:.2f}")
     print(f"out of the lab / state observation (quiet): single "

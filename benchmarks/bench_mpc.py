@@ -15,7 +15,10 @@ one 10 s scenario on 2 cores. ``--prediction [--baseline-tree DIR]`` times the p
 prediction alone (one ``sequence_returns`` call of the default MPC: 32 training rows × 128
 candidates × 0.3 s) on one thread, in ns per RK4 step, against its floor measured in the
 same run (the same rows' control intervals as bare RK4 calls of the same steps, one
-``advance`` per candidate), and against another checkout (alternating fresh interpreters).
+``advance`` per candidate), against the same candidates flown one at a time by
+``step_reward`` in the same process (interleaved rounds: the gain of flying them two side
+by side, with the returns checked equal), and against another checkout (alternating fresh
+interpreters).
 """
 
 from __future__ import annotations
@@ -156,7 +159,36 @@ if FLOOR:
         for y, p in rows:
             for _ in range(K):
                 advance(y.copy(), p, dt, H * sub)
-    print(t_pred, best(floor))
+    # the candidates one at a time (as the planner flew them before its pairs), in this
+    # process, timed in rounds interleaved with the pairs: the pairs' gain, robust to a
+    # host whose load drifts
+    from numba import njit
+    from nes_env.tasks.step import step_reward
+    @njit(error_model="numpy")
+    def one_at_a_time(WS, steps, const, actions, out):
+        none = np.empty(0)
+        for i in range(actions.shape[0]):
+            for k in range(actions.shape[1]):
+                ws = WS[i].copy()
+                total = 0.0
+                for t in range(actions.shape[2]):
+                    r, st = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const, none)
+                    total += r
+                    if st != 0:
+                        break
+                out[i, k] = total
+    alone = np.zeros((batch.n, K))
+    one_at_a_time(batch.WS, batch.steps, batch.const, candidates, alone)
+    paired = sequence_returns(batch.WS, batch.steps, batch.const, candidates)[0]
+    assert np.array_equal(alone, paired), "the pairs' returns differ from one at a time"
+    pairs, alones = [], []
+    for _ in range(7):
+        pairs.append(best(lambda: sequence_returns(batch.WS, batch.steps, batch.const,
+                                                   candidates)))
+        alones.append(best(lambda: one_at_a_time(batch.WS, batch.steps, batch.const,
+                                                 candidates, alone)))
+    gain = float(np.median(np.array(alones) / np.array(pairs)))
+    print(min(t_pred, *pairs), best(floor), min(alones), gain)
 print(t_pred)
 """
 
@@ -170,9 +202,11 @@ def prediction_times(baseline_tree: str | None) -> None:
     code = "FLOOR = True\n" + PREDICTION
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=os.getcwd()).stdout.split()
-    t_pred, t_floor = float(out[0]), float(out[1])
+    t_pred, t_floor, t_alone, gain = (float(v) for v in out[:4])
     print(f"prediction (32 rows x 128 candidates x 0.3 s, 1 thread): {t_pred:6.1f} ns per "
           f"RK4 step; its RK4 floor {t_floor:6.1f} ns: {t_pred / t_floor:.2f} x")
+    print(f"  candidates side by side against one at a time (step_reward), interleaved "
+          f"rounds: {gain:.2f} x (one at a time {t_alone:6.1f} ns; the same returns)")
     if baseline_tree:
         here, there = alternating(baseline_tree, "FLOOR = False\n" + PREDICTION, rounds=3)
         print(f"prediction: {here:6.1f} ns per RK4 step here, {there:6.1f} in {baseline_tree} "

@@ -15,10 +15,13 @@ from nes_env.tasks.step import (
     INFO,
     INFO_BLOCKS,
     WORKSPACE,
+    control_interval_pair,
     step_one,
+    step_one_pair,
     step_recorded,
     step_recorded_pair,
     step_reward,
+    step_reward_pair,
 )
 
 CALM = FlightCondition(speed=18.0, gust_amplitude=0.0, gust_length=1.0, nes_mass_ratio=0.05,
@@ -186,17 +189,12 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
     workspace's state, parameters, settings, command, store, reward terms and device work,
     over 300 random and held commands; self-powered, the store empties on a stiffening (its
     limit binds) and fills again. step_recorded (what a passive episode flies) = step_one
-    in the whole workspace, every info value included; and step_recorded_pair (two
-    workspaces' intervals side by side) = step_recorded of each, a second workspace
-    flying another state through another gust beside it."""
+    in the whole workspace, every info value included (the pairs: the test after)."""
     cfg = EnvConfig(**kwargs)
     ws = start_workspace(cfg, start_episode(cfg, CALM))
     ws[WORKSPACE.slice("state")] = [0.01, 0.05, 0.03, 0.0, 0.0, 0.0]  # wing and NES moving
     const = cfg.const_array(1000)
     mirror, recorded = ws.copy(), ws.copy()
-    other = ws.copy()
-    other[WORKSPACE.slice("state")] = [-0.005, 0.02, -0.01, 0.1, 0.0, 0.0]
-    pair_a, pair_b = ws.copy(), other.copy()
     obs = np.zeros(len(observation_layout(cfg)), dtype=np.float32)
     n = 2 * int(const[CONST.at.substeps]) + 1
     info0 = WORKSPACE.slice("info").start
@@ -216,21 +214,97 @@ def test_a_planners_step_is_the_envs_step_bit_for_bit(kwargs, windy):
         r1, s1 = step_one(ws, action, t + 1, const, gust, obs)
         r2, s2 = step_reward(mirror, action, t + 1, const, gust)
         r3, s3, w_end = step_recorded(recorded, action, t + 1, const, gust)
-        r4, s4, _ = step_recorded(other, action, t + 1, const, -gust)
-        assert step_recorded_pair(pair_a, const, gust, pair_b, const, -gust, action,
-                                  t + 1) == (r3, s3, r4, s4)
         assert (r1, s1) == (r2, s2) == (r3, s3)
         np.testing.assert_array_equal(ws[compared], mirror[compared])
         np.testing.assert_array_equal(ws, recorded)
-        np.testing.assert_array_equal(pair_a, recorded)
-        np.testing.assert_array_equal(pair_b, other)
         assert w_end == ws[WORKSPACE.slice("info")][INFO.slice("gust_velocity").start]
         emptied += int(store_before > 0.0 and ws[WORKSPACE.at.store] == 0.0)
-        if s1 != 0 or s4 != 0:
+        if s1 != 0:
             break
     assert t == 299
     if cfg.actuation == "self-powered" and "stiffness" in cfg.tunable:
         assert emptied > 0
+
+
+@pytest.mark.parametrize("kwargs,windy", [
+    ({"actuation": "self-powered", "storage_efficiency": 0.6}, False),  # lagged, self-powered
+    ({"actuation": "self-powered", "actuator_time_constant": 0.0}, False),
+    ({"actuation": "ideal", "actuator_time_constant": 0.02, "work_weight": 1e3}, True),
+    ({"actuation": "self-powered", "tunable": ["damping"]}, False),
+])
+def test_two_workspaces_side_by_side_are_each_alone(kwargs, windy):
+    """step_recorded_pair, step_one_pair and step_reward_pair (two workspaces' intervals
+    side by side: both devices moving, neither, or one of them) = step_recorded, step_one
+    and step_reward of each, bit for bit, over 200 steps with actions, gusts and step
+    counts of their own; then the second leaves the bounds in the middle of an interval
+    while the first flies on alone."""
+    cfg = EnvConfig(**kwargs)
+    const = cfg.const_array(1000)
+    n_sub = int(const[CONST.at.substeps])
+    n = 2 * n_sub + 1
+    first = start_workspace(cfg, start_episode(cfg, CALM))
+    first[WORKSPACE.slice("state")] = [0.01, 0.05, 0.03, 0.0, 0.0, 0.0]
+    second = first.copy()
+    second[WORKSPACE.slice("state")] = [-0.005, 0.02, -0.01, 0.1, 0.0, 0.0]
+    alone = {kind: [first.copy(), second.copy()] for kind in ("recorded", "one", "reward")}
+    paired = {kind: [first.copy(), second.copy()] for kind in ("recorded", "one", "reward")}
+    n_obs = len(observation_layout(cfg))
+    obs = [np.zeros(n_obs, dtype=np.float32) for _ in range(4)]
+    rng = np.random.default_rng(7)
+    k = len(cfg.tunable)
+    command = WORKSPACE.slice("command")
+
+    def held(ws):
+        return ws[command][-k:].copy()
+
+    def one_step(t, actions, gusts):
+        steps = (t + 1, t + 3)
+        a, b = alone["recorded"]
+        ra, sa, wa = step_recorded(a, actions[0], steps[0], const, gusts[0])
+        rb, sb, wb = step_recorded(b, actions[1], steps[1], const, gusts[1])
+        a, b = paired["recorded"]
+        assert step_recorded_pair(a, const, gusts[0], actions[0], steps[0], b, const,
+                                  gusts[1], actions[1], steps[1]) == (ra, sa, wa, rb, sb, wb)
+        a, b = alone["one"]
+        expected = (*step_one(a, actions[0], steps[0], const, gusts[0], obs[0]),
+                    *step_one(b, actions[1], steps[1], const, gusts[1], obs[1]))
+        a, b = paired["one"]
+        assert step_one_pair(a, const, gusts[0], actions[0], steps[0], obs[2], b, const,
+                             gusts[1], actions[1], steps[1], obs[3]) == expected
+        np.testing.assert_array_equal(obs[0], obs[2])
+        np.testing.assert_array_equal(obs[1], obs[3])
+        a, b = alone["reward"]
+        expected = (*step_reward(a, actions[0], steps[0], const, gusts[0]),
+                    *step_reward(b, actions[1], steps[1], const, gusts[1]))
+        a, b = paired["reward"]
+        assert step_reward_pair(a, const, gusts[0], actions[0], steps[0], b, const,
+                                gusts[1], actions[1], steps[1]) == expected
+        for kind in alone:
+            for m in range(2):
+                np.testing.assert_array_equal(alone[kind][m], paired[kind][m])
+        return sa, sb
+
+    for t in range(200):
+        a_now, b_now = alone["recorded"]
+        action_a = rng.uniform(-1, 1, k) if t % 5 else held(a_now)
+        action_b = (action_a.copy() if t % 3 == 0 else held(b_now) if t % 7 == 6
+                    else rng.uniform(-1, 1, k))
+        gust = 0.5 * np.sin(0.01 * (t * n + np.arange(n))) if windy else np.empty(0)
+        assert one_step(t, (action_a, action_b), (gust, -gust)) == (0, 0)
+    # the second wing 0.1 rad short of the pitch bound, pitching at 25 rad/s: it leaves
+    # the bounds 4 ms into the next interval
+    bound = const[CONST.at.bounds + 1]  # θ's
+    for kind in alone:
+        for ws in (alone[kind][1], paired[kind][1]):
+            ws[WORKSPACE.slice("state")] = [0.0, bound - 0.1, 0.0, 0.0, 25.0, 0.0]
+    probe_a, probe_b = alone["recorded"][0].copy(), alone["recorded"][1].copy()
+    actions = (rng.uniform(-1, 1, k), rng.uniform(-1, 1, k))
+    gusts = (np.zeros(n), np.zeros(n)) if windy else (np.empty(0), np.empty(0))
+    *_, done_a, st_a, _, done_b, st_b = control_interval_pair(
+        probe_a, const, gusts[0], actions[0], probe_b, const, gusts[1], actions[1], True)
+    assert (done_a, st_a) == (n_sub, 0) and 0 < done_b < n_sub and st_b != 0
+    status_a, status_b = one_step(200, actions, gusts)
+    assert status_a == 0 and status_b != 0
 
 
 def test_v0_is_the_ideal_instantaneous_device_and_v1_the_self_powered_one():

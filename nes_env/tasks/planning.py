@@ -24,7 +24,7 @@ from numba import prange
 from ..compiled import kernel
 from ..threads import threads_for
 from .config import CONST
-from .step import WORKSPACE, step_one, step_reward
+from .step import WORKSPACE, step_one, step_reward, step_reward_pair
 
 __all__ = ["fly_sequences", "sequence_returns"]
 
@@ -33,26 +33,80 @@ _SUB = CONST.at.substeps
 
 @kernel(parallel=True)
 def _returns(WS, steps, const, gusts, actions, returns, ended):
-    """gusts (n, G): G = 0 calm air, G = 1 the value held, else the half-step samples."""
+    """gusts (n, G): G = 0 calm air, G = 1 the value held, else the half-step samples.
+    Candidates 2m and 2m + 1 (of all rows, row-major) are flown side by side
+    (:func:`~nes_env.tasks.step.step_reward_pair`: the same numbers as each alone); when
+    one ends, the other goes on alone."""
     n, K, H = actions.shape[0], actions.shape[1], actions.shape[2]
-    per_step = 2 * int(const[_SUB])
-    G = gusts.shape[1]
-    for idx in prange(n * K):
-        i, k = idx // K, idx % K
-        ws = WS[i].copy()
-        gust = np.full(per_step + 1, gusts[i, 0]) if G == 1 else gusts[i, :0]
-        total = 0.0
-        stop = H
-        for t in range(H):
-            if G > 1:
-                gust = gusts[i, t * per_step:(t + 1) * per_step + 1]
-            r, status = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const, gust)
-            total += r
-            if status != 0:
-                stop = t + 1
+    total_candidates = n * K
+    for m in prange((total_candidates + 1) // 2):
+        a, b = 2 * m, 2 * m + 1
+        if b >= total_candidates:
+            returns[a // K, a % K], ended[a // K, a % K] = _candidate(
+                WS, steps, const, gusts, actions, a // K, a % K, WS[a // K].copy(), 0, 0.0,
+                _held_gusts(gusts, a // K, const))
+            continue
+        ia, ka, ib, kb = a // K, a % K, b // K, b % K
+        wa, wb = WS[ia].copy(), WS[ib].copy()
+        held_a, held_b = _held_gusts(gusts, ia, const), _held_gusts(gusts, ib, const)
+        total_a = total_b = 0.0
+        t = 0
+        st_a = st_b = 0
+        while t < H:
+            r_a, st_a, r_b, st_b = step_reward_pair(
+                wa, const, _horizon_gust(gusts, ia, t, const, held_a), actions[ia, ka, t],
+                steps[ia] + t + 1, wb, const, _horizon_gust(gusts, ib, t, const, held_b),
+                actions[ib, kb, t], steps[ib] + t + 1)
+            total_a += r_a
+            total_b += r_b
+            t += 1
+            if st_a != 0 or st_b != 0:
                 break
-        returns[i, k] = total
-        ended[i, k] = stop
+        if st_a != 0:
+            returns[ia, ka], ended[ia, ka] = total_a, t
+        else:
+            returns[ia, ka], ended[ia, ka] = _candidate(WS, steps, const, gusts, actions, ia,
+                                                        ka, wa, t, total_a, held_a)
+        if st_b != 0:
+            returns[ib, kb], ended[ib, kb] = total_b, t
+        else:
+            returns[ib, kb], ended[ib, kb] = _candidate(WS, steps, const, gusts, actions, ib,
+                                                        kb, wb, t, total_b, held_b)
+
+
+@kernel
+def _held_gusts(gusts, i, const):
+    """Row ``i``'s gust samples of a step when the value now is held over the horizon
+    (gusts of one column), else none: made once a candidate (a kernel of its own: numba's
+    allocation helpers are not to inherit inlining, nes_env/compiled.py)."""
+    if gusts.shape[1] == 1:
+        return np.full(2 * int(const[_SUB]) + 1, gusts[i, 0])
+    return gusts[i, :0]
+
+
+@kernel(inline=True)
+def _horizon_gust(gusts, i, t, const, held):
+    """Row ``i``'s half-step gust samples of horizon step ``t`` (from 0): the
+    disturbance's own samples where given, else ``held`` (:func:`_held_gusts`)."""
+    if gusts.shape[1] > 1:
+        per_step = 2 * int(const[_SUB])
+        return gusts[i, t * per_step:(t + 1) * per_step + 1]
+    return held
+
+
+@kernel(inline=True)
+def _candidate(WS, steps, const, gusts, actions, i, k, ws, first, total, held):
+    """Candidate ``k`` of row ``i`` flown alone on ``ws`` from horizon step ``first``
+    (``total``: its return so far) to its horizon or its end (``held``:
+    :func:`_held_gusts`). Returns (return, steps)."""
+    H = actions.shape[2]
+    for t in range(first, H):
+        r, status = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const,
+                                _horizon_gust(gusts, i, t, const, held))
+        total += r
+        if status != 0:
+            return total, t + 1
+    return total, H
 
 
 def _checked(WS, actions, dims: str) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,7 @@ from ..integrate import (
     rk4_advance,
     rk4_advance_pair,
     rk4_step,
+    rk4_step_pair,
 )
 from ..layout import Field, Layout
 from ..params import N_PARAMS, P
@@ -59,13 +60,16 @@ __all__ = [
     "env_step_batch",
     "env_step_sensed",
     "lagged_interval",
+    "lagged_interval_pair",
     "run_held",
     "start_recorded",
     "status_code",
     "step_one",
+    "step_one_pair",
     "step_recorded",
     "step_recorded_pair",
     "step_reward",
+    "step_reward_pair",
     "termination_reason",
     "valid_action",
 ]
@@ -137,6 +141,64 @@ def energy_terms(y, p, w_gust, info):
     info[_I.gust_velocity] = w_gust
 
 
+@kernel(inline=True)
+def _device_registers(p, store, dev):
+    """A lagged device's state as registers: (k_n2, C_y2, the store, its net, injected and
+    absorbed work)."""
+    return (p[_KN2], p[_CY2], store[0], dev[_D.actuator_work],
+            dev[_D.actuator_work_injected], dev[_D.actuator_work_absorbed])
+
+
+@kernel(inline=True)
+def _device_stored(reg, p, store, dev):
+    """The registers of :func:`_device_registers` written back."""
+    p[_KN2], p[_CY2], store[0] = reg[0], reg[1], reg[2]
+    dev[_D.actuator_work] = reg[3]
+    dev[_D.actuator_work_injected] = reg[4]
+    dev[_D.actuator_work_absorbed] = reg[5]
+
+
+@kernel(inline=True)
+def _lagged_move(reg, k_cmd, c_cmd, y2, const):
+    """One RK4 step's move of a first-order device toward (k_cmd, c_cmd), paid
+    (:func:`device.paid_stiffness`) and tallied: the registers after it."""
+    decay = const[_C.actuator_decay]
+    k, s, work, _ = device.paid_stiffness(reg[0], reg[2], k_cmd + (reg[0] - k_cmd) * decay,
+                                          y2, const)
+    c = c_cmd + (reg[1] - c_cmd) * decay
+    net, injected, absorbed = device.tallied(reg[3], reg[4], reg[5], work)
+    return (k, c, s, net, injected, absorbed)
+
+
+@kernel(inline=True)
+def _half_steps(gust, j):
+    """w_g at the start, middle and end of RK4 step ``j`` (zero without samples)."""
+    if gust.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    return gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
+
+
+@kernel(inline=True)
+def _lagged_steps(first, state, q, reg, total, gust, const, k_cmd, c_cmd, with_ledger):
+    """RK4 steps ``first`` … n_sub − 1 of a lagged interval (:func:`lagged_interval`), in
+    registers. Returns (steps taken since the interval began, status, state, device
+    registers, ledger sums)."""
+    dt, n_sub = const[_C.dt], int(const[_C.substeps])
+    bnd = bounds_tuple(const[_C.bounds:_C.bounds + 6])
+    done, status = first, 0
+    for j in range(first, n_sub):
+        reg = _lagged_move(reg, k_cmd, c_cmd, state[2], const)
+        w0, wm, w1 = _half_steps(gust, j)
+        state, status, step_work = rk4_step(state, with_nes_settings(q, reg[0], reg[1]), dt,
+                                            w0, wm, w1, bnd)
+        if status != 0:
+            break
+        if with_ledger:
+            total = ledger_sum(total, step_work)
+        done += 1
+    return done, status, state, reg, total
+
+
 @kernel
 def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_ledger):
     """One control interval of a device with a first-order response toward (k_cmd, c_cmd):
@@ -146,44 +208,70 @@ def lagged_interval(y, p, store, dev, ledger, gust, const, k_cmd, c_cmd, with_le
     in registers over the interval and written back at its end: the same operations in the
     same order as moving ``p`` at every step, without a parameter tuple reloaded from
     memory at each RK4 step (~20 % of a lagged interval). A kernel of its own (its argument
-    types are always the workspace's), so the inlined RK4 step compiles once, not once per
+    types are always the workspace's), so the RK4 step compiles once, not once per
     action type of :func:`step_one`."""
-    decay = const[_C.actuator_decay]
-    dt, n_sub = const[_C.dt], int(const[_C.substeps])
-    bnd = bounds_tuple(const[_C.bounds:_C.bounds + 6])
-    windy = gust.shape[0] > 0
-    w0 = wm = w1 = 0.0
-    done, status = 0, 0
     state = (y[0], y[1], y[2], y[3], y[4], y[5])
-    q = frozen(p)
-    k, c, s = p[_KN2], p[_CY2], store[0]
-    net = dev[_D.actuator_work]
-    injected = dev[_D.actuator_work_injected]
-    absorbed = dev[_D.actuator_work_absorbed]
     total = (ledger[0], ledger[1], ledger[2]) if with_ledger else (0.0, 0.0, 0.0)
-    for j in range(n_sub):
-        k, s, work, _ = device.paid_stiffness(k, s, k_cmd + (k - k_cmd) * decay, state[2],
-                                              const)
-        c = c_cmd + (c - c_cmd) * decay
-        net, injected, absorbed = device.tallied(net, injected, absorbed, work)
-        if windy:
-            w0, wm, w1 = gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-        state, status, step_work = rk4_step(state, with_nes_settings(q, k, c), dt, w0, wm,
-                                            w1, bnd)
-        if status != 0:
-            break
-        if with_ledger:
-            total = ledger_sum(total, step_work)
-        done += 1
+    done, status, state, reg, total = _lagged_steps(
+        0, state, frozen(p), _device_registers(p, store, dev), total, gust, const, k_cmd,
+        c_cmd, with_ledger)
     for m in range(6):
         y[m] = state[m]
     if with_ledger:
         ledger[0], ledger[1], ledger[2] = total
-    p[_KN2], p[_CY2], store[0] = k, c, s
-    dev[_D.actuator_work] = net
-    dev[_D.actuator_work_injected] = injected
-    dev[_D.actuator_work_absorbed] = absorbed
+    _device_stored(reg, p, store, dev)
     return done, status
+
+
+@kernel
+def lagged_interval_pair(ya, pa, sa, da, la, ga, ca, ka, cca,
+                         yb, pb, sb, db, lb, gb, cb, kb, ccb, with_ledger):
+    """:func:`lagged_interval` of two devices and states (store ``s``, device work ``d``,
+    ledger ``l``, gust ``g``, constants ``c``, command (``k``, ``cc``) of each), their RK4
+    steps side by side (:func:`~nes_env.integrate.rk4_step_pair`): the same numbers as two
+    calls. Both constants must give the same dt and RK4 steps. When one stops, the other
+    goes on alone. Returns (steps taken, status) of each."""
+    n_sub = int(ca[_C.substeps])
+    dt = ca[_C.dt]
+    bnd_a = bounds_tuple(ca[_C.bounds:_C.bounds + 6])
+    bnd_b = bounds_tuple(cb[_C.bounds:_C.bounds + 6])
+    xa = (ya[0], ya[1], ya[2], ya[3], ya[4], ya[5])
+    xb = (yb[0], yb[1], yb[2], yb[3], yb[4], yb[5])
+    qa, qb = frozen(pa), frozen(pb)
+    ra, rb = _device_registers(pa, sa, da), _device_registers(pb, sb, db)
+    ta = (la[0], la[1], la[2]) if with_ledger else (0.0, 0.0, 0.0)
+    tb = (lb[0], lb[1], lb[2]) if with_ledger else (0.0, 0.0, 0.0)
+    j, st_a, st_b = 0, 0, 0
+    while j < n_sub:
+        ra = _lagged_move(ra, ka, cca, xa[2], ca)
+        rb = _lagged_move(rb, kb, ccb, xb[2], cb)
+        xa, st_a, work_a, xb, st_b, work_b = rk4_step_pair(
+            xa, with_nes_settings(qa, ra[0], ra[1]), _half_steps(ga, j), bnd_a,
+            xb, with_nes_settings(qb, rb[0], rb[1]), _half_steps(gb, j), bnd_b, dt)
+        if with_ledger and st_a == 0:
+            ta = ledger_sum(ta, work_a)
+        if with_ledger and st_b == 0:
+            tb = ledger_sum(tb, work_b)
+        if st_a != 0 or st_b != 0:
+            break
+        j += 1
+    done_a = j + (1 if st_a == 0 and j < n_sub else 0)
+    done_b = j + (1 if st_b == 0 and j < n_sub else 0)
+    if st_a == 0 and done_a < n_sub:  # b stopped: a goes on alone
+        done_a, st_a, xa, ra, ta = _lagged_steps(done_a, xa, qa, ra, ta, ga, ca, ka, cca,
+                                                 with_ledger)
+    elif st_b == 0 and done_b < n_sub:
+        done_b, st_b, xb, rb, tb = _lagged_steps(done_b, xb, qb, rb, tb, gb, cb, kb, ccb,
+                                                 with_ledger)
+    for m in range(6):
+        ya[m] = xa[m]
+        yb[m] = xb[m]
+    if with_ledger:
+        la[0], la[1], la[2] = ta
+        lb[0], lb[1], lb[2] = tb
+    _device_stored(ra, pa, sa, da)
+    _device_stored(rb, pb, sb, db)
+    return done_a, st_a, done_b, st_b
 
 
 @kernel(inline=True)
@@ -255,19 +343,26 @@ def control_interval(ws, action, const, gust, with_ledger):
     return change, done, status
 
 
-@kernel
-def control_interval_pair(wa, ca, ga, wb, cb, gb, action, with_ledger):
-    """:func:`control_interval` of two workspaces with the same ``action`` (constants
-    ``ca``, ``cb``, gust samples ``ga``, ``gb``): where neither device moves during the
-    interval and both share dt and RK4 steps, the two are integrated side by side
-    (:func:`~nes_env.integrate.rk4_advance_pair`, 1.1–1.4x faster); else one after the
-    other. The same numbers as two calls. Returns (change, steps taken, status) of each."""
-    change_a, ka, cca, lag_a = _interval_begin(wa, action, ca)
-    change_b, kb, ccb, lag_b = _interval_begin(wb, action, cb)
-    if lag_a or lag_b or ca[_C.dt] != cb[_C.dt] or ca[_C.substeps] != cb[_C.substeps]:
-        done_a, st_a = _interval_rest(wa, ca, ga, with_ledger, ka, cca, lag_a)
-        done_b, st_b = _interval_rest(wb, cb, gb, with_ledger, kb, ccb, lag_b)
-        return change_a, done_a, st_a, change_b, done_b, st_b
+@kernel(inline=True)
+def _lagged_rest_pair(wa, ca, ga, ka, cca, wb, cb, gb, kb, ccb, with_ledger):
+    """:func:`_interval_rest` of two workspaces whose devices both move during the
+    interval (:func:`lagged_interval_pair`). Returns (steps taken, status) of each."""
+    done_a, st_a, done_b, st_b = lagged_interval_pair(
+        wa[_Y0:_Y0 + 6], wa[_P0:_P0 + N_PARAMS], wa[_W.store:_W.store + 1],
+        wa[_W.info + _D0:_W.info + _D1], _ledger_of(wa, with_ledger), ga, ca, ka, cca,
+        wb[_Y0:_Y0 + 6], wb[_P0:_P0 + N_PARAMS], wb[_W.store:_W.store + 1],
+        wb[_W.info + _D0:_W.info + _D1], _ledger_of(wb, with_ledger), gb, cb, kb, ccb,
+        with_ledger)
+    device.settle(wa[_P0:_P0 + N_PARAMS], wa[_S0:_S0 + 2], wa[_M0:_M0 + 2], False, ca)
+    device.settle(wb[_P0:_P0 + N_PARAMS], wb[_S0:_S0 + 2], wb[_M0:_M0 + 2], False, cb)
+    return done_a, st_a, done_b, st_b
+
+
+@kernel(inline=True)
+def _still_rest_pair(wa, ca, ga, ka, cca, wb, cb, gb, kb, ccb, with_ledger):
+    """:func:`_interval_rest` of two workspaces whose devices do not move during the
+    interval (:func:`~nes_env.integrate.rk4_advance_pair`). Returns (steps taken,
+    status) of each."""
     at_a = _jumped(wa, ca, ka, cca)
     at_b = _jumped(wb, cb, kb, ccb)
     done_a, st_a, done_b, st_b = rk4_advance_pair(
@@ -277,6 +372,28 @@ def control_interval_pair(wa, ca, ga, wb, cb, gb, action, with_ledger):
         int(ca[_C.substeps]))
     device.settle(wa[_P0:_P0 + N_PARAMS], wa[_S0:_S0 + 2], wa[_M0:_M0 + 2], at_a, ca)
     device.settle(wb[_P0:_P0 + N_PARAMS], wb[_S0:_S0 + 2], wb[_M0:_M0 + 2], at_b, cb)
+    return done_a, st_a, done_b, st_b
+
+
+@kernel
+def control_interval_pair(wa, ca, ga, action_a, wb, cb, gb, action_b, with_ledger):
+    """:func:`control_interval` of two workspaces (constants ``ca``, ``cb``, gust samples
+    ``ga``, ``gb``, actions ``action_a``, ``action_b``), integrated side by side where
+    both share dt and RK4 steps and their devices either both move during the interval
+    (:func:`lagged_interval_pair`) or neither does (:func:`~nes_env.integrate.
+    rk4_advance_pair`); else one after the other. The same numbers as two calls, 1.1–1.4x
+    faster. Returns (change, steps taken, status) of each."""
+    change_a, ka, cca, lag_a = _interval_begin(wa, action_a, ca)
+    change_b, kb, ccb, lag_b = _interval_begin(wb, action_b, cb)
+    if lag_a != lag_b or ca[_C.dt] != cb[_C.dt] or ca[_C.substeps] != cb[_C.substeps]:
+        done_a, st_a = _interval_rest(wa, ca, ga, with_ledger, ka, cca, lag_a)
+        done_b, st_b = _interval_rest(wb, cb, gb, with_ledger, kb, ccb, lag_b)
+    elif lag_a:
+        done_a, st_a, done_b, st_b = _lagged_rest_pair(wa, ca, ga, ka, cca, wb, cb, gb, kb,
+                                                       ccb, with_ledger)
+    else:
+        done_a, st_a, done_b, st_b = _still_rest_pair(wa, ca, ga, ka, cca, wb, cb, gb, kb,
+                                                      ccb, with_ledger)
     return change_a, done_a, st_a, change_b, done_b, st_b
 
 
@@ -286,9 +403,16 @@ def step_one(ws, action, steps_done, const, gust, obs):
     step; ``gust``: empty or the step's 2 n_sub + 1 half-step samples of w_g), its
     observation into ``obs``. Returns (reward, status)."""
     reward, status, w_end = step_recorded(ws, action, steps_done, const, gust)
+    _observed(ws, w_end, const, obs)
+    return reward, status
+
+
+@kernel(inline=True)
+def _observed(ws, w_end, const, obs):
+    """The observation of a workspace after its step (w_g = ``w_end`` where the state
+    stopped) into ``obs``."""
     observe(ws[_Y0:_Y0 + 6], ws[_P0:_P0 + N_PARAMS], ws[_S0:_S0 + 2], ws[_W.store],
             ws[_W.speed_ratio], w_end, const, obs)
-    return reward, status
 
 
 @kernel
@@ -318,14 +442,27 @@ def _recorded(ws, change, done, status, steps_done, const, gust):
 
 
 @kernel
-def step_recorded_pair(wa, ca, ga, wb, cb, gb, action, steps_done):
-    """:func:`step_recorded` of two workspaces at step ``steps_done`` with the same
-    ``action``, their intervals side by side (:func:`control_interval_pair`). Returns
-    (reward, status) of each."""
+def step_recorded_pair(wa, ca, ga, action_a, steps_a, wb, cb, gb, action_b, steps_b):
+    """:func:`step_recorded` of two workspaces (each with its constants, gust samples,
+    action and step count), their intervals side by side (:func:`control_interval_pair`).
+    Returns (reward, status, w_g where the state stopped) of each."""
     change_a, done_a, st_a, change_b, done_b, st_b = control_interval_pair(
-        wa, ca, ga, wb, cb, gb, action, True)
-    reward_a, _ = _recorded(wa, change_a, done_a, st_a, steps_done, ca, ga)
-    reward_b, _ = _recorded(wb, change_b, done_b, st_b, steps_done, cb, gb)
+        wa, ca, ga, action_a, wb, cb, gb, action_b, True)
+    reward_a, w_a = _recorded(wa, change_a, done_a, st_a, steps_a, ca, ga)
+    reward_b, w_b = _recorded(wb, change_b, done_b, st_b, steps_b, cb, gb)
+    return reward_a, st_a, w_a, reward_b, st_b, w_b
+
+
+@kernel
+def step_one_pair(wa, ca, ga, action_a, steps_a, obs_a, wb, cb, gb, action_b, steps_b,
+                  obs_b):
+    """:func:`step_one` of two workspaces, their intervals side by side
+    (:func:`step_recorded_pair`): the same numbers as two calls. Returns (reward, status)
+    of each."""
+    reward_a, st_a, w_a, reward_b, st_b, w_b = step_recorded_pair(
+        wa, ca, ga, action_a, steps_a, wb, cb, gb, action_b, steps_b)
+    _observed(wa, w_a, ca, obs_a)
+    _observed(wb, w_b, cb, obs_b)
     return reward_a, st_a, reward_b, st_b
 
 
@@ -335,12 +472,27 @@ def step_reward(ws, action, steps_done, const, gust):
     after the step, bit for bit, without what a planner's prediction does not read: the
     observation, the energy terms, the ledger and the device's report (those info entries
     are left as they were): ~6 % less work a lagged step (docs/benchmarks.md)."""
-    info = ws[_W.info:_W.info + _N_INFO]
     change, _, status = control_interval(ws, action, const, gust, False)
-    reward = reward_terms(ws[_Y0:_Y0 + 6], change,
-                          info[_I.actuator_work_injected], status != 0,
-                          steps_done, const, info[_R0:_R1])
-    return reward, status
+    return _reward_of(ws, change, status, steps_done, const), status
+
+
+@kernel
+def step_reward_pair(wa, ca, ga, action_a, steps_a, wb, cb, gb, action_b, steps_b):
+    """:func:`step_reward` of two workspaces, their intervals side by side
+    (:func:`control_interval_pair`): the same numbers as two calls. Returns (reward,
+    status) of each."""
+    change_a, _, st_a, change_b, _, st_b = control_interval_pair(
+        wa, ca, ga, action_a, wb, cb, gb, action_b, False)
+    return (_reward_of(wa, change_a, st_a, steps_a, ca), st_a,
+            _reward_of(wb, change_b, st_b, steps_b, cb), st_b)
+
+
+@kernel(inline=True)
+def _reward_of(ws, change, status, steps_done, const):
+    """A step's reward (its terms into the info block) after its control interval."""
+    info = ws[_W.info:_W.info + _N_INFO]
+    return reward_terms(ws[_Y0:_Y0 + 6], change, info[_I.actuator_work_injected],
+                        status != 0, steps_done, const, info[_R0:_R1])
 
 
 @kernel
@@ -392,14 +544,33 @@ def env_step_batch(WS, actions, steps_done, const, gusts, obs, rewards, status, 
     for i in range(WS.shape[0]):
         if stepping[i] and not valid_action(actions[i]):
             return False
-    for i in prange(WS.shape[0]):
-        if stepping[i]:
+    n = WS.shape[0]
+    for m in prange((n + 1) // 2):
+        i, j = 2 * m, 2 * m + 1
+        if j < n and stepping[i] and stepping[j]:
             steps_done[i] += 1
-            rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const,
-                                             gusts[i], obs[i])
+            steps_done[j] += 1
+            rewards[i], status[i], rewards[j], status[j] = step_one_pair(
+                WS[i], const, gusts[i], actions[i], steps_done[i], obs[i],
+                WS[j], const, gusts[j], actions[j], steps_done[j], obs[j])
         else:
-            status[i] = 0
+            _batch_row(WS, actions, steps_done, const, gusts, obs, rewards, status,
+                       stepping, i)
+            if j < n:
+                _batch_row(WS, actions, steps_done, const, gusts, obs, rewards, status,
+                           stepping, j)
     return True
+
+
+@kernel(inline=True)
+def _batch_row(WS, actions, steps_done, const, gusts, obs, rewards, status, stepping, i):
+    """Row ``i`` of :func:`env_step_batch` alone."""
+    if stepping[i]:
+        steps_done[i] += 1
+        rewards[i], status[i] = step_one(WS[i], actions[i], steps_done[i], const, gusts[i],
+                                         obs[i])
+    else:
+        status[i] = 0
 
 
 @kernel(inline=True)
@@ -492,8 +663,9 @@ def _fly_held_pair(wa, ca, ga, na, fa, states_a, infos_a, rewards_a,
     while on_a or on_b:
         t += 1
         if on_a and on_b and fa == 0 and fb == 0:
-            rewards_a[t - 1], st_a, rewards_b[t - 1], st_b = step_recorded_pair(
-                wa, ca, _held_gust(ga, t, ca), wb, cb, _held_gust(gb, t, cb), no_action, t)
+            rewards_a[t - 1], st_a, _, rewards_b[t - 1], st_b, _ = step_recorded_pair(
+                wa, ca, _held_gust(ga, t, ca), no_action, t, wb, cb, _held_gust(gb, t, cb),
+                no_action, t)
         else:
             if on_a:
                 rewards_a[t - 1], st_a = _held_step(wa, ca, ga, t, fa, no_action)
