@@ -37,9 +37,12 @@ __all__ = [
     "advance_batch",
     "bounds_tuple",
     "final_window",
+    "gust_at_step",
     "gust_samples",
     "initial_state",
     "ledger_sum",
+    "pair_steps_taken",
+    "pair_tallies",
     "rk4_advance",
     "rk4_advance_pair",
     "rk4_step",
@@ -191,6 +194,33 @@ def rk4_step_pair(y, p, wy, bnd_y, z, q, wz, bnd_z, dt):
 
 
 @kernel(inline=True)
+def gust_at_step(gust, j):
+    """w_g [m/s] at the start, middle and end of RK4 step ``j`` from its half-step samples
+    (zero without samples)."""
+    if gust.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    return gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
+
+
+@kernel(inline=True)
+def pair_tallies(ty, st_y, work_y, tz, st_z, work_z):
+    """Two trajectories' ledger sums after a step side by side (:func:`rk4_step_pair`):
+    each adds its step's work if the step was taken (status 0)."""
+    if st_y == 0:
+        ty = ledger_sum(ty, work_y)
+    if st_z == 0:
+        tz = ledger_sum(tz, work_z)
+    return ty, tz
+
+
+@kernel(inline=True)
+def pair_steps_taken(done, status, n_steps):
+    """The steps a trajectory of a pair took when the loop stopped after ``done`` steps
+    both took: one more if it took the step at which the other stopped."""
+    return done + (1 if status == 0 and done < n_steps else 0)
+
+
+@kernel(inline=True)
 def ledger_sum(total, work):
     """``total`` + ``work``, entry by entry (3-tuples): a step's work added to the ledger's
     running sum, in step order (the same sums as adding it to the array at every step)."""
@@ -266,25 +296,17 @@ def rk4_advance_pair(y, p, gust_y, bounds_y, ledger_y, z, q, gust_z, bounds_z, l
     on_y, on_z = ledger_y.shape[0] > 0, ledger_z.shape[0] > 0
     ty = (ledger_y[0], ledger_y[1], ledger_y[2]) if on_y else (0.0, 0.0, 0.0)
     tz = (ledger_z[0], ledger_z[1], ledger_z[2]) if on_z else (0.0, 0.0, 0.0)
-    windy_y, windy_z = gust_y.shape[0] > 0, gust_z.shape[0] > 0
-    wy0 = wym = wy1 = wz0 = wzm = wz1 = 0.0
     done, st_y, st_z = 0, 0, 0
     for step in range(n_steps):
-        if windy_y:
-            wy0, wym, wy1 = gust_y[2 * step], gust_y[2 * step + 1], gust_y[2 * step + 2]
-        if windy_z:
-            wz0, wzm, wz1 = gust_z[2 * step], gust_z[2 * step + 1], gust_z[2 * step + 2]
         sy, st_y, work_y, sz, st_z, work_z = rk4_step_pair(
-            sy, py, (wy0, wym, wy1), by, sz, pz, (wz0, wzm, wz1), bz, dt)
-        if st_y == 0:
-            ty = ledger_sum(ty, work_y)
-        if st_z == 0:
-            tz = ledger_sum(tz, work_z)
+            sy, py, gust_at_step(gust_y, step), by, sz, pz, gust_at_step(gust_z, step), bz,
+            dt)
+        ty, tz = pair_tallies(ty, st_y, work_y, tz, st_z, work_z)
         if st_y != 0 or st_z != 0:
             break
         done += 1
-    done_y = done + (1 if st_y == 0 and done < n_steps else 0)
-    done_z = done + (1 if st_z == 0 and done < n_steps else 0)
+    done_y = pair_steps_taken(done, st_y, n_steps)
+    done_z = pair_steps_taken(done, st_z, n_steps)
     for j in range(6):
         y[j] = sy[j]
         z[j] = sz[j]
@@ -292,18 +314,24 @@ def rk4_advance_pair(y, p, gust_y, bounds_y, ledger_y, z, q, gust_z, bounds_z, l
         ledger_y[0], ledger_y[1], ledger_y[2] = ty
     if on_z:
         ledger_z[0], ledger_z[1], ledger_z[2] = tz
-    no_record = np.empty((0, 6))
+    no_record = np.empty((0, 6))  # here, not in the inlined helper (compiled.py)
     if st_y == 0 and done_y < n_steps:  # z stopped: y goes on alone
-        more, st_y = rk4_advance(y, p, dt, n_steps - done_y,
-                                 gust_y[2 * done_y:] if gust_y.shape[0] > 0 else gust_y,
-                                 bounds_y, no_record, 0, ledger_y)
-        done_y += more
+        done_y, st_y = _survivor(y, p, gust_y, bounds_y, ledger_y, dt, done_y, n_steps,
+                                 no_record)
     elif st_z == 0 and done_z < n_steps:
-        more, st_z = rk4_advance(z, q, dt, n_steps - done_z,
-                                 gust_z[2 * done_z:] if gust_z.shape[0] > 0 else gust_z,
-                                 bounds_z, no_record, 0, ledger_z)
-        done_z += more
+        done_z, st_z = _survivor(z, q, gust_z, bounds_z, ledger_z, dt, done_z, n_steps,
+                                 no_record)
     return done_y, st_y, done_z, st_z
+
+
+@kernel(inline=True)
+def _survivor(y, p, gust, bounds, ledger, dt, done, n_steps, no_record):
+    """The trajectory of a pair that goes on alone after ``done`` of its ``n_steps`` steps
+    (:func:`rk4_advance` on the rest of its gust samples). Returns (steps taken in all,
+    status)."""
+    rest = gust[2 * done:] if gust.shape[0] > 0 else gust
+    more, status = rk4_advance(y, p, dt, n_steps - done, rest, bounds, no_record, 0, ledger)
+    return done + more, status
 
 
 @kernel(inline=True)

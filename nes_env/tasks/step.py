@@ -30,7 +30,10 @@ from ..integrate import (
     NON_FINITE,
     OUT_OF_BOUNDS,
     bounds_tuple,
+    gust_at_step,
     ledger_sum,
+    pair_steps_taken,
+    pair_tallies,
     rk4_advance,
     rk4_advance_pair,
     rk4_step,
@@ -171,14 +174,6 @@ def _lagged_move(reg, k_cmd, c_cmd, y2, const):
 
 
 @kernel(inline=True)
-def _half_steps(gust, j):
-    """w_g at the start, middle and end of RK4 step ``j`` (zero without samples)."""
-    if gust.shape[0] == 0:
-        return 0.0, 0.0, 0.0
-    return gust[2 * j], gust[2 * j + 1], gust[2 * j + 2]
-
-
-@kernel(inline=True)
 def _lagged_steps(first, state, q, reg, total, gust, const, k_cmd, c_cmd, with_ledger):
     """RK4 steps ``first`` … n_sub − 1 of a lagged interval (:func:`lagged_interval`), in
     registers. Returns (steps taken since the interval began, status, state, device
@@ -188,7 +183,7 @@ def _lagged_steps(first, state, q, reg, total, gust, const, k_cmd, c_cmd, with_l
     done, status = first, 0
     for j in range(first, n_sub):
         reg = _lagged_move(reg, k_cmd, c_cmd, state[2], const)
-        w0, wm, w1 = _half_steps(gust, j)
+        w0, wm, w1 = gust_at_step(gust, j)
         state, status, step_work = rk4_step(state, with_nes_settings(q, reg[0], reg[1]), dt,
                                             w0, wm, w1, bnd)
         if status != 0:
@@ -246,17 +241,15 @@ def lagged_interval_pair(ya, pa, sa, da, la, ga, ca, ka, cca,
         ra = _lagged_move(ra, ka, cca, xa[2], ca)
         rb = _lagged_move(rb, kb, ccb, xb[2], cb)
         xa, st_a, work_a, xb, st_b, work_b = rk4_step_pair(
-            xa, with_nes_settings(qa, ra[0], ra[1]), _half_steps(ga, j), bnd_a,
-            xb, with_nes_settings(qb, rb[0], rb[1]), _half_steps(gb, j), bnd_b, dt)
-        if with_ledger and st_a == 0:
-            ta = ledger_sum(ta, work_a)
-        if with_ledger and st_b == 0:
-            tb = ledger_sum(tb, work_b)
+            xa, with_nes_settings(qa, ra[0], ra[1]), gust_at_step(ga, j), bnd_a,
+            xb, with_nes_settings(qb, rb[0], rb[1]), gust_at_step(gb, j), bnd_b, dt)
+        if with_ledger:
+            ta, tb = pair_tallies(ta, st_a, work_a, tb, st_b, work_b)
         if st_a != 0 or st_b != 0:
             break
         j += 1
-    done_a = j + (1 if st_a == 0 and j < n_sub else 0)
-    done_b = j + (1 if st_b == 0 and j < n_sub else 0)
+    done_a = pair_steps_taken(j, st_a, n_sub)
+    done_b = pair_steps_taken(j, st_b, n_sub)
     if st_a == 0 and done_a < n_sub:  # b stopped: a goes on alone
         done_a, st_a, xa, ra, ta = _lagged_steps(done_a, xa, qa, ra, ta, ga, ca, ka, cca,
                                                  with_ledger)
