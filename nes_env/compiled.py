@@ -15,8 +15,8 @@
   compiled once per signature. numba's own inlining (``inline="always"``) instead types a
   fresh copy of the function's code at every call site, nested: the same machine code
   (the same speed, the same numbers), but the pair of RK4 steps with its eight
-  right-hand sides took 26 s to compile, against 8 s now, and a first session 63–68 s
-  against 45–52 s (``benchmarks/bench_integrator.py --cold-cache``).
+  right-hand sides took 26 s to compile, against 8 s now, and a first session 50–65 s
+  against 30–50 s in the same runs (``benchmarks/bench_integrator.py --cold-cache``).
 - ``forceinline`` is set on every kernel, False where not ``inline``: numba lets a
   kernel that leaves it unset inherit it from the caller it is first compiled for, which
   would inline a whole ``rk4_advance`` wherever a small helper happened to call it first.
