@@ -18,7 +18,8 @@ same run (the same rows' control intervals as bare RK4 calls of the same steps, 
 ``advance`` per candidate), against the same candidates flown one at a time by
 ``step_reward`` in the same process (interleaved rounds: the gain of flying them two side
 by side, with the returns checked equal), and against another checkout (alternating fresh
-interpreters).
+interpreters). ``--act [--baseline-tree DIR]`` times the default MPC's ``act`` for 32
+training rows (best of 10 calls) on 1 and on 2 threads.
 """
 
 from __future__ import annotations
@@ -61,11 +62,15 @@ def main() -> None:
                         "on each scenario alone instead")
     parser.add_argument("--prediction", action="store_true", help="time the planner's "
                         "prediction alone against its RK4 floor instead")
-    parser.add_argument("--baseline-tree", default=None, help="with --prediction: another "
-                        "checkout to time the prediction against")
+    parser.add_argument("--act", action="store_true", help="time the MPC's act for 32 rows "
+                        "on 1 and 2 threads instead")
+    parser.add_argument("--baseline-tree", default=None, help="with --prediction or --act: "
+                        "another checkout to time against")
     args = parser.parse_args()
     if args.prediction:
         return prediction_times(args.baseline_tree)
+    if args.act:
+        return act_times(args.baseline_tree)
     scenarios, _ = load_suite(args.suite or "test")
     if not args.suite:
         scenarios = [s for s in scenarios if s.name in PROBE]
@@ -211,6 +216,47 @@ def prediction_times(baseline_tree: str | None) -> None:
         here, there = alternating(baseline_tree, "FLOOR = False\n" + PREDICTION, rounds=3)
         print(f"prediction: {here:6.1f} ns per RK4 step here, {there:6.1f} in {baseline_tree} "
               f"(median of alternating rounds): {there / here:.2f} x faster here")
+
+
+# the default MPC's act for 32 training rows, 5 steps into their flights [ms, best of 10]
+ACT = """
+import time
+import gymnasium as gym
+import nes_env
+from baselines.mpc import MPCController, mpc_placement
+from nes_env.threads import set_num_threads
+kw = mpc_placement()
+venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=32,
+                    vectorization_mode="vector_entry_point", **kw).unwrapped
+obs, _ = venv.reset(seed=0)
+mpc = MPCController(env_kwargs=kw, seed=0)
+set_num_threads({threads})
+for _ in range(5):
+    obs, *_ = venv.step(mpc.act(obs, venv.task_batch))
+times = []
+for _ in range(10):
+    t0 = time.perf_counter()
+    action = mpc.act(obs, venv.task_batch)
+    times.append(time.perf_counter() - t0)
+    obs, *_ = venv.step(action)
+print(1e3 * min(times))
+"""
+
+
+def act_times(baseline_tree: str | None) -> None:
+    """The MPC's act for 32 rows [ms] on 1 and 2 threads, here and (alternating fresh
+    interpreters) in another checkout."""
+    from alternating import alternating, run_snippet
+
+    for threads in (1, 2):
+        snippet = ACT.format(threads=threads)
+        if baseline_tree:
+            here, there = alternating(baseline_tree, snippet, rounds=3)
+            print(f"act, 32 rows, {threads} thread(s): {here:6.1f} ms here, {there:6.1f} ms in "
+                  f"{baseline_tree} (median of alternating rounds): {there / here:.2f} x "
+                  f"faster here")
+        else:
+            print(f"act, 32 rows, {threads} thread(s): {run_snippet('.', snippet):6.1f} ms")
 
 
 if __name__ == "__main__":
