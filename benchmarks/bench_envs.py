@@ -8,8 +8,9 @@ Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``
 - env-steps/s of the native vector env at 8, 32, 64 and 1024 envs, at 1024 against its
   compiled batch step alone (what the Python around the kernel costs), and at 32 through
   SB3's VecEnv interface (``SB3VecEnv``: what PPO collects its rollouts from); the batch
-  step's rows flown two side by side (``step_one_pair``) against one at a time
-  (``env_step`` a row), on one thread, in interleaved rounds, the states checked equal;
+  step's rows flown two side by side (``step_one_pair``) against one at a time (the
+  kernel before the pairs, b8870e7's ``env_step_batch``, copied here), on one thread, in
+  interleaved rounds, the states checked equal;
 - the same out of the lab (accelerometers, sensor noise, a two-step delay), single and
   1024 envs, against the state observation;
 - the cost of a reset in calm air, in Dryden and in von Kármán turbulence;
@@ -105,20 +106,25 @@ def batch_kernel_rate(num_envs: int, n_steps: int) -> float:
 
 
 def pair_gain(num_envs: int, n_steps: int) -> tuple[float, float]:
-    """(the step kernel's rows flown two side by side against one at a time, median of 7
-    interleaved rounds on one thread; env-steps/s side by side): both from the same
-    workspaces, their states checked equal after."""
-    from numba import njit
+    """(the step kernel's rows flown two side by side against one at a time, b8870e7's
+    kernel copied here, median of 7 interleaved rounds on one thread; env-steps/s side by
+    side): both from the same workspaces, their states checked equal after."""
+    from numba import njit, prange
 
-    from nes_env.tasks.step import env_step, env_step_batch
+    from nes_env.tasks.step import env_step_batch, step_one, valid_action
     from nes_env.threads import set_num_threads, threads_for
 
-    @njit(error_model="numpy")
+    @njit(error_model="numpy", parallel=True)
     def one_at_a_time(WS, actions, steps, const, gusts, obs, rewards, status):
+        # the batch kernel before its pairs (b8870e7's env_step_batch, every row stepping)
         for i in range(WS.shape[0]):
+            if not valid_action(actions[i]):
+                return False
+        for i in prange(WS.shape[0]):
             steps[i] += 1
-            rewards[i], status[i] = env_step(WS[i], actions[i], steps[i], const, gusts[i],
+            rewards[i], status[i] = step_one(WS[i], actions[i], steps[i], const, gusts[i],
                                              obs[i])
+        return True
 
     venv = gym.make_vec(V1, num_envs=num_envs, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)

@@ -15,9 +15,10 @@ one 10 s scenario on 2 cores. ``--prediction [--baseline-tree DIR]`` times the p
 prediction alone (one ``sequence_returns`` call of the default MPC: 32 training rows × 128
 candidates × 0.3 s) on one thread, in ns per RK4 step, against its floor measured in the
 same run (the same rows' control intervals as bare RK4 calls of the same steps, one
-``advance`` per candidate), against the same candidates flown one at a time by
-``step_reward`` in the same process (interleaved rounds: the gain of flying them two side
-by side, with the returns checked equal), and against another checkout (alternating fresh
+``advance`` per candidate), against the same candidates flown one at a time by the kernel
+before the pairs (b8870e7's ``_returns``, copied here) in the same process (interleaved
+rounds: the gain of flying them two side by side, with the returns checked equal), and
+against another checkout (alternating fresh
 interpreters). ``--act [--baseline-tree DIR]`` times the default MPC's ``act`` for 32
 training rows (best of 10 calls) on 1 and on 2 threads.
 """
@@ -164,24 +165,29 @@ if FLOOR:
         for y, p in rows:
             for _ in range(K):
                 advance(y.copy(), p, dt, H * sub)
-    # the candidates one at a time (as the planner flew them before its pairs), in this
-    # process, timed in rounds interleaved with the pairs: the pairs' gain, robust to a
-    # host whose load drifts
-    from numba import njit
+    # the candidates one at a time: the planner's kernel before its pairs (b8870e7's
+    # _returns, calm air), in this process, timed in rounds interleaved with the pairs:
+    # the pairs' gain, robust to a host whose load drifts
+    from numba import njit, prange
     from nes_env.tasks.step import step_reward
-    @njit(error_model="numpy")
+    @njit(error_model="numpy", parallel=True)
+    def _returns_alone(WS, steps, const, actions, out):
+        n, K, H = actions.shape[0], actions.shape[1], actions.shape[2]
+        for idx in prange(n * K):
+            i, k = idx // K, idx % K
+            ws = WS[i].copy()
+            gust = WS[i, :0]
+            total = 0.0
+            for t in range(H):
+                r, st = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const, gust)
+                total += r
+                if st != 0:
+                    break
+            out[i, k] = total
     def one_at_a_time(WS, steps, const, actions, out):
-        none = np.empty(0)
-        for i in range(actions.shape[0]):
-            for k in range(actions.shape[1]):
-                ws = WS[i].copy()
-                total = 0.0
-                for t in range(actions.shape[2]):
-                    r, st = step_reward(ws, actions[i, k, t], steps[i] + t + 1, const, none)
-                    total += r
-                    if st != 0:
-                        break
-                out[i, k] = total
+        threads_for(WS.shape[0] * actions.shape[1], actions.shape[2] * sub)
+        _returns_alone(WS, steps, const, actions, out)
+    from nes_env.threads import threads_for
     alone = np.zeros((batch.n, K))
     one_at_a_time(batch.WS, batch.steps, batch.const, candidates, alone)
     paired = sequence_returns(batch.WS, batch.steps, batch.const, candidates)[0]
