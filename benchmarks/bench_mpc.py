@@ -117,21 +117,23 @@ def oracle_times(scenarios, t_ref: float) -> None:
               f"{start.total_reward:10.3f} → {best.total_reward:9.3f}")
 
 
-# the default MPC's prediction from 32 training rows [ns per RK4 step, 1 thread], and (with
-# FLOOR) the floor: each candidate's 30 control intervals as bare RK4 calls from its row
-PREDICTION = """
+_MPC_ROWS = """
 import time
 import numpy as np
 import gymnasium as gym
 import nes_env
 from nes_env.threads import set_num_threads
 from baselines.mpc import MPCController, mpc_placement
-from nes_env.tasks.planning import sequence_returns
 kw = mpc_placement()
 venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=32,
                     vectorization_mode="vector_entry_point", **kw).unwrapped
 obs, _ = venv.reset(seed=0)
 mpc = MPCController(env_kwargs=kw, seed=0)
+"""  # the default MPC and 32 training rows: what --prediction and --act time
+# the default MPC's prediction from 32 training rows [ns per RK4 step, 1 thread], and (with
+# FLOOR) the floor: each candidate's 30 control intervals as bare RK4 calls from its row
+PREDICTION = _MPC_ROWS + """
+from nes_env.tasks.planning import sequence_returns
 for _ in range(20):  # into the flight, the device moving
     obs, *_ = venv.step(mpc.act(obs, venv.task_batch))
 batch = venv.task_batch
@@ -225,17 +227,7 @@ def prediction_times(baseline_tree: str | None) -> None:
 
 
 # the default MPC's act for 32 training rows, 5 steps into their flights [ms, best of 10]
-ACT = """
-import time
-import gymnasium as gym
-import nes_env
-from baselines.mpc import MPCController, mpc_placement
-from nes_env.threads import set_num_threads
-kw = mpc_placement()
-venv = gym.make_vec("nes_env/AirfoilNES-v1", num_envs=32,
-                    vectorization_mode="vector_entry_point", **kw).unwrapped
-obs, _ = venv.reset(seed=0)
-mpc = MPCController(env_kwargs=kw, seed=0)
+ACT = _MPC_ROWS + """
 set_num_threads({threads})
 for _ in range(5):
     obs, *_ = venv.step(mpc.act(obs, venv.task_batch))
