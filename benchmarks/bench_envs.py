@@ -4,7 +4,10 @@ the same run.
 Run by hand: ``python benchmarks/bench_envs.py [--quick] [--baseline-tree DIR]``. Prints
 
 - steps/s of ``gym.make`` single envs (v1: self-powered device with its first-order
-  response; v0: the instantaneous ideal device) against ``CartPole-v1``;
+  response; v0: the instantaneous ideal device) against ``CartPole-v1``, and the ratios
+  the single env is judged by (v1 and v0 / CartPole, out of the lab / the state
+  observation) timed in turn within each of seven rounds on the quiet machine (median and
+  range: a host whose speed drifts moves both envs of a round alike);
 - env-steps/s of the native vector env at 8, 32, 64 and 1024 envs, at 1024 against its
   compiled batch step alone (what the Python around the kernel costs), and at 32 through
   SB3's VecEnv interface (``SB3VecEnv``: what PPO collects its rollouts from); the batch
@@ -41,20 +44,88 @@ from nes_env import get_num_threads
 V1, V0 = "nes_env/AirfoilNES-v1", "nes_env/AirfoilNES-v0"
 
 
-def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
+def _single_env(env_id: str, n_steps: int, **kwargs):
+    """A timer of ``gym.make(env_id)``'s ``step``: a function of no argument that flies the
+    next ``n_steps`` pre-sampled actions (resetting where an episode ends) and returns its
+    steps/s; warmed up (compilation, the passive checker)."""
     env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(n_steps)]
-    for a in actions[:100]:  # warm-up (compilation, passive checker)
+    for a in actions[:100]:
         if any(env.step(a)[2:4]):
             env.reset()
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return n_steps / (time.perf_counter() - t0)
+
+    def rate() -> float:
+        t0 = time.perf_counter()
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return n_steps / (time.perf_counter() - t0)
+
+    return rate
+
+
+def single_env_rate(env_id: str, n_steps: int, **kwargs) -> float:
+    return _single_env(env_id, n_steps, **kwargs)()
+
+
+class MinimalEnv(gym.Env):
+    """The least a Gymnasium env around v1's compiled step can be: ``step`` calls the same
+    kernel (:func:`~nes_env.tasks.step.env_step`) on v1's workspace from its reset, with a
+    fresh observation and an empty info, no checks: the floor of the single env's own
+    Python (issue #25 quotes such an env at 2.4x CartPole)."""
+
+    def __init__(self):
+        self._v1 = gym.make(V1).unwrapped
+        self.observation_space = self._v1.observation_space
+        self.action_space = self._v1.action_space
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        obs, _ = self._v1.reset(seed=seed, options=options)
+        self._ws, self._const, self._gust = self._v1._ws, self._v1._const, self._v1._no_gust
+        self._shape, self._steps = obs.shape, 0
+        return obs, {}
+
+    def step(self, action):
+        from nes_env.tasks.step import env_step
+
+        obs = np.empty(self._shape, np.float32)
+        self._steps += 1
+        reward, status = env_step(self._ws, action, self._steps, self._const, self._gust, obs)
+        return obs, float(reward), status != 0, False, {}
+
+
+MINIMAL = "bench/MinimalNES-v0"
+if MINIMAL not in gym.registry:  # the same wrappers as v1's gym.make
+    gym.register(MINIMAL, entry_point=MinimalEnv,
+                 max_episode_steps=gym.spec(V1).max_episode_steps)
+
+
+def interleaved_ratios(n_steps: int, rounds: int = 7) -> dict[str, tuple[float, float, float]]:
+    """The single env's goals of issue #25, each a ratio of two envs timed in turn within
+    each of ``rounds`` rounds (``n_steps`` steps each): (median, lowest, highest) over the
+    rounds of v1 / CartPole, v0 / CartPole, v1 out of the lab / v1 with the state
+    observation, and v1 / :class:`MinimalEnv` (what the env's own Python costs) and that
+    env / CartPole. A host whose speed drifts between two separate timings moves both
+    envs of a round alike."""
+    envs = {"CartPole": _single_env("CartPole-v1", n_steps), "v1": _single_env(V1, n_steps),
+            "v0": _single_env(V0, n_steps),
+            "out of lab": _single_env(V1, n_steps, **OUT_OF_LAB),
+            "minimal": _single_env(MINIMAL, n_steps)}
+    pairs = {"single v1 / CartPole": ("v1", "CartPole"),
+             "single v0 / CartPole": ("v0", "CartPole"),
+             "single out of the lab / state observation": ("out of lab", "v1"),
+             "single v1 / the minimal env around its step": ("v1", "minimal"),
+             "the minimal env / CartPole": ("minimal", "CartPole")}
+    ratios: dict[str, list[float]] = {key: [] for key in pairs}
+    for _ in range(rounds):
+        rates = {name: timer() for name, timer in envs.items()}
+        for key, (a, b) in pairs.items():
+            ratios[key].append(rates[a] / rates[b])
+    return {key: (float(np.median(r)), min(r), max(r)) for key, r in ratios.items()}
 
 
 # A controller out of the lab: accelerometers, sensor noise, a delay of two control steps.
@@ -258,6 +329,7 @@ def main() -> None:
                         help="another checkout to time the single env against")
     args = parser.parse_args()
     quiet = measure(args.quick)
+    goals = interleaved_ratios(2_000 if args.quick else 10_000)
     with busy_machine():
         busy = measure(args.quick)
     print(f"{'':42s} {'quiet':>12s} {'busy':>12s}   busy/quiet")
@@ -267,10 +339,10 @@ def main() -> None:
         form = ",.2f" if ratio else ",.0f"
         print(f"{key:42s} {quiet[key]:12{form}} {busy[key]:12{form}}   "
               f"{busy[key] / quiet[key]:6.2f}{unit}")
-    print(f"single v1 / CartPole (quiet) {quiet[f'{V1} (single)'] / quiet['CartPole-v1']:.2f}, "
-          f"v0 / CartPole {quiet[f'{V0} (single)'] / quiet['CartPole-v1']:.2f}")
-    print(f"out of the lab / state observation (quiet): single "
-          f"{quiet[f'{V1} out of lab (single)'] / quiet[f'{V1} (single)']:.2f}, vector 1024 "
+    for key, (median, low, high) in goals.items():
+        print(f"{key} (quiet, median of 7 interleaved rounds): {median:.2f} "
+              f"({low:.2f}-{high:.2f})")
+    print(f"out of the lab / state observation, vector 1024 (quiet): "
           f"{quiet['vector env, 1024 out of lab'] / quiet['vector env, 1024 envs']:.2f}")
     print(f"SB3 adapter / vector env, 32 envs: quiet "
           f"{quiet['SB3 adapter, 32 envs'] / quiet['vector env, 32 envs']:.2f}, busy "

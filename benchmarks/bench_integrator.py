@@ -6,7 +6,10 @@ Run by hand: ``python benchmarks/bench_integrator.py [--baseline-tree DIR]``. Pr
 - one control interval through ``advance`` (the call from Python included, and that call
   alone: a compiled function of the same arguments doing nothing, and ``advance`` taking no
   step), through ``simulate()``, and by ``solve_ivp`` (RK45, default tolerances) on the
-  same state;
+  same state; and the same interval as a compiled caller pays for it (the batch kernels,
+  the planner, the passive episodes: ``advance`` called from a compiled loop of 1000
+  intervals, each from the same state, so no dispatch), against the goal of ≤ 1.4 µs
+  (≤ 35 ns a right-hand side);
 - the cost of one right-hand side inside the kernel (1000-step calls: the call amortised),
   against a minimal compiled RK4 of the same equations written out with the parameters as
   constants and nothing else (no bounds test, no flush, no ledger): the floor; and the
@@ -91,6 +94,16 @@ else:
 
 def best(fn, number):
     return min(timeit.repeat(fn, number=number, repeat=5)) / number
+
+
+@njit(error_model="numpy")
+def _intervals(y, start, p, n):
+    """``n`` control intervals of 10 RK4 steps of 1 ms, each an ``advance`` call from
+    ``start``, in compiled code (what a batch kernel pays an interval: no dispatch)."""
+    for _ in range(n):
+        for j in range(6):
+            y[j] = start[j]
+        advance(y, p, 1e-3, 10)
 
 
 @njit(error_model="numpy")
@@ -203,6 +216,8 @@ def main() -> None:
         y[:] = STATE
         advance(y, p, 1e-3, 10)
 
+    _intervals(y, STATE, p, 1)
+
     p_small = p.copy()
     p_small[P["exact"]] = 0.0
 
@@ -254,6 +269,7 @@ def main() -> None:
 
     t_kernel = best(kernel, 20000)
     t_call = best(dispatch, 20000)
+    t_compiled = best(lambda: _intervals(y, STATE, p, 1000), 50) / 1000
     t_zero = best(no_steps, 20000)
     t_rhs = best(lambda: long(advance, p), 500) / 4000
     t_floor = best(lambda: long(floor), 500) / 4000
@@ -274,6 +290,9 @@ def main() -> None:
     print(f"    advance with no step:           {t_zero * 1e6:9.2f} us (the call, the "
           f"defaults, the tuple returned)")
     print(f"    the 10 steps themselves:        {(t_kernel - t_zero) * 1e6:9.2f} us")
+    print(f"  the interval from compiled code   {t_compiled * 1e6:9.2f} us ("
+          f"{t_compiled * 1e9 / 40:.1f} ns a right-hand side; the goal: <= 1.4 us, "
+          f"{t_compiled / 1.4e-6:.2f} x of it)")
     print(f"  compiled RK4 via simulate()       {t_wrapper * 1e6:9.2f} us")
     print(f"  solve_ivp RK45 (default tol)      {t_scipy * 1e6:9.2f} us")
     print(f"  ratio solve_ivp / kernel          {t_scipy / t_kernel:9.1f} x")
