@@ -1,7 +1,9 @@
 """The evaluation protocol's cost: a passive NES on the test suite (batched kernel vs the
 vector env with the settings held), and the classical laws on test and stress.
 
-Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--laws]``. Both
+Run by hand: ``python benchmarks/bench_baselines.py [--baseline-tree DIR] [--laws]``. The
+batched evaluation is timed again and again, as a search evaluates designs on one suite
+(its reset draws and gusts made once), and as a first call (made anew each time). Both
 passive paths score the same episodes (the tests check they agree); the reference is
 measured in the same run, and so is the floor: the same episodes' RK4 steps alone, on one
 thread, divided by the evaluation's threads (what no passive fast path can go below
@@ -22,6 +24,7 @@ import numpy as np
 from alternating import alternating, run_snippet
 
 from baselines.configs import passive_config
+from nes_env.evaluation import rollouts
 from nes_env.evaluation.evaluate import passive_rollouts, policy_rollouts
 from nes_env.evaluation.suites import load_suite
 from nes_env.integrate import advance, rk4_advance_pair
@@ -151,6 +154,12 @@ def main() -> None:
     passive_rollouts(nes, scenarios[:2])          # compile / load caches
     policy_rollouts(lambda obs: hold, scenarios[:1], env_kwargs)
     t_batch = best_of(lambda: passive_rollouts(nes, scenarios))
+
+    def first_evaluation():  # the suite's reset draws and gusts made anew (a first call)
+        rollouts._drawn.cache_clear()
+        passive_rollouts(nes, scenarios)
+
+    t_first = best_of(first_evaluation)
     t_loop = best_of(lambda: policy_rollouts(lambda obs: hold, scenarios, env_kwargs))
     t_whole, t_kernel = kernel_share(lambda: passive_rollouts(nes, scenarios))
     floor, floor_pairs, rk4_steps = rk4_floor(passive_rollouts(nes, scenarios))
@@ -159,7 +168,8 @@ def main() -> None:
     threads = threads_for(len(scenarios), rk4_steps // len(scenarios))
     steps = sum(round(s.duration / 0.01) for s in scenarios)
     print(f"paper-5pct-front on the test suite ({len(scenarios)} episodes, {steps} control steps)")
-    print(f"  batched kernel (passive_rollouts)      {t_batch * 1e3:8.1f} ms")
+    print(f"  batched kernel (passive_rollouts)      {t_batch * 1e3:8.1f} ms (again: the "
+          f"suite's reset draws kept; a first call {t_first * 1e3:.1f} ms)")
     print(f"  vector env, held (policy_rollouts)     {t_loop * 1e3:8.1f} ms")
     print(f"  ratio                                  {t_loop / t_batch:8.1f} x")
     print(f"    of which the kernel call (run_held)  {t_kernel * 1e3:8.1f} ms; the resets and the "

@@ -331,6 +331,44 @@ def test_turbulent_scenarios_score_the_same_both_ways(tmp_path):
     assert np.max(np.abs(batch[0].states - calm[0].states)) > 1e-4  # turbulence acted
 
 
+@pytest.mark.parametrize("turbulent", [False, True])
+def test_an_evaluation_again_flies_what_its_first_drew(tmp_path, turbulent):
+    """A scenario's reset draws and reset gust are made once (rollouts._drawn) and reused
+    by every later evaluation, with any design: the same rollouts, bit for bit, as drawn
+    anew from the seed, the turbulence drawn on from the generator's state after them."""
+    from dataclasses import replace
+
+    from gymnasium.utils import seeding
+
+    from nes_env.evaluation import rollouts
+    from nes_env.tasks.disturbance import response_gust
+    from nes_env.tasks.episode import bare_flutter_speed, draw_condition, start_episode
+    from nes_env.tasks.passive import run_passive
+
+    extra = {"turbulence": {"model": "dryden", "intensity": 1.0, "scale": 30.0}} \
+        if turbulent else {}
+    scenarios, _ = load_suite("x", _write_suite(tmp_path, {**extra, "duration": 2.0}))
+    first_design = NESParams(mass_ratio=0.05, location=1.0, k_n2=5e4, C_y2=0.6)
+    design = NESParams(mass_ratio=0.03, location=-0.2, k_n2=2e4, C_y2=0.3)
+    rollouts._drawn.cache_clear()
+    first = passive_rollouts(first_design, scenarios)  # the draws made
+    kept = passive_rollouts(design, scenarios)  # ... and reused
+    assert rollouts._drawn.cache_info().hits == len(scenarios)
+    for sc, r in zip(scenarios, kept, strict=True):  # against the reset drawn anew
+        cfg = rollouts._config(sc, {})
+        rng, _ = seeding.np_random(sc.seed)
+        cond = replace(draw_condition(cfg, rng, sc.options()),
+                       nes_mass_ratio=design.mass_ratio, nes_location=design.location)
+        start = start_episode(cfg, cond, nes=design, flutter=bare_flutter_speed(cfg))
+        n = rollouts._n_steps(sc, cfg)
+        anew = run_passive([cfg], [start], [response_gust(cfg, sc.speed, rng, n)], [n])
+        np.testing.assert_array_equal(r.start.state, start.state)
+        np.testing.assert_array_equal(r.states, anew.states[0, :len(r.states)])
+        np.testing.assert_array_equal(r.infos, anew.infos[0, :len(r.infos)])
+        assert r.total_reward == anew.returns[0]
+    assert not np.array_equal(first[0].states, kept[0].states)
+
+
 @pytest.mark.parametrize("law", ["groundhook", "switched-stiffness"])
 def test_semi_active_laws_run_through_the_protocol_and_respect_the_store(law):
     """The shipped laws act in the self-powered task at the optimized-passive placement,

@@ -22,7 +22,13 @@ from nes_env.envs.vector import AirfoilNESVectorEnv
 from nes_env.params import NESParams, System
 from nes_env.tasks.config import EnvConfig
 from nes_env.tasks.disturbance import response_gust
-from nes_env.tasks.episode import EpisodeStart, bare_flutter_speed, draw_condition, start_episode
+from nes_env.tasks.episode import (
+    EpisodeStart,
+    bare_flutter_speed,
+    draw_condition,
+    reset_gust_samples,
+    start_episode,
+)
 from nes_env.tasks.passive import run_passive
 from nes_env.tasks.step import INFO
 
@@ -77,6 +83,32 @@ def _config(scenario: Scenario, env_kwargs: dict) -> EnvConfig:
         return EnvConfig.from_kwargs(**kwargs)
 
 
+def _scenario_draws(cfg: EnvConfig, scenario: Scenario):
+    """The env's reset of a scenario, all from the generator seeded with its seed: its
+    flight condition, its reset gust (:func:`~nes_env.tasks.episode.reset_gust_samples`,
+    read-only) and the generator as the in-episode disturbance then draws from it (None
+    where it draws nothing: no turbulence). The condition and the gust are made once a
+    configuration and scenario (every design evaluated on a suite flies the same ones)."""
+    drawn, reset_gust, state = _drawn(cfg, scenario.seed,
+                                      tuple(sorted(scenario.options().items())))
+    if state is None:
+        return drawn, reset_gust, None
+    rng = np.random.Generator(np.random.PCG64(0))
+    rng.bit_generator.state = state
+    return drawn, reset_gust, rng
+
+
+@lru_cache(maxsize=1024)
+def _drawn(cfg: EnvConfig, seed: int, options: tuple):
+    """:func:`_scenario_draws` made (the generator as its state; ~4 kB a scenario)."""
+    rng, _ = seeding.np_random(seed)
+    drawn = draw_condition(cfg, rng, dict(options))
+    reset_gust = reset_gust_samples(cfg, drawn) if cfg.reset_mode == "gust" else None
+    if reset_gust is not None:
+        reset_gust[0].flags.writeable = False  # shared by every call
+    return drawn, reset_gust, rng.bit_generator.state if cfg.turbulence is not None else None
+
+
 @lru_cache(maxsize=256)
 def _cached_config(items: tuple) -> EnvConfig:
     """EnvConfig of the keyword items (validated once: the search asks again and again)."""
@@ -92,12 +124,10 @@ def passive_rollouts(nes: NESParams | Sequence[NESParams], scenarios: Sequence[S
     starts, configs, gusts, n_steps = [], [], [], []
     for sc, design in zip(scenarios, designs, strict=True):
         cfg = _config(sc, env_kwargs)
-        # the env's reset: condition draws, reset gust, then the in-episode disturbance,
-        # all from the generator seeded with the scenario's seed
-        rng, _ = seeding.np_random(sc.seed)
-        cond = replace(draw_condition(cfg, rng, sc.options()),
-                       nes_mass_ratio=design.mass_ratio, nes_location=design.location)
-        starts.append(start_episode(cfg, cond, nes=design, flutter=bare_flutter_speed(cfg)))
+        drawn, reset_gust, rng = _scenario_draws(cfg, sc)
+        cond = replace(drawn, nes_mass_ratio=design.mass_ratio, nes_location=design.location)
+        starts.append(start_episode(cfg, cond, nes=design, flutter=bare_flutter_speed(cfg),
+                                    reset_gust=reset_gust))
         n_steps.append(_n_steps(sc, cfg))
         gusts.append(response_gust(cfg, sc.speed, rng, n_steps[-1]))
         configs.append(cfg)

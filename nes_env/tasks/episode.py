@@ -24,8 +24,8 @@ from .device import initial_physical_settings, initial_settings
 from .step import WORKSPACE
 
 __all__ = ["OPTION_KEYS", "UNCERTAIN_WING", "EpisodeStart", "FlightCondition",
-           "bare_flutter_speed", "draw_condition", "episode_wing", "sample_episode",
-           "start_episode", "start_workspace", "wing_flutter_speed"]
+           "bare_flutter_speed", "draw_condition", "episode_wing", "reset_gust_samples",
+           "sample_episode", "start_episode", "start_workspace", "wing_flutter_speed"]
 
 OPTION_KEYS = ("speed", "gust_amplitude", "gust_length", "nes_mass_ratio", "nes_location")
 # The wing's structural parameters that ``wing_uncertainty`` spreads, each by an independent
@@ -143,7 +143,8 @@ def _system_with(config: EnvConfig, nes: NESParams) -> System:
 
 
 def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams | None = None,
-                  flutter: float | None = None) -> EpisodeStart:
+                  flutter: float | None = None,
+                  reset_gust: tuple[np.ndarray, int, float] | None = None) -> EpisodeStart:
     """Fly the wing through the condition's gust and return the state the episode starts in.
 
     ``reset_mode="gust"``: the wing starts at rest and is driven through a 1-cosine gust
@@ -152,6 +153,8 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
     θ0 ~ U(±initial_pitch_range), all else at rest. ``flutter``: the U_f [m/s] to report;
     by default that of the NES at this placement with the constructor's settings (cached),
     on the nominal wing: what the controller is told, whatever wing the episode draws.
+    ``reset_gust``: :func:`reset_gust_samples` of this config and condition, made before
+    (an evaluation flies each scenario's reset gust with many designs).
     """
     if nes is None:
         system = config.system(condition.nes_mass_ratio, condition.nes_location)
@@ -173,11 +176,12 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
     state = np.zeros(6)
     duration, diverged = 0.0, False
     if config.reset_mode == "gust":
-        gust = OneMinusCosineGust(condition.gust_amplitude, condition.gust_length,
-                                  condition.speed)
-        duration = gust.duration
-        n = max(1, math.ceil(duration / config.dt - 1e-9))
-        _, status = advance(state, p, config.dt, n, gust_samples(gust, n, config.dt),
+        if reset_gust is None:
+            reset_gust = reset_gust_samples(config, condition)
+        samples, n, duration = reset_gust
+        if not samples.flags.writeable:  # the kernel's one array type (a read-only one
+            samples = samples.copy()     # would compile it again)
+        _, status = advance(state, p, config.dt, n, samples,
                             config.const_array()[CONST.slice("bounds")])
         diverged = status != 0
     else:
@@ -190,6 +194,16 @@ def start_episode(config: EnvConfig, condition: FlightCondition, nes: NESParams 
                             config.system(system.nes.mass_ratio, system.nes.location)),
                         params=p, state=state,
                         gust_duration=duration, gust_diverged=bool(diverged), wing=wing)
+
+
+def reset_gust_samples(config: EnvConfig, condition: FlightCondition
+                       ) -> tuple[np.ndarray, int, float]:
+    """The reset gust of :func:`start_episode` (reset mode "gust"): its half-step w_g samples
+    [m/s], its RK4 steps and its duration [s]."""
+    gust = OneMinusCosineGust(condition.gust_amplitude, condition.gust_length,
+                              condition.speed)
+    n = max(1, math.ceil(gust.duration / config.dt - 1e-9))
+    return gust_samples(gust, n, config.dt), n, gust.duration
 
 
 def episode_wing(config: EnvConfig, start: EpisodeStart) -> WingParams:
