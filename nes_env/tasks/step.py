@@ -375,9 +375,9 @@ def control_interval_pair(wa, ca, ga, action_a, wb, cb, gb, action_b, with_ledge
     both share dt and RK4 steps and their devices either both move during the interval
     (:func:`lagged_interval_pair`) or neither does (:func:`~nes_env.integrate.
     rk4_advance_pair`, 1.1–1.4x faster); else one after the other. The same numbers as
-    two calls. (The lagged pair measured 0.98–1.02x against one at a time on this
-    project's machine: docs/benchmarks.md.) Returns (change, steps taken, status) of
-    each."""
+    two calls. (The lagged pair measured 1.0–1.2x against one at a time on a quiet
+    host, 0.98–1.02x on a contended one: docs/benchmarks.md.) Returns (change, steps
+    taken, status) of each."""
     change_a, ka, cca, lag_a = _interval_begin(wa, action_a, ca)
     change_b, kb, ccb, lag_b = _interval_begin(wb, action_b, cb)
     if lag_a != lag_b or ca[_C.dt] != cb[_C.dt] or ca[_C.substeps] != cb[_C.substeps]:
