@@ -24,7 +24,7 @@ from numba import prange
 from ..compiled import kernel
 from ..threads import threads_for
 from .config import CONST
-from .step import WORKSPACE, step_one, step_reward, step_reward_pair
+from .step import WORKSPACE, control_step_gust, step_one, step_reward, step_reward_pair
 
 __all__ = ["fly_sequences", "sequence_returns"]
 
@@ -89,8 +89,7 @@ def _horizon_gust(gusts, i, t, const, held):
     """Row ``i``'s half-step gust samples of horizon step ``t`` (from 0): the
     disturbance's own samples where given, else ``held`` (:func:`_held_gusts`)."""
     if gusts.shape[1] > 1:
-        per_step = 2 * int(const[_SUB])
-        return gusts[i, t * per_step:(t + 1) * per_step + 1]
+        return control_step_gust(gusts[i], t + 1, const)
     return held
 
 
@@ -158,8 +157,6 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
 @kernel(parallel=True)
 def _fly(WS, steps, const, gusts, n_obs, actions, out, rewards, status, taken):
     n, N = actions.shape[0], actions.shape[1]
-    per_step = 2 * int(const[_SUB])
-    G = gusts.shape[1]
     for i in prange(n):
         ws = WS[i].copy()
         obs = np.empty(n_obs)
@@ -167,9 +164,8 @@ def _fly(WS, steps, const, gusts, n_obs, actions, out, rewards, status, taken):
         taken[i] = N
         status[i] = 0
         for t in range(N):
-            gust = gusts[i, t * per_step:(t + 1) * per_step + 1] if G > 1 else gusts[i, :0]
-            rewards[i, t], st = step_one(ws, actions[i, t], steps[i] + t + 1, const, gust,
-                                         obs)
+            rewards[i, t], st = step_one(ws, actions[i, t], steps[i] + t + 1, const,
+                                         control_step_gust(gusts[i], t + 1, const), obs)
             out[i, t + 1] = ws
             if st != 0:
                 status[i] = st

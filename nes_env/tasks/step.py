@@ -58,6 +58,7 @@ __all__ = [
     "WORKSPACE",
     "control_interval",
     "control_interval_pair",
+    "control_step_gust",
     "env_start",
     "env_step",
     "env_step_batch",
@@ -569,8 +570,9 @@ def _batch_row(WS, actions, steps_done, const, gusts, obs, rewards, status, step
 
 
 @kernel(inline=True)
-def _held_gust(gust_row, t, const):
-    """The half-step gust samples of control step ``t`` (from 1) of a held episode's row."""
+def control_step_gust(gust_row, t, const):
+    """The half-step gust samples of control step ``t`` (from 1) from a row of a whole
+    episode's (2 n_sub n_steps + 1, or none: none)."""
     if gust_row.shape[0] == 0:
         return gust_row[:0]
     per_step = 2 * int(const[_C.substeps])
@@ -585,7 +587,8 @@ def _held_step(ws, const, gust_row, t, first, no_action):
     if first != 0:
         info = ws[_W.info:_W.info + _N_INFO]
         return reward_terms(ws[_Y0:_Y0 + 6], 0.0, 0.0, True, 1, const, info[_R0:_R1]), first
-    reward, status, _ = step_recorded(ws, no_action, t, const, _held_gust(gust_row, t, const))
+    reward, status, _ = step_recorded(ws, no_action, t, const,
+                                      control_step_gust(gust_row, t, const))
     return reward, status
 
 
@@ -659,8 +662,8 @@ def _fly_held_pair(wa, ca, ga, na, fa, states_a, infos_a, rewards_a,
         t += 1
         if on_a and on_b and fa == 0 and fb == 0:
             rewards_a[t - 1], st_a, _, rewards_b[t - 1], st_b, _ = step_recorded_pair(
-                wa, ca, _held_gust(ga, t, ca), no_action, t, wb, cb, _held_gust(gb, t, cb),
-                no_action, t)
+                wa, ca, control_step_gust(ga, t, ca), no_action, t, wb, cb,
+                control_step_gust(gb, t, cb), no_action, t)
         else:
             if on_a:
                 rewards_a[t - 1], st_a = _held_step(wa, ca, ga, t, fa, no_action)
