@@ -80,6 +80,16 @@ def test_a_prediction_refuses_actions_outside_the_box(bad):
         sequence_returns(b.WS, b.steps, b.const, bad)
 
 
+@pytest.mark.parametrize(("key", "value"), [("gust_now", np.zeros(3)),
+                                            ("gusts", np.zeros((1, 7)))])
+def test_a_prediction_refuses_gusts_of_the_wrong_shape(key, value):
+    venv = AirfoilNESVectorEnv(num_envs=1, **mpc_placement())
+    venv.reset(seed=0)
+    b = venv.task_batch
+    with pytest.raises(ValueError, match=f"^{key} is invalid: its shape"):
+        sequence_returns(b.WS, b.steps, b.const, np.zeros((1, 2, 3, 2)), **{key: value})
+
+
 @pytest.mark.parametrize(("key", "value"), [("horizon", 0.0), ("samples", 3), ("samples", 2.5),
                                             ("method", "ilqr"), ("noise", -1.0),
                                             ("iterations", 0), ("seed", -1),

@@ -144,7 +144,10 @@ def sequence_returns(WS: np.ndarray, steps: np.ndarray, const: np.ndarray,
         if w.shape != (n, need):
             raise ValueError(f"gusts is invalid: its shape {w.shape}: valid ({n}, {need})")
     elif gust_now is not None:
-        w = np.ascontiguousarray(gust_now, dtype=np.float64).reshape(n, 1)
+        w = np.ascontiguousarray(gust_now, dtype=np.float64)
+        if w.shape != (n,):
+            raise ValueError(f"gust_now is invalid: its shape {w.shape}: valid ({n},)")
+        w = w.reshape(n, 1)
     else:
         w = np.zeros((n, 0))
     returns = np.zeros((n, K))
